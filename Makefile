@@ -1,0 +1,114 @@
+# vxsim: cycle-approximate simulator of the HP VISUALIZE-48XP volume board.
+# Sources are found by directory, so adding a module needs no edit here:
+#   sim/ bus/ chips/ driver/ api/ traces/   -> libvxsim (static and shared)
+#   sim/vxsim.c, traces/vxtrace.c            -> the commands
+#   tests/test_*.c, tests/figures/test_*.c   -> one cmocka suite each
+#   tests/bench/bench_*.c                    -> benchmarks (make bench)
+#   traces/apps/*.c                          -> sample applications
+# make SAN=1 builds into build-san/ with AddressSanitizer and UBSan.
+
+CC      ?= gcc
+PREFIX  ?= /usr/local
+SAN     ?= 0
+WERROR  ?= 0
+
+ifeq ($(SAN),1)
+  B       := build-san
+  OPT     := -O1 -g -fno-omit-frame-pointer -fsanitize=address,undefined -fno-sanitize-recover=all
+  LDSAN   := -fsanitize=address,undefined
+else
+  B       := build
+  OPT     := -O2 -g
+  LDSAN   :=
+endif
+ifeq ($(WERROR),1)
+  OPT += -Werror
+endif
+
+PKGS    := inih libcjson libpng libzstd
+CFLAGS  += -std=c11 -D_POSIX_C_SOURCE=200809L -Wall -Wextra $(OPT) -fPIC -I. \
+           $(shell pkg-config --cflags $(PKGS) 2>/dev/null)
+LDLIBS  += $(shell pkg-config --libs $(PKGS) 2>/dev/null || echo -linih -lcjson -lpng -lzstd) -lm -lpthread
+LDFLAGS += $(LDSAN)
+
+MAINS    := sim/vxsim.c traces/vxtrace.c
+LIBSRC   := $(filter-out $(MAINS) traces/fuzz_%.c,$(wildcard sim/*.c bus/*.c chips/*.c driver/*.c api/*.c traces/*.c))
+LIBOBJ   := $(LIBSRC:%.c=$(B)/obj/%.o)
+TESTSRC  := $(wildcard tests/test_*.c tests/figures/test_*.c)
+TESTBIN  := $(patsubst %.c,$(B)/%,$(TESTSRC))
+BENCHSRC := $(wildcard tests/bench/bench_*.c)
+BENCHBIN := $(patsubst %.c,$(B)/%,$(BENCHSRC))
+APPSRC   := $(wildcard traces/apps/*.c)
+APPBIN   := $(patsubst traces/apps/%.c,$(B)/apps/%,$(APPSRC))
+HDRS     := $(wildcard sim/*.h bus/*.h chips/*.h driver/*.h api/*.h traces/*.h tests/*.h)
+
+.PHONY: all deps run test test-one bench install clean fuzz
+all: $(B)/libvxsim.a $(B)/libvxsim.so $(B)/vxsim $(B)/vxtrace $(APPBIN)
+
+deps:
+	@sh tools/deps.sh
+
+$(B)/obj/%.o: %.c $(HDRS)
+	@mkdir -p $(dir $@)
+	$(CC) $(CFLAGS) -c $< -o $@
+
+$(B)/libvxsim.a: $(LIBOBJ)
+	@rm -f $@
+	ar rcs $@ $^
+
+$(B)/libvxsim.so: $(LIBOBJ)
+	$(CC) -shared $(LDFLAGS) -o $@ $^ $(LDLIBS)
+
+$(B)/vxsim: $(B)/obj/sim/vxsim.o $(B)/libvxsim.a
+	$(CC) $(LDFLAGS) -o $@ $^ $(LDLIBS)
+
+$(B)/vxtrace: $(B)/obj/traces/vxtrace.o $(B)/libvxsim.a
+	$(CC) $(LDFLAGS) -o $@ $^ $(LDLIBS)
+
+$(B)/apps/%: traces/apps/%.c $(B)/libvxsim.a $(HDRS)
+	@mkdir -p $(dir $@)
+	$(CC) $(CFLAGS) $(LDFLAGS) -o $@ $< $(B)/libvxsim.a $(LDLIBS)
+
+$(B)/tests/%: tests/%.c $(B)/libvxsim.a $(HDRS)
+	@mkdir -p $(dir $@)
+	$(CC) $(CFLAGS) $(LDFLAGS) -o $@ $< $(B)/libvxsim.a $(LDLIBS) -lcmocka
+
+# `make run`: the default experiment on the default board.
+run: deps
+	@$(MAKE) --no-print-directory all
+	./$(B)/vxsim run
+
+# `make test`: every suite, optimised and then under ASan+UBSan; one closing line.
+test: deps
+	@$(MAKE) --no-print-directory WERROR=$(WERROR) all $(TESTBIN)
+	@$(MAKE) --no-print-directory SAN=1 WERROR=$(WERROR) all tests-san-bins
+	@sh tools/runtests.sh build build-san
+
+tests-san-bins: $(TESTBIN)
+
+# One build's suites only (used by tools/runtests.sh and by hand).
+test-one: all $(TESTBIN)
+	@sh tools/runtests.sh $(B)
+
+bench: deps
+	@$(MAKE) --no-print-directory all $(BENCHBIN)
+	@for b in $(BENCHBIN); do echo "== $$b"; ./$$b || exit 1; done
+
+# libFuzzer harness for the trace reader (clang only).
+fuzz:
+	@command -v clang >/dev/null 2>&1 || sh tools/deps.sh clang
+	@mkdir -p build-fuzz
+	clang -std=c11 -D_POSIX_C_SOURCE=200809L -g -O1 -I. -fsanitize=fuzzer,address,undefined \
+	  traces/fuzz_reader.c $(filter traces/%.c,$(LIBSRC)) -o build-fuzz/fuzz_reader -lzstd -lm
+
+install: all
+	install -d $(DESTDIR)$(PREFIX)/lib $(DESTDIR)$(PREFIX)/bin $(DESTDIR)$(PREFIX)/include/vxsim \
+	  $(DESTDIR)$(PREFIX)/lib/pkgconfig $(DESTDIR)$(PREFIX)/share/vxsim/configs
+	install -m 644 $(B)/libvxsim.a $(B)/libvxsim.so $(DESTDIR)$(PREFIX)/lib
+	install -m 755 $(B)/vxsim $(B)/vxtrace $(DESTDIR)$(PREFIX)/bin
+	install -m 644 api/voxelator.h $(DESTDIR)$(PREFIX)/include/vxsim
+	install -m 644 sim/configs/*.ini $(DESTDIR)$(PREFIX)/share/vxsim/configs
+	sed -e 's|@PREFIX@|$(PREFIX)|' tools/vxsim.pc.in > $(DESTDIR)$(PREFIX)/lib/pkgconfig/vxsim.pc
+
+clean:
+	rm -rf build build-san build-fuzz

@@ -1,0 +1,38 @@
+/*
+** api/vx_rays.h -- where the samples of a volume draw are. One definition, used
+** by the reference renderer and by every driver, so that every machine samples
+** the same points (docs/pipeline.md, "Sampling").
+**
+** For pixel (px,py) the window point (px+0.5, py+0.5) is unprojected through
+** (projection * modelview) and the viewport at window depth 0 (near, A) and 1
+** (far, F), in object space. D = (F-A)/|F-A|. Sample k is S_k = A + k*d*D, for
+** the integers k >= 0 with k*d <= |F-A| and S_k inside the closed box
+** [0,(nx-1)sx] x [0,(ny-1)sy] x [0,(nz-1)sz]. Its fragment depth is the window z of S_k.
+*/
+#ifndef VX_RAYS_H
+#define VX_RAYS_H
+
+#include <stdbool.h>
+#include "api/vx_state.h"
+
+typedef struct vx_ray_setup {
+    double mvp[16], inv_mvp[16];
+    double vp[4];                   /* viewport x, y, w, h */
+    double dr[2];                   /* depth range */
+    double box_hi[3];               /* (n-1)*spacing */
+    double d;                       /* sample distance */
+    bool   ok;                      /* false: singular matrices or empty volume; draw nothing */
+} vx_ray_setup;
+
+typedef struct vx_ray {
+    double a[3], dir[3];            /* object-space origin (near point) and unit direction */
+    long   k0, k1;                  /* samples k0..k1 inclusive; k1 < k0 when the ray misses */
+} vx_ray;
+
+void vx_rays_init(vx_ray_setup *rs, const vx_state *s);
+/* Ray of pixel (px,py) of the drawable. */
+void vx_ray_for_pixel(const vx_ray_setup *rs, int px, int py, vx_ray *out);
+/* Sample k's object position and window depth. */
+void vx_ray_sample(const vx_ray_setup *rs, const vx_ray *r, long k, double p[3], double *zwin);
+
+#endif

@@ -1,0 +1,56 @@
+/* sim/image.c -- PNG output through libpng's simplified API, and image comparison. */
+#include <math.h>
+#include <png.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include "sim/image.h"
+
+static bool ends_with(const char *s, const char *suf)
+{
+    size_t a = strlen(s), b = strlen(suf);
+    return a >= b && strcmp(s + a - b, suf) == 0;
+}
+
+bool vxs_image_write(const char *path, int w, int h, const uint8_t *rgba, char *err, size_t errlen)
+{
+    if (w <= 0 || h <= 0 || w > 65536 || h > 65536) {
+        snprintf(err, errlen, "%s: bad image size %dx%d", path, w, h);
+        return false;
+    }
+    if (!ends_with(path, ".png")) {
+        snprintf(err, errlen, "%s: unsupported image format (only .png is supported)", path);
+        return false;
+    }
+    png_image img;
+    memset(&img, 0, sizeof img);
+    img.version = PNG_IMAGE_VERSION;
+    img.width = (png_uint_32)w;
+    img.height = (png_uint_32)h;
+    img.format = PNG_FORMAT_RGBA;
+    /* Negative row stride: the buffer's first row is the image's bottom row. */
+    png_int_32 stride = -(png_int_32)(w * 4);
+    if (!png_image_write_to_file(&img, path, 0, rgba, stride, NULL)) {
+        snprintf(err, errlen, "%s: %s", path, img.message);
+        png_image_free(&img);
+        return false;
+    }
+    return true;
+}
+
+vxs_image_diff vxs_image_compare(const uint8_t *a, const uint8_t *b, size_t npixels, int channels)
+{
+    vxs_image_diff d = {0, 0, INFINITY};
+    double se = 0;
+    size_t n = 0;
+    for (size_t p = 0; p < npixels; p++)
+        for (int c = 0; c < channels; c++) {
+            int e = abs((int)a[4 * p + c] - (int)b[4 * p + c]);
+            if (e > d.max_abs) d.max_abs = e;
+            se += (double)e * e;
+            n++;
+        }
+    d.rmse = n ? sqrt(se / n) : 0;
+    d.psnr_db = d.rmse > 0 ? 20 * log10(255.0 / d.rmse) : INFINITY;
+    return d;
+}
