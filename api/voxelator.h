@@ -59,6 +59,7 @@ typedef struct vx_context VXcontext;
 **          a path to an INI machine description (sim/configs/...).
 ** settings: NULL or a NULL-terminated list of "section.key=value" overrides.
 ** width, height: the drawable (frame buffer) size in pixels, 1..4096.
+** The new context becomes the calling thread's current context.
 ** On failure returns NULL; vxCreateError() then says why. */
 VXcontext  *vxCreateContext(const char *machine, VXsizei width, VXsizei height,
                             const char *const *settings);
@@ -214,7 +215,8 @@ void vxInterpolation(VXenum mode);          /* default VX_TRILINEAR */
 #define VX_BACK_TO_FRONT            0x8A71
 void vxOrdering(VXenum order);              /* default VX_BACK_TO_FRONT */
 /* Early ray termination (enabled by default): in front-to-back order with blending
-** enabled, a ray's remaining samples are discarded once its pixel's destination
+** enabled, equation VX_FUNC_ADD and source factor VX_ONE_MINUS_DST_ALPHA
+** (under-compositing), a ray's remaining samples are discarded once its pixel's destination
 ** alpha is >= the threshold. Default 1 - 1/255; 1.0 never terminates. */
 #define VX_TERMINATION_THRESHOLD    0x8A72
 void vxOrderingf(VXenum pname, VXdouble value);
@@ -354,11 +356,15 @@ VXenum vxuMarkEmptyBlocks(VXUblocks *b, VXdouble threshold, VXsizei *nskipped);
 ** into a malloc'ed buffer; the file size must match exactly. */
 VXenum vxuLoadRawVolume(const char *path, VXenum format, VXint nx, VXint ny, VXint nz,
                         void **out_data, size_t *out_bytes);
-const char *vxuErrorDetail(void);           /* the last vxu error's reason, per thread */
+/* The reason of the last error raised on this thread, by a vxu call or by a vx
+** call (e.g. "vxDrawVolume: block 3: compressed stream: truncated literal at byte 0"). */
+const char *vxuErrorDetail(void);
 
 /* ---- capture (traces) ---- */
 /* Begin recording every API call of this process into a trace file (also started by
-** the environment variable VX_TRACE=path at the first vxCreateContext); end it. */
+** the environment variable VX_TRACE=path at the first vxCreateContext); end it.
+** Errors (not sticky): VX_INVALID_VALUE for no path, VX_INVALID_OPERATION when a
+** capture is (begin) or is not (end) active or cannot start; vxuErrorDetail() says why. */
 VXenum vxBeginCapture(const char *path);
 VXenum vxEndCapture(void);
 

@@ -14,6 +14,8 @@ bool   vx_mat_invert(double out[16], const double m[16]);   /* false if singular
 void   vx_mat_translate(double m[16], double x, double y, double z);   /* m = m * T */
 void   vx_mat_scale(double m[16], double x, double y, double z);
 void   vx_mat_rotate(double m[16], double deg, double x, double y, double z); /* axis normalised; zero axis: no-op */
+/* m = m * O (glOrtho), m = m * F (glFrustum); false, m unchanged, if degenerate
+** (l == r, b == t, n == f; frustum also n <= 0 or f <= 0). */
 bool   vx_mat_ortho(double m[16], double l, double r, double b, double t, double n, double f);
 bool   vx_mat_frustum(double m[16], double l, double r, double b, double t, double n, double f);
 void   vx_mat_apply(const double m[16], const double in[4], double out[4]);  /* out = m * in */

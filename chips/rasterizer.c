@@ -1,0 +1,523 @@
+/*
+** chips/rasterizer.c -- timing model of the rasterizer chips (see rasterizer.h).
+** Each chip keeps a FIFO of (start, finish) times: a batch is placed on every
+** chip it touches at submit time, behind that chip's earlier work, so the
+** timing is exact without an event per chip. Busy/idle transitions are applied
+** to the chip's component lazily, in time order, whenever the array is touched.
+*/
+#include "chips/rasterizer.h"
+
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+static const cfg_param raster_table[] = {
+    { "chips", CFG_U64, CFG_UNIT_NONE, offsetof(raster_params, chips), 10, 1, RASTER_MAX_CHIPS, NULL,
+      "number of rasterizer chips; paper s5: 10 rasterizer chips, screen-space parallel" },
+    { "clock", CFG_U64, CFG_UNIT_HZ, offsetof(raster_params, clock_hz), 50e6, 1e6, 1e9, NULL,
+      "rasterizer clock; assumption (design issue 4): 10 x 50 MHz = 500 M pixels/s" },
+    { "y_step", CFG_U64, CFG_UNIT_NONE, offsetof(raster_params, y_step), 3, 0, 1023, NULL,
+      "interleave: chip = (x + y_step*y) mod chips; assumption: 3 is coprime to 10, so rows and columns spread" },
+    { "pixel_cycles", CFG_U64, CFG_UNIT_CYCLES, offsetof(raster_params, pixel_cycles), 1, 1, 1000, NULL,
+      "per Gouraud-shaded z-buffered pixel; assumption (design issue 4)" },
+    { "frag_cycles", CFG_U64, CFG_UNIT_CYCLES, offsetof(raster_params, frag_cycles), 1, 1, 1000, NULL,
+      "per blended volume fragment; assumption: pipelined SGRAM read-modify-write" },
+    { "clear_pixels_per_cycle", CFG_U64, CFG_UNIT_NONE, offsetof(raster_params, clear_pixels_per_cycle),
+      8, 1, 1024, NULL,
+      "pixels cleared per cycle (colour and z); assumption: SGRAM block write of 8 pixels" },
+    { "setup_cycles", CFG_U64, CFG_UNIT_CYCLES, offsetof(raster_params, setup_cycles), 4, 0, 10000, NULL,
+      "triangle set-up on each chip the triangle touches; assumption" },
+    { "queue_depth", CFG_U64, CFG_UNIT_NONE, offsetof(raster_params, queue_depth), 4, 1, 4096, NULL,
+      "input queue per chip in batches (in service included), full = back-pressure; assumption" },
+};
+
+const cfg_section raster_section = {
+    "raster", "the rasterizer chips: scan conversion, z-buffer, blending (screen-space interleaved)",
+    raster_table, sizeof raster_table / sizeof raster_table[0], sizeof(raster_params)
+};
+
+typedef struct raster_entry {
+    sim_time start, finish;
+    bool     started;               /* BUSY already applied to the component */
+} raster_entry;
+
+typedef struct raster_chip {
+    sim_component comp;
+    raster_entry *q;                /* ring of queue_depth entries */
+    size_t        head, count;
+    sim_time      free_at;          /* finish of the chip's last batch */
+    uint64_t      cycles;           /* charged since reset */
+} raster_chip;
+
+/* An accepted batch awaiting its completion event. */
+typedef struct raster_slot {
+    sim_event_id ev;
+    sim_handler  fn;
+    void        *ctx;
+    uint64_t     arg;
+    uint32_t     next_free;
+    bool         used;
+} raster_slot;
+
+typedef struct raster_waiter {
+    sim_handler fn;
+    void       *ctx;
+} raster_waiter;
+
+struct raster_array {
+    sim_kernel   *k;
+    raster_params p;
+    sim_clock     clock;
+    int           n;
+    raster_chip  *chips;
+    raster_entry *entries;          /* n * queue_depth */
+
+    raster_slot  *slots;
+    uint32_t      nslots, free_slot, outstanding;
+
+    raster_waiter *waiters, *woken;
+    size_t        nwaiters, capwaiters;
+    sim_event_id  wake_ev;
+
+    uint64_t      pixels, frags, clears, setups, batches, refused;
+    char          err[192];
+};
+
+#define RASTER_NO_SLOT UINT32_MAX
+
+static void set_err(char *err, size_t errlen, const char *msg)
+{
+    if (err && errlen)
+        snprintf(err, errlen, "%s", msg);
+}
+
+void raster_params_default(raster_params *p)
+{
+    memset(p, 0, sizeof *p);
+    for (size_t i = 0; i < raster_section.nparams; i++) {
+        const cfg_param *q = &raster_table[i];
+        *(uint64_t *)((char *)p + q->offset) = (uint64_t)q->def;
+    }
+}
+
+bool raster_params_check(const raster_params *p, char *err, size_t errlen)
+{
+    if (!p) {
+        set_err(err, errlen, "raster: no parameters");
+        return false;
+    }
+    for (size_t i = 0; i < raster_section.nparams; i++) {
+        const cfg_param *q = &raster_table[i];
+        uint64_t v = *(const uint64_t *)((const char *)p + q->offset);
+        if ((double)v < q->min || (double)v > q->max) {
+            if (err && errlen)
+                snprintf(err, errlen, "raster.%s = %llu is out of range [%.0f, %.0f]",
+                         q->key, (unsigned long long)v, q->min, q->max);
+            return false;
+        }
+    }
+    return true;
+}
+
+raster_array *raster_create(sim_kernel *k, const raster_params *p, char *err, size_t errlen)
+{
+    if (!k) {
+        set_err(err, errlen, "raster_create: no kernel");
+        return NULL;
+    }
+    if (!raster_params_check(p, err, errlen))
+        return NULL;
+    raster_array *r = calloc(1, sizeof *r);
+    if (!r) {
+        set_err(err, errlen, "raster_create: out of memory");
+        return NULL;
+    }
+    r->k = k;
+    r->p = *p;
+    r->n = (int)p->chips;
+    r->clock.name = "raster";
+    r->clock.hz = p->clock_hz;
+    r->chips = calloc((size_t)r->n, sizeof *r->chips);
+    r->entries = calloc((size_t)r->n * (size_t)p->queue_depth, sizeof *r->entries);
+    if (!r->chips || !r->entries) {
+        raster_destroy(r);
+        set_err(err, errlen, "raster_create: out of memory");
+        return NULL;
+    }
+    for (int i = 0; i < r->n; i++) {
+        char name[32];
+        snprintf(name, sizeof name, "raster%d", i);
+        sim_comp_init(&r->chips[i].comp, name, "rasterizer", p->clock_hz);
+        r->chips[i].q = r->entries + (size_t)i * p->queue_depth;
+    }
+    r->free_slot = RASTER_NO_SLOT;
+    return r;
+}
+
+void raster_destroy(raster_array *r)
+{
+    if (!r)
+        return;
+    for (uint32_t i = 0; i < r->nslots; i++)
+        if (r->slots[i].used)
+            sim_cancel(r->k, r->slots[i].ev);
+    if (r->wake_ev)
+        sim_cancel(r->k, r->wake_ev);
+    free(r->slots);
+    free(r->waiters);
+    free(r->woken);
+    free(r->entries);
+    free(r->chips);
+    free(r);
+}
+
+const raster_params *raster_get_params(const raster_array *r) { return &r->p; }
+int raster_nchips(const raster_array *r) { return r->n; }
+const char *raster_error(const raster_array *r) { return r->err; }
+
+int raster_chip_of(const raster_array *r, int x, int y)
+{
+    int64_t v = ((int64_t)x + (int64_t)r->p.y_step * (int64_t)y) % r->n;
+    return (int)(v < 0 ? v + r->n : v);
+}
+
+static void add_sat(uint32_t *c, uint64_t v)
+{
+    uint64_t s = (uint64_t)*c + v;
+    *c = s > UINT32_MAX ? UINT32_MAX : (uint32_t)s;
+}
+
+uint64_t raster_count_rect(const raster_array *r, int x, int y, int w, int h,
+                           uint32_t *per_chip)
+{
+    if (w <= 0 || h <= 0)
+        return 0;
+    uint64_t n = (uint64_t)r->n;
+    uint64_t q = (uint64_t)w / n, rem = (uint64_t)w % n;
+    /* Rows y and y+n start on the same chip: n distinct rows at most. */
+    uint64_t distinct = (uint64_t)h < n ? (uint64_t)h : n;
+    if (per_chip) {
+        for (uint64_t i = 0; i < distinct; i++) {
+            uint64_t rows = ((uint64_t)h - i + n - 1) / n;
+            int c0 = raster_chip_of(r, x, (int)((int64_t)y + (int64_t)i));
+            for (uint64_t c = 0; c < n; c++)
+                add_sat(&per_chip[c], rows * q);
+            for (uint64_t j = 0; j < rem; j++)
+                add_sat(&per_chip[((uint64_t)c0 + j) % n], rows);
+        }
+    }
+    return (uint64_t)w * (uint64_t)h;
+}
+
+/* Apply the chip's busy/idle transitions up to time t to its component, in
+** order, and retire the batches finished by t. */
+static void chip_retire(raster_array *r, raster_chip *ch, sim_time t)
+{
+    size_t depth = (size_t)r->p.queue_depth;
+    while (ch->count) {
+        raster_entry *e = &ch->q[ch->head];
+        if (!e->started) {
+            if (e->start > t)
+                break;
+            sim_comp_state(&ch->comp, e->start, SIM_BUSY);
+            e->started = true;
+        }
+        if (e->finish > t)
+            break;
+        sim_comp_state(&ch->comp, e->finish, SIM_IDLE);
+        ch->comp.work_items++;
+        ch->head = (ch->head + 1) % depth;
+        ch->count--;
+    }
+}
+
+/* The same transitions applied to a copy c of the component; the chip is unchanged. */
+static void chip_preview(const raster_array *r, const raster_chip *ch, sim_component *c, sim_time t)
+{
+    size_t depth = (size_t)r->p.queue_depth;
+    for (size_t i = 0; i < ch->count; i++) {
+        const raster_entry *e = &ch->q[(ch->head + i) % depth];
+        if (!e->started) {
+            if (e->start > t)
+                break;
+            sim_comp_state(c, e->start, SIM_BUSY);
+        }
+        if (e->finish > t)
+            break;
+        sim_comp_state(c, e->finish, SIM_IDLE);
+        c->work_items++;
+    }
+}
+
+static void sync_all(raster_array *r, sim_time now)
+{
+    for (int i = 0; i < r->n; i++)
+        chip_retire(r, &r->chips[i], now);
+}
+
+static uint64_t op_cost(const raster_params *p, raster_op op, uint64_t count)
+{
+    switch (op) {
+    case RASTER_OP_PIXEL:      return count * p->pixel_cycles;
+    case RASTER_OP_BLEND_FRAG: return count * p->frag_cycles;
+    case RASTER_OP_CLEAR:
+        return (count + p->clear_pixels_per_cycle - 1) / p->clear_pixels_per_cycle;
+    }
+    return 0;
+}
+
+static void batch_done(sim_kernel *k, void *ctx, uint64_t arg)
+{
+    raster_array *r = ctx;
+    raster_slot *s = &r->slots[arg];
+    sim_handler fn = s->fn;
+    void *fctx = s->ctx;
+    uint64_t farg = s->arg;
+    s->used = false;
+    s->next_free = r->free_slot;
+    r->free_slot = (uint32_t)arg;
+    r->outstanding--;
+    sync_all(r, sim_now(k));
+    if (fn)
+        fn(k, fctx, farg);
+}
+
+static uint32_t slot_alloc(raster_array *r)
+{
+    if (r->free_slot == RASTER_NO_SLOT) {
+        uint32_t n = r->nslots ? r->nslots * 2 : 16;
+        if (n <= r->nslots || n >= RASTER_NO_SLOT)
+            return RASTER_NO_SLOT;
+        raster_slot *s = realloc(r->slots, (size_t)n * sizeof *s);
+        if (!s)
+            return RASTER_NO_SLOT;
+        for (uint32_t i = r->nslots; i < n; i++) {
+            s[i].used = false;
+            s[i].next_free = i + 1 < n ? i + 1 : RASTER_NO_SLOT;
+        }
+        r->slots = s;
+        r->free_slot = r->nslots;
+        r->nslots = n;
+    }
+    uint32_t i = r->free_slot;
+    r->free_slot = r->slots[i].next_free;
+    return i;
+}
+
+bool raster_submit_prims(raster_array *r, raster_op op, const uint32_t *counts,
+                         const uint32_t *prims, sim_handler done, void *ctx, uint64_t arg)
+{
+    if (!r)
+        return false;
+    r->err[0] = '\0';
+    if ((unsigned)op >= RASTER_NOPS) {
+        snprintf(r->err, sizeof r->err, "raster_submit: unknown operation %d", (int)op);
+        return false;
+    }
+    if (!counts) {
+        snprintf(r->err, sizeof r->err, "raster_submit: per-chip counts are NULL");
+        return false;
+    }
+    sim_time now = sim_now(r->k);
+    sync_all(r, now);
+    uint64_t cyc[RASTER_MAX_CHIPS];
+    for (int c = 0; c < r->n; c++) {
+        cyc[c] = op_cost(&r->p, op, counts[c]) + (prims ? (uint64_t)prims[c] * r->p.setup_cycles : 0);
+        if (cyc[c] && r->chips[c].count >= r->p.queue_depth) {
+            r->refused++;
+            return false;           /* no room: err stays "" */
+        }
+    }
+    uint32_t slot = slot_alloc(r);
+    if (slot == RASTER_NO_SLOT) {
+        snprintf(r->err, sizeof r->err, "raster_submit: out of memory");
+        return false;
+    }
+    sim_time end = now;
+    for (int c = 0; c < r->n; c++) {
+        if (!cyc[c])
+            continue;
+        raster_chip *ch = &r->chips[c];
+        sim_time t = ch->free_at > now ? ch->free_at : now;
+        raster_entry *e = &ch->q[(ch->head + ch->count) % r->p.queue_depth];
+        e->start = sim_clock_next_edge(&r->clock, t);
+        e->finish = sim_clock_after(&r->clock, t, cyc[c]);
+        e->started = false;
+        ch->count++;
+        ch->free_at = e->finish;
+        ch->cycles += cyc[c];
+        if (e->finish > end)
+            end = e->finish;
+    }
+    uint64_t total = 0, setups = 0;
+    for (int c = 0; c < r->n; c++) {
+        total += counts[c];
+        setups += prims ? prims[c] : 0;
+    }
+    switch (op) {
+    case RASTER_OP_PIXEL:      r->pixels += total; break;
+    case RASTER_OP_BLEND_FRAG: r->frags += total; break;
+    case RASTER_OP_CLEAR:      r->clears += total; break;
+    }
+    r->setups += setups;
+    r->batches++;
+    raster_slot *s = &r->slots[slot];
+    s->used = true;
+    s->fn = done;
+    s->ctx = ctx;
+    s->arg = arg;
+    s->ev = sim_schedule_at(r->k, end, 0, batch_done, r, slot);
+    if (!s->ev) {
+        /* Cannot happen (end >= now); undoing the chip entries is not worth it. */
+        snprintf(r->err, sizeof r->err, "raster_submit: %s", sim_error(r->k));
+    }
+    r->outstanding++;
+    return true;
+}
+
+bool raster_submit(raster_array *r, raster_op op, const uint32_t *counts,
+                   sim_handler done, void *ctx, uint64_t arg)
+{
+    return raster_submit_prims(r, op, counts, NULL, done, ctx, arg);
+}
+
+static void schedule_wake(raster_array *r);
+
+static void wake(sim_kernel *k, void *ctx, uint64_t arg)
+{
+    (void)arg;
+    raster_array *r = ctx;
+    r->wake_ev = 0;
+    sync_all(r, sim_now(k));
+    /* Swap lists: waiters that fail again re-register into the fresh list. */
+    raster_waiter *w = r->waiters;
+    size_t n = r->nwaiters;
+    r->waiters = r->woken;
+    r->woken = w;
+    r->nwaiters = 0;
+    for (size_t i = 0; i < n; i++)
+        w[i].fn(k, w[i].ctx, 0);
+    if (r->nwaiters && !r->wake_ev)
+        schedule_wake(r);
+}
+
+static void schedule_wake(raster_array *r)
+{
+    sim_time now = sim_now(r->k), t = SIM_TIME_MAX;
+    sync_all(r, now);
+    for (int c = 0; c < r->n; c++) {
+        raster_chip *ch = &r->chips[c];
+        if (ch->count >= r->p.queue_depth && ch->q[ch->head].finish < t)
+            t = ch->q[ch->head].finish;
+    }
+    if (t == SIM_TIME_MAX)
+        t = now;
+    r->wake_ev = sim_schedule_at(r->k, t, 0, wake, r, 0);
+}
+
+bool raster_on_space(raster_array *r, sim_handler fn, void *ctx)
+{
+    if (!r || !fn)
+        return false;
+    for (size_t i = 0; i < r->nwaiters; i++)
+        if (r->waiters[i].fn == fn && r->waiters[i].ctx == ctx)
+            return true;
+    if (r->nwaiters == r->capwaiters) {
+        size_t n = r->capwaiters ? r->capwaiters * 2 : 8;
+        raster_waiter *a = realloc(r->waiters, n * sizeof *a);
+        if (!a) {
+            snprintf(r->err, sizeof r->err, "raster_on_space: out of memory");
+            return false;
+        }
+        r->waiters = a;
+        raster_waiter *b = realloc(r->woken, n * sizeof *b);
+        if (!b) {
+            snprintf(r->err, sizeof r->err, "raster_on_space: out of memory");
+            return false;
+        }
+        r->woken = b;
+        r->capwaiters = n;
+    }
+    r->waiters[r->nwaiters].fn = fn;
+    r->waiters[r->nwaiters].ctx = ctx;
+    r->nwaiters++;
+    if (!r->wake_ev)
+        schedule_wake(r);
+    return true;
+}
+
+size_t raster_queued(raster_array *r, int chip)
+{
+    if (chip < 0 || chip >= r->n)
+        return 0;
+    chip_retire(r, &r->chips[chip], sim_now(r->k));
+    return r->chips[chip].count;
+}
+
+sim_time raster_busy_until(const raster_array *r)
+{
+    sim_time t = 0;
+    for (int c = 0; c < r->n; c++)
+        if (r->chips[c].free_at > t)
+            t = r->chips[c].free_at;
+    return t;
+}
+
+size_t raster_outstanding(const raster_array *r) { return r->outstanding; }
+
+uint64_t raster_chip_cycles(const raster_array *r, int chip)
+{
+    return chip >= 0 && chip < r->n ? r->chips[chip].cycles : 0;
+}
+
+bool raster_component_at(const raster_array *r, int chip, sim_time end, sim_component *out)
+{
+    if (!r || !out || chip < 0 || chip >= r->n)
+        return false;
+    *out = r->chips[chip].comp;
+    chip_preview(r, &r->chips[chip], out, end);
+    sim_comp_finish(out, end);
+    return true;
+}
+
+void raster_report(raster_array *r, stats *s, sim_time end)
+{
+    double bmax = 0, bsum = 0;
+    uint64_t wmax = 0, wsum = 0;
+    for (int c = 0; c < r->n; c++) {
+        sim_component comp;
+        raster_component_at(r, c, end, &comp);
+        stats_component(s, "chips.", &comp, end);
+        double b = sim_comp_busy_frac(&comp, end);
+        bsum += b;
+        if (b > bmax)
+            bmax = b;
+        wsum += r->chips[c].cycles;
+        if (r->chips[c].cycles > wmax)
+            wmax = r->chips[c].cycles;
+    }
+    double imb = wsum ? (double)wmax * r->n / (double)wsum : 1.0;
+    stats_set_f64(s, "raster.imbalance", imb, "",
+                  "busiest rasterizer chip's work / mean chip work (1 = balanced)");
+    stats_set_f64(s, "raster.busy_frac_max", bmax, "", "busy fraction of the busiest rasterizer chip");
+    stats_set_f64(s, "raster.busy_frac_mean", bsum / r->n, "", "mean busy fraction of the rasterizer chips");
+    stats_set_u64(s, "raster.pixels", r->pixels, "pixels", "Gouraud z-buffered pixels written");
+    stats_set_u64(s, "raster.fragments", r->frags, "fragments", "volume fragments z-tested and blended");
+    stats_set_u64(s, "raster.clear_pixels", r->clears, "pixels", "pixels cleared");
+    stats_set_u64(s, "raster.setups", r->setups, "setups", "triangle set-ups (one per chip a triangle touches)");
+    stats_set_u64(s, "raster.batches", r->batches, "batches", "batches accepted");
+    stats_set_u64(s, "raster.refused", r->refused, "batches",
+                  "submissions refused because a chip's input queue was full (back-pressure)");
+    stats_set_u64(s, "raster.queue_depth", r->p.queue_depth, "batches", "input queue depth per chip");
+}
+
+void raster_reset(raster_array *r, sim_time now)
+{
+    sync_all(r, now);
+    for (int c = 0; c < r->n; c++) {
+        sim_comp_reset(&r->chips[c].comp, now);
+        r->chips[c].comp.work_items = 0;
+        r->chips[c].cycles = 0;
+    }
+    r->pixels = r->frags = r->clears = r->setups = r->batches = r->refused = 0;
+}

@@ -1,0 +1,357 @@
+/*
+** tests/test_rays.c -- api/vx_rays.c, the one definition of the samples of a
+** volume draw: k ranges exactly at the faces of the box, rays through pixel
+** centres, depths, perspective and orthographic, degenerate set-ups, and
+** sample positions that do not depend on the machine's block size.
+*/
+#include <stdarg.h>
+#include <stddef.h>
+#include <setjmp.h>
+#include <stdint.h>
+#include <cmocka.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include "api/voxelator.h"
+#include "api/vx_backend.h"
+#include "api/vx_math.h"
+#include "api/vx_rays.h"
+#include "api/reference.h"
+
+static VXcontext *ctx_new(int w, int h, const char *const *settings)
+{
+    VXcontext *c = vxCreateContext(NULL, w, h, settings);
+    if (!c)
+        printf("vxCreateContext: %s\n", vxCreateError());
+    assert_non_null(c);
+    vxMakeCurrent(c);
+    return c;
+}
+
+static void ctx_free(VXcontext *c)
+{
+    vxMakeCurrent(NULL);
+    vxDestroyContext(c);
+}
+
+static void check_close_print(const char *what, double got, double want, double tol)
+{
+    double e = fabs(got - want);
+    printf("  %-40s got %.15g want %.15g |err| %.3g (bound %.3g)\n", what, got, want, e, tol);
+    assert_true(e <= tol);
+}
+
+static bool inside_box(const vx_ray_setup *rs, const double p[3])
+{
+    for (int a = 0; a < 3; a++)
+        if (!(p[a] >= 0 && p[a] <= rs->box_hi[a]))
+            return false;
+    return true;
+}
+
+/* Check every property the header promises for the ray of one pixel; returns
+** the number of samples. */
+static long check_ray(const vx_ray_setup *rs, int px, int py, double *max_win_err)
+{
+    vx_ray r;
+    vx_ray_for_pixel(rs, px, py, &r);
+    double len = vx_len3(r.dir);
+    assert_true(fabs(len - 1.0) < 1e-12);
+    if (r.k1 < r.k0)
+        return 0;
+    assert_true(r.k0 >= 0);
+    double p[3], z, zprev = -INFINITY;
+    /* the first and last samples are inside, their outer neighbours are not */
+    vx_ray_sample(rs, &r, r.k0, p, &z);
+    assert_true(inside_box(rs, p));
+    if (r.k0 > 0) {
+        vx_ray_sample(rs, &r, r.k0 - 1, p, &z);
+        assert_false(inside_box(rs, p));
+    }
+    vx_ray_sample(rs, &r, r.k1, p, &z);
+    assert_true(inside_box(rs, p));
+    vx_ray_sample(rs, &r, r.k1 + 1, p, &z);
+    double far[4];
+    {
+        /* beyond k1: outside the box, or past the far point */
+        bool out = !inside_box(rs, p);
+        double ndc[4] = { 2.0 * (px + 0.5 - rs->vp[0]) / rs->vp[2] - 1.0,
+                          2.0 * (py + 0.5 - rs->vp[1]) / rs->vp[3] - 1.0, 1.0, 1.0 };
+        vx_mat_apply(rs->inv_mvp, ndc, far);
+        double f3[3] = { far[0] / far[3] - r.a[0], far[1] / far[3] - r.a[1], far[2] / far[3] - r.a[2] };
+        bool past = (double)(r.k1 + 1) * rs->d > vx_len3(f3);
+        assert_true(out || past);
+    }
+    /* every sample in between is inside, projects onto the pixel centre, and
+    ** its depth rises front to back */
+    for (long k = r.k0; k <= r.k1; k++) {
+        vx_ray_sample(rs, &r, k, p, &z);
+        assert_true(inside_box(rs, p));
+        assert_true(z > zprev);
+        assert_true(z >= fmin(rs->dr[0], rs->dr[1]) - 1e-12 && z <= fmax(rs->dr[0], rs->dr[1]) + 1e-12);
+        zprev = z;
+        double obj[4] = { p[0], p[1], p[2], 1 }, clip[4];
+        vx_mat_apply(rs->mvp, obj, clip);
+        double wx = rs->vp[0] + (clip[0] / clip[3] + 1) * 0.5 * rs->vp[2];
+        double wy = rs->vp[1] + (clip[1] / clip[3] + 1) * 0.5 * rs->vp[3];
+        *max_win_err = fmax(*max_win_err, fmax(fabs(wx - (px + 0.5)), fabs(wy - (py + 0.5))));
+    }
+    return r.k1 - r.k0 + 1;
+}
+
+static void volume_state(int n0, int n1, int n2)
+{
+    vxVolumeFormat(VX_INTENSITY8);
+    vxVolumeSize(n0, n1, n2);
+}
+
+/* Axis-aligned exact orthographic view: samples land exactly on both faces. */
+static void test_ortho_faces(void **st)
+{
+    (void)st;
+    VXcontext *c = ctx_new(32, 32, NULL);
+    volume_state(20, 20, 17);
+    vxMatrixMode(VX_PROJECTION);
+    vxOrtho(-8, 24, -8, 24, -128, 128);        /* near plane at eye z = +128 */
+    assert_int_equal(vxGetError(), VX_NO_ERROR);
+    vx_ray_setup rs;
+    vx_rays_init(&rs, vx_context_state(c));
+    assert_true(rs.ok);
+    vx_ray r;
+    vx_ray_for_pixel(&rs, 16, 16, &r);
+    /* A.z = 128, D = (0,0,-1): z = 16 at k = 112 and z = 0 at k = 128, both included */
+    printf("  ortho, pixel (16,16): a = (%g, %g, %g), k %ld..%ld (want 112..128)\n",
+           r.a[0], r.a[1], r.a[2], r.k0, r.k1);
+    assert_true(r.dir[0] == 0 && r.dir[1] == 0 && r.dir[2] == -1);
+    assert_int_equal(r.k0, 112);
+    assert_int_equal(r.k1, 128);
+    double p[3], z;
+    vx_ray_sample(&rs, &r, 112, p, &z);
+    assert_true(p[2] == 16.0);
+    check_close_print("depth of z = 16: (1 - 16/128)/2", z, 0.5 - 16.0 / 256.0, 1e-15);
+    vx_ray_sample(&rs, &r, 0, p, &z);
+    check_close_print("depth of the near point", z, 0.0, 1e-15);
+    /* pixel x maps to object x = px - 7.5: pixel 27 is x = 19.5 > 19, a miss;
+    ** pixel (16,5) is y = -2.5, a miss; pixel 26 is x = 18.5, a hit */
+    vx_ray_for_pixel(&rs, 16, 5, &r);
+    assert_true(r.k1 < r.k0);
+    vx_ray_for_pixel(&rs, 27, 16, &r);
+    assert_true(r.k1 < r.k0);
+    vx_ray_for_pixel(&rs, 26, 16, &r);
+    assert_int_equal(r.k1 - r.k0, 16);
+    /* sample distance 0.3: k*0.3 must reach [112, 128]; k0 = ceil(112/0.3) = 374 */
+    vxSampleDistance(0.3);
+    vx_rays_init(&rs, vx_context_state(c));
+    vx_ray_for_pixel(&rs, 16, 16, &r);
+    printf("  d = 0.3: k %ld..%ld (want 374..426)\n", r.k0, r.k1);
+    assert_int_equal(r.k0, 374);
+    assert_int_equal(r.k1, 426);
+    /* reversed depth range: depths fall along the ray */
+    vxDepthRange(1, 0);
+    vxSampleDistance(1);
+    vx_rays_init(&rs, vx_context_state(c));
+    vx_ray_for_pixel(&rs, 16, 16, &r);
+    double z0, z1;
+    vx_ray_sample(&rs, &r, r.k0, p, &z0);
+    vx_ray_sample(&rs, &r, r.k1, p, &z1);
+    assert_true(z0 > z1);
+    ctx_free(c);
+}
+
+/* Many oblique rays, perspective and orthographic: the exact k range promise. */
+static void test_oblique_ranges(void **st)
+{
+    (void)st;
+    for (int proj = 0; proj < 2; proj++) {
+        VXcontext *c = ctx_new(40, 30, NULL);
+        volume_state(23, 17, 11);
+        vxVolumeSpacing(1.0, 1.5, 2.25);
+        vxMatrixMode(VX_PROJECTION);
+        if (proj)
+            vxFrustum(-0.5, 0.5, -0.4, 0.4, 1.0, 150.0);
+        else
+            vxOrtho(-20, 20, -15, 15, -60, 60);
+        vxMatrixMode(VX_MODELVIEW);
+        vxTranslated(0, 0, proj ? -60 : 0);
+        vxRotated(37, 0.3, 1, 0.1);
+        vxTranslated(-11.5, -12, -12);
+        vxViewport(2, -3, 36, 31);
+        vxSampleDistance(0.37);
+        assert_int_equal(vxGetError(), VX_NO_ERROR);
+        vx_ray_setup rs;
+        vx_rays_init(&rs, vx_context_state(c));
+        assert_true(rs.ok);
+        long hits = 0, samples = 0;
+        double werr = 0;
+        for (int y = 0; y < 30; y++)
+            for (int x = 0; x < 40; x++) {
+                long n = check_ray(&rs, x, y, &werr);
+                hits += n > 0;
+                samples += n;
+            }
+        printf("  %s: %ld of 1200 rays hit, %ld samples; all first/last samples inside, neighbours"
+               " outside; window position error %.3g px (bound 1e-9)\n",
+               proj ? "perspective" : "orthographic", hits, samples, werr);
+        assert_true(hits > 200 && hits < 1200);
+        assert_true(werr < 1e-9);
+        ctx_free(c);
+    }
+}
+
+/* A one-voxel-thick volume is the plane x = 0: only rays that hit it exactly sample it. */
+static void test_thin_volume(void **st)
+{
+    (void)st;
+    VXcontext *c = ctx_new(16, 16, NULL);
+    volume_state(1, 8, 8);
+    vxMatrixMode(VX_PROJECTION);
+    vxOrtho(-8, 8, -4, 12, -64, 64);
+    vxMatrixMode(VX_MODELVIEW);
+    /* look along +x with an exact permutation: eye = (z, y, -x) */
+    const double m[16] = { 0, 0, -1, 0, 0, 1, 0, 0, 1, 0, 0, 0, 0, 0, 0, 1 };
+    vxLoadMatrixd(m);
+    vx_ray_setup rs;
+    vx_rays_init(&rs, vx_context_state(c));
+    assert_true(rs.ok);
+    assert_true(rs.box_hi[0] == 0.0);
+    long total = 0;
+    double werr = 0;
+    for (int y = 0; y < 16; y++)
+        for (int x = 0; x < 16; x++)
+            total += check_ray(&rs, x, y, &werr);
+    /* pixel centres give z = px - 7.5 and y = py - 3.5: 7 x 7 inside, one sample each */
+    printf("  1x8x8 volume seen face-on along x: %ld samples, each exactly on x = 0 (want 49)\n", total);
+    assert_int_equal(total, 49);
+    ctx_free(c);
+}
+
+static void test_degenerate_setups(void **st)
+{
+    (void)st;
+    VXcontext *c = ctx_new(8, 8, NULL);
+    vx_ray_setup rs;
+    vx_rays_init(&rs, vx_context_state(c));
+    assert_false(rs.ok);                         /* no volume */
+    vx_ray r;
+    vx_ray_for_pixel(&rs, 1, 1, &r);
+    assert_true(r.k1 < r.k0);
+    volume_state(4, 4, 4);
+    vx_rays_init(&rs, vx_context_state(c));
+    assert_true(rs.ok);
+    /* a singular modelview */
+    vx_state s = *vx_context_state(c);
+    memset(s.modelview, 0, sizeof s.modelview);
+    vx_rays_init(&rs, &s);
+    assert_false(rs.ok);
+    /* zero-size viewport, bad sample distance */
+    s = *vx_context_state(c);
+    s.viewport[2] = 0;
+    vx_rays_init(&rs, &s);
+    assert_false(rs.ok);
+    s = *vx_context_state(c);
+    s.sample_distance = 0;
+    vx_rays_init(&rs, &s);
+    assert_false(rs.ok);
+    /* a projection whose far point goes to infinity (w = 0): a miss, not a NaN */
+    s = *vx_context_state(c);
+    vx_mat_identity(s.projection);
+    s.projection[11] = -1;                      /* w = -z */
+    s.projection[15] = 0;
+    s.projection[14] = 1;
+    vx_rays_init(&rs, &s);
+    for (int y = 0; y < 8; y++)
+        for (int x = 0; x < 8; x++) {
+            vx_ray_for_pixel(&rs, x, y, &r);
+            if (r.k1 >= r.k0)
+                for (int a = 0; a < 3; a++)
+                    assert_true(isfinite(r.a[a]) && isfinite(r.dir[a]));
+        }
+    /* more than 2^40 samples on a ray: treated as a miss rather than run for ever */
+    s = *vx_context_state(c);
+    s.sample_distance = 1e-12;
+    vx_rays_init(&rs, &s);
+    assert_true(rs.ok);
+    vx_ray_for_pixel(&rs, 1, 1, &r);
+    assert_true(r.k1 < r.k0);
+    /* a sample distance longer than the ray: at most the k = 0 sample */
+    s = *vx_context_state(c);
+    s.sample_distance = 1e6;
+    vx_rays_init(&rs, &s);
+    vx_ray_for_pixel(&rs, 1, 1, &r);
+    assert_true(r.k1 < r.k0 || (r.k0 == 0 && r.k1 == 0));
+    ctx_free(c);
+}
+
+/* Samples do not depend on the block size: images at block 8, 16, 32 are identical. */
+static void test_block_size_independence(void **st)
+{
+    (void)st;
+    enum { W = 40, NX = 37, NY = 29, NZ = 23 };
+    uint16_t *vol = malloc(NX * NY * NZ * sizeof *vol);
+    for (int k = 0; k < NZ; k++)
+        for (int j = 0; j < NY; j++)
+            for (int i = 0; i < NX; i++) {
+                double x = i / (double)NX - 0.5, y = j / (double)NY - 0.5, z = k / (double)NZ - 0.5;
+                double f = 0.5 + 0.5 * sin(9 * x) * cos(7 * y + 3 * z) - 1.5 * (x * x + y * y + z * z);
+                vol[i + NX * (j + NY * k)] = (uint16_t)(fmin(1, fmax(0, f)) * 65535);
+            }
+    const char *names[3] = { "reference.block=8", "reference.block=16", "reference.block=32" };
+    int edges[3] = { 8, 16, 32 };
+    double *first = NULL;
+    for (int m = 0; m < 3; m++) {
+        const char *set[2] = { names[m], NULL };
+        VXcontext *c = ctx_new(W, W, set);
+        VXint B = 0;
+        vxGetIntegerv(VX_BLOCK_SIZE, &B);
+        assert_int_equal(B, edges[m]);
+        vxVolumeFormat(VX_INTENSITY16);
+        vxVolumeSize(NX, NY, NZ);
+        vxVolumeSpacing(1, 1.2, 1.4);
+        vxMatrixMode(VX_PROJECTION);
+        vxFrustum(-0.5, 0.5, -0.5, 0.5, 2, 300);
+        vxMatrixMode(VX_MODELVIEW);
+        vxTranslated(0, 0, -90);
+        vxRotated(40, 1, 1, 0);
+        vxTranslated(-18, -17, -16);
+        vxEnable(VX_LIGHTING);
+        vxEnable(VX_LIGHT0);
+        vxEnable(VX_BLEND);
+        vxBlendFunc(VX_ONE, VX_ONE_MINUS_SRC_ALPHA);
+        vxSampleDistance(0.6);
+        VXUblocks b;
+        assert_int_equal(vxuBuildBlocks(VX_INTENSITY16, NX, NY, NZ, vol, NULL, B, &b), VX_NO_ERROR);
+        vxDrawVolume(b.count, (const void *const *)b.blocks, b.actions, b.sizes);
+        assert_int_equal(vxGetError(), VX_NO_ERROR);
+        vxref_fb *fb = vxref_backend_fb(vx_context_backend(c));
+        assert_non_null(fb);
+        double sum = 0;
+        for (int i = 0; i < W * W; i++)
+            sum += fb->rgba[4 * i + 3];
+        if (m == 0) {
+            first = malloc(sizeof(double) * 4 * W * W);
+            memcpy(first, fb->rgba, sizeof(double) * 4 * W * W);
+            assert_true(sum > 20);
+        }
+        bool same = memcmp(first, fb->rgba, sizeof(double) * 4 * W * W) == 0;
+        printf("  block %2d: %4d blocks, alpha sum %.9g, bit-identical to block 8: %s\n",
+               B, b.count, sum, same ? "yes" : "NO");
+        assert_true(same);
+        vxuFreeBlocks(&b);
+        ctx_free(c);
+    }
+    free(first);
+    free(vol);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_ortho_faces),
+        cmocka_unit_test(test_oblique_ranges),
+        cmocka_unit_test(test_thin_volume),
+        cmocka_unit_test(test_degenerate_setups),
+        cmocka_unit_test(test_block_size_independence),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}
