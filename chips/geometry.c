@@ -992,7 +992,7 @@ static void report_comp(stats *s, const sim_component *c, sim_time end)
 {
     sim_component copy = *c;
     sim_comp_finish(&copy, end);
-    stats_component(s, "chips.", &copy, end);
+    stats_component(s, "chips.", &copy, end > copy.start ? end - copy.start : 0);
 }
 
 void geom_report(const geom_path *g, stats *s, sim_time end)

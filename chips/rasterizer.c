@@ -487,7 +487,7 @@ void raster_report(raster_array *r, stats *s, sim_time end)
     for (int c = 0; c < r->n; c++) {
         sim_component comp;
         raster_component_at(r, c, end, &comp);
-        stats_component(s, "chips.", &comp, end);
+        stats_component(s, "chips.", &comp, end > comp.start ? end - comp.start : 0);
         double b = sim_comp_busy_frac(&comp, end);
         bsum += b;
         if (b > bmax)

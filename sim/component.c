@@ -48,10 +48,10 @@ void sim_comp_finish(sim_component *c, sim_time end)
 ** if sim_comp_finish was not called first. */
 static double comp_frac(const sim_component *c, sim_time end, sim_activity which)
 {
-    if (!c || end == 0) return 0.0;
+    if (!c || end <= c->start) return 0.0;
     sim_time v = which == SIM_BUSY ? c->busy_ps : c->stalled_ps;
     if (c->state == which && end > c->since) v += end - c->since;
-    return (double)v / (double)end;
+    return (double)v / (double)(end - c->start);
 }
 
 double sim_comp_busy_frac(const sim_component *c, sim_time end)
@@ -77,4 +77,5 @@ void sim_comp_reset(sim_component *c, sim_time now)
     c->stalled_ps = 0;
     c->work_items = 0;
     c->since = now;
+    c->start = now;
 }

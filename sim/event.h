@@ -58,9 +58,14 @@ void         sim_stop(sim_kernel *k);
 const char  *sim_error(const sim_kernel *k);
 void         sim_set_error(sim_kernel *k, const char *fmt, ...)
                  __attribute__((format(printf, 2, 3)));
-/* Tests only: renumber sequence numbers once they reach seq_limit, and retire
-** a slot once its generation reaches gen_limit (0: the defaults, 2^32-1), so
-** the rare wrap-around paths can be exercised quickly. */
-void         sim_debug_limits(sim_kernel *k, uint32_t seq_limit, uint32_t gen_limit);
+/* Tests only: tune the queue so rare paths run often. pour_max: buckets of at
+** most this many events move to the front heap whole (default 64; 0 always
+** splits); gen_limit: retire a slot when its generation reaches this (0: the
+** default, 2^32-1); min_garbage: filter cancelled entries once more than this
+** many (and more than the live count) accumulate (default 1024). */
+void         sim_debug_limits(sim_kernel *k, uint32_t pour_max, uint32_t gen_limit,
+                              size_t min_garbage);
+/* Tests only: let `after` more internal allocations succeed, then fail one. */
+void         sim_debug_fail_alloc(sim_kernel *k, uint32_t after);
 
 #endif

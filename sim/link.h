@@ -35,6 +35,9 @@ bool      sim_link_pop(sim_link *l, sim_msg *out);
 /* Arrival time of the oldest queued message, SIM_TIME_MAX if empty. */
 sim_time  sim_link_head_time(const sim_link *l);
 size_t    sim_link_count(const sim_link *l);
+/* Added by the implementation: when the link finishes transferring what has
+** been pushed (>= now), i.e. when a message pushed now would start moving. */
+sim_time  sim_link_busy_until(const sim_link *l);
 
 /* Wake-ups: on_arrive runs (as an event) when a message becomes poppable;
 ** on_space runs when a push that failed could now succeed. */

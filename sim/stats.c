@@ -397,7 +397,7 @@ size_t stats_count(const stats *s)
     return s ? s->n : 0;
 }
 
-void stats_component(stats *s, const char *prefix, const struct sim_component *c, uint64_t end_ps)
+void stats_component(stats *s, const char *prefix, const struct sim_component *c, uint64_t span_ps)
 {
     if (!s || !c)
         return;
@@ -411,9 +411,9 @@ void stats_component(stats *s, const char *prefix, const struct sim_component *c
     /* Straight from the accounting fields (after sim_comp_finish), so the
     ** registry does not depend on how the component module computes them. */
     double busy = 0, stalled = 0;
-    if (end_ps > 0) {
-        busy = (double)c->busy_ps / (double)end_ps;
-        stalled = (double)c->stalled_ps / (double)end_ps;
+    if (span_ps > 0) {
+        busy = (double)c->busy_ps / (double)span_ps;
+        stalled = (double)c->stalled_ps / (double)span_ps;
     }
     snprintf(name, sizeof name, "%s.busy_frac", base);
     stats_set_f64(s, name, busy, "fraction", "fraction of the run spent busy");

@@ -42,11 +42,12 @@ bool   stats_get_u64(const stats *s, const char *name, uint64_t *out);
 /* Number of entries (scalars and histograms) created so far. */
 size_t stats_count(const stats *s);
 
-/* Busy/stalled/idle fractions and work items of a component over [0,end] ps,
+/* Busy/stalled/idle fractions and work items of a component over a window of
+** span_ps picoseconds (normally end - c->start, after sim_comp_finish(c, end)),
 ** under "<prefix><name>." (prefix may be "" or e.g. "chips."). Read straight from
 ** busy_ps, stalled_ps and work_items, so call sim_comp_finish(c, end) first;
 ** idle_frac = 1 - busy - stalled, and end_ps == 0 reports 0, 0, 1. */
-void   stats_component(stats *s, const char *prefix, const struct sim_component *c, uint64_t end_ps);
+void   stats_component(stats *s, const char *prefix, const struct sim_component *c, uint64_t span_ps);
 
 /* Fixed-bucket histograms: nbuckets between lo and hi, plus under/overflow. Bucket i
 ** holds [lo + (hi-lo)*i/n, lo + (hi-lo)*(i+1)/n); v < lo is underflow, v >= hi overflow;

@@ -112,10 +112,15 @@ static void test_reset(void **state)
     assert_int_equal(c.work_items, 0);
     assert_int_equal(c.state, SIM_BUSY);
     assert_int_equal(c.since, 600);
+    assert_int_equal(c.start, 600);                 /* the new window starts here */
     sim_comp_state(&c, 800, SIM_IDLE);
     sim_comp_finish(&c, 1000);
     assert_int_equal(c.busy_ps, 200);               /* only [600, 800) */
-    assert_true(sim_comp_busy_frac(&c, 1000) > 0.1999999 && sim_comp_busy_frac(&c, 1000) < 0.2000001);
+    /* Fractions are of the window [600, 1000], not of [0, 1000]. */
+    printf("busy over the window %.3f (expected 0.500)\n", sim_comp_busy_frac(&c, 1000));
+    assert_true(sim_comp_busy_frac(&c, 1000) > 0.4999999 && sim_comp_busy_frac(&c, 1000) < 0.5000001);
+    assert_true(sim_comp_idle_frac(&c, 1000) > 0.4999999 && sim_comp_idle_frac(&c, 1000) < 0.5000001);
+    assert_true(sim_comp_busy_frac(&c, 600) == 0.0);   /* empty window */
 }
 
 static void test_degenerate(void **state)

@@ -1,0 +1,490 @@
+/*
+** chips/texchip.c -- texture RAM as a block cache (see texchip.h).
+** Victim search scans the slots (O(slots) per miss): caches hold hundreds to a few
+** thousand blocks and misses are per block, so this never shows in a profile,
+** and it keeps lru, fifo and random in one obviously correct loop.
+*/
+#include "chips/texchip.h"
+
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "sim/clock.h"
+
+#define OFF(f) offsetof(texchip_params, f)
+
+static const cfg_param texchip_param_table[] = {
+    { "chips", CFG_U64, CFG_UNIT_NONE, OFF(chips), 2, 1, TEXCHIP_MAX_CHIPS, NULL,
+      "texture-mapping chips, each with its own RAM and a copy of every block; paper s5 (2 chips)" },
+    { "ram", CFG_U64, CFG_UNIT_BYTES, OFF(ram_bytes), 32.0 * 1024 * 1024, 64.0 * 1024,
+      64.0 * 1024 * 1024 * 1024, NULL,
+      "texture RAM of all chips together; paper s5: 32 MB" },
+    { "copies", CFG_U64, CFG_UNIT_NONE, OFF(copies), 2, 1, TEXCHIP_MAX_CHIPS, NULL,
+      "times each block is stored (effective cache = ram / copies); paper s5: stored twice, 16 MB" },
+    { "clock", CFG_U64, CFG_UNIT_HZ, OFF(clock_hz), 100e6, 1e6, 10e9, NULL,
+      "texture RAM clock; assumption: 100 MHz SDRAM (design default)" },
+    { "width", CFG_U64, CFG_UNIT_BITS, OFF(width_bits), 64, 8, 1024, NULL,
+      "RAM data path per chip, multiple of 8; assumption: 64 bits (2 x 64-bit x 100 MHz = 1.6 GB/s)" },
+    { "policy", CFG_ENUM, CFG_UNIT_NONE, OFF(policy), TEX_LRU, 0, 2, "lru|fifo|random",
+      "replacement among unpinned blocks; assumption: lru (patent 5,790,130: least recently used)" },
+    { "seed", CFG_U64, CFG_UNIT_NONE, OFF(seed), 1, 0, 4294967295.0, NULL,
+      "seed of the random policy (deterministic); assumption" },
+};
+
+const cfg_section texchip_section = {
+    "texchip", "texture chips and texture RAM, used as the volume block cache",
+    texchip_param_table, sizeof texchip_param_table / sizeof texchip_param_table[0],
+    sizeof(texchip_params)
+};
+
+typedef struct tex_slot {
+    const void *tag_ptr;
+    int         tag_block;          /* -1: empty */
+    int         state;              /* texchip_state */
+    uint32_t    pins;
+    uint64_t    used, loaded;       /* ticks: last unpin, load */
+} tex_slot;
+
+struct texchip {
+    sim_kernel     *k;
+    texchip_params  p;
+    uint64_t        block_bytes, capacity;
+    tex_slot       *slot;
+    int32_t        *ht;             /* tag -> slot, open addressing; -1 empty */
+    uint64_t        ht_mask;
+    uint64_t        tick, rng, pinned;
+    sim_clock       clk;
+    sim_component   comp[TEXCHIP_MAX_CHIPS];
+    sim_time        ram_free[TEXCHIP_MAX_CHIPS];
+    sim_time        t0;             /* window start */
+    texchip_counts  n;
+};
+
+static bool fail(char *err, size_t errlen, const char *fmt, ...)
+{
+    if (err && errlen) {
+        va_list ap;
+        va_start(ap, fmt);
+        vsnprintf(err, errlen, fmt, ap);
+        va_end(ap);
+    }
+    return false;
+}
+
+void texchip_params_default(texchip_params *p)
+{
+    memset(p, 0, sizeof *p);
+    for (size_t i = 0; i < texchip_section.nparams; i++) {
+        const cfg_param *q = &texchip_param_table[i];
+        char *f = (char *)p + q->offset;
+        if (q->type == CFG_ENUM) {
+            int v = (int)q->def;
+            memcpy(f, &v, sizeof v);
+        } else {
+            uint64_t v = (uint64_t)q->def;
+            memcpy(f, &v, sizeof v);
+        }
+    }
+}
+
+bool texchip_params_check(const texchip_params *p, char *err, size_t errlen)
+{
+    if (!p)
+        return fail(err, errlen, "texchip: no parameters given");
+    if (p->chips < 1 || p->chips > TEXCHIP_MAX_CHIPS)
+        return fail(err, errlen, "texchip.chips = %llu is outside [1, %d]",
+                    (unsigned long long)p->chips, TEXCHIP_MAX_CHIPS);
+    if (p->copies < 1 || p->copies > p->chips)
+        return fail(err, errlen, "texchip.copies = %llu must be in [1, texchip.chips = %llu]",
+                    (unsigned long long)p->copies, (unsigned long long)p->chips);
+    if (p->ram_bytes < 64 * 1024)
+        return fail(err, errlen, "texchip.ram = %llu B is below 64 KiB",
+                    (unsigned long long)p->ram_bytes);
+    if (p->clock_hz < 1000000 || p->width_bits < 8 || p->width_bits % 8)
+        return fail(err, errlen, "texchip: clock %llu Hz / width %llu bits invalid (>= 1 MHz,"
+                    " a multiple of 8 bits)", (unsigned long long)p->clock_hz,
+                    (unsigned long long)p->width_bits);
+    if (p->policy < TEX_LRU || p->policy > TEX_RANDOM)
+        return fail(err, errlen, "texchip.policy = %d is not lru, fifo or random", p->policy);
+    return true;
+}
+
+uint64_t texchip_slots(const texchip_params *p, uint64_t block_bytes)
+{
+    if (!block_bytes || !p->copies)
+        return 0;
+    return p->ram_bytes / p->copies / block_bytes;
+}
+
+texchip *texchip_create(sim_kernel *k, const texchip_params *p, uint64_t block_bytes,
+                        char *err, size_t errlen)
+{
+    if (!texchip_params_check(p, err, errlen))
+        return NULL;
+    uint64_t cap = texchip_slots(p, block_bytes);
+    if (cap < TEXCHIP_MIN_SLOTS) {
+        fail(err, errlen, "texchip: %llu B of RAM / %llu copies holds %llu blocks of %llu B;"
+             " at least %d (a block and its 26 neighbours) are needed",
+             (unsigned long long)p->ram_bytes, (unsigned long long)p->copies,
+             (unsigned long long)cap, (unsigned long long)block_bytes, TEXCHIP_MIN_SLOTS);
+        return NULL;
+    }
+    if (cap > (1u << 26)) {
+        fail(err, errlen, "texchip: %llu slots is beyond the model's limit of 2^26",
+             (unsigned long long)cap);
+        return NULL;
+    }
+    uint64_t hsize = 1;
+    while (hsize < 2 * cap)
+        hsize <<= 1;
+    texchip *t = calloc(1, sizeof *t);
+    if (!t || !(t->slot = calloc((size_t)cap, sizeof *t->slot)) ||
+        !(t->ht = malloc(sizeof *t->ht * (size_t)hsize))) {
+        if (t)
+            free(t->slot);
+        free(t);
+        fail(err, errlen, "texchip: out of memory for %llu slots", (unsigned long long)cap);
+        return NULL;
+    }
+    t->ht_mask = hsize - 1;
+    for (uint64_t i = 0; i < hsize; i++)
+        t->ht[i] = -1;
+    t->k = k;
+    t->p = *p;
+    t->block_bytes = block_bytes;
+    t->capacity = cap;
+    for (uint64_t i = 0; i < cap; i++)
+        t->slot[i].tag_block = -1;
+    t->rng = p->seed ^ 0x2545f4914f6cdd1dull;
+    if (!t->rng)
+        t->rng = 0x2545f4914f6cdd1dull;
+    t->clk.name = "texchip";
+    t->clk.hz = p->clock_hz;
+    for (uint64_t c = 0; c < p->chips; c++) {
+        char name[32];
+        snprintf(name, sizeof name, "texchip%llu", (unsigned long long)c);
+        sim_comp_init(&t->comp[c], name, "texture_chip", p->clock_hz);
+    }
+    return t;
+}
+
+void texchip_destroy(texchip *t)
+{
+    if (!t)
+        return;
+    free(t->slot);
+    free(t->ht);
+    free(t);
+}
+
+uint64_t texchip_capacity(const texchip *t)
+{
+    return t->capacity;
+}
+
+const texchip_params *texchip_get_params(const texchip *t)
+{
+    return &t->p;
+}
+
+/* ---- the tag table: linear probing, backward-shift deletion (no tombstones) ---- */
+
+static uint64_t tag_hash(texchip_tag g)
+{
+    uint64_t h = (uint64_t)(uintptr_t)g.ptr * 0x9e3779b97f4a7c15ull ^ (uint64_t)(uint32_t)g.block;
+    h ^= h >> 29;
+    h *= 0xbf58476d1ce4e5b9ull;
+    h ^= h >> 32;
+    return h;
+}
+
+static bool tag_eq(const tex_slot *s, texchip_tag g)
+{
+    return s->tag_block == g.block && s->tag_ptr == g.ptr;
+}
+
+static long find_slot(const texchip *t, texchip_tag g)
+{
+    if (g.block < 0)
+        return -1;
+    for (uint64_t i = tag_hash(g) & t->ht_mask;; i = (i + 1) & t->ht_mask) {
+        int32_t v = t->ht[i];
+        if (v < 0)
+            return -1;
+        if (tag_eq(&t->slot[v], g))
+            return v;
+    }
+}
+
+static void ht_insert(texchip *t, long slot)
+{
+    const tex_slot *s = &t->slot[slot];
+    texchip_tag g = { s->tag_ptr, s->tag_block };
+    uint64_t i = tag_hash(g) & t->ht_mask;
+    while (t->ht[i] >= 0)
+        i = (i + 1) & t->ht_mask;
+    t->ht[i] = (int32_t)slot;
+}
+
+static void ht_erase(texchip *t, long slot)
+{
+    const tex_slot *s = &t->slot[slot];
+    texchip_tag g = { s->tag_ptr, s->tag_block };
+    uint64_t p = tag_hash(g) & t->ht_mask;
+    while (t->ht[p] != (int32_t)slot) {
+        if (t->ht[p] < 0)
+            return;
+        p = (p + 1) & t->ht_mask;
+    }
+    t->ht[p] = -1;
+    /* Pull later members of the probe run back over the hole. */
+    for (uint64_t j = (p + 1) & t->ht_mask; t->ht[j] >= 0; j = (j + 1) & t->ht_mask) {
+        const tex_slot *q = &t->slot[t->ht[j]];
+        texchip_tag h = { q->tag_ptr, q->tag_block };
+        uint64_t home = tag_hash(h) & t->ht_mask;
+        bool movable = p <= j ? (home <= p || home > j) : (home <= p && home > j);
+        if (movable) {
+            t->ht[p] = t->ht[j];
+            t->ht[j] = -1;
+            p = j;
+        }
+    }
+}
+
+texchip_state texchip_block_state(const texchip *t, texchip_tag tag)
+{
+    long v = find_slot(t, tag);
+    return v < 0 ? TEX_ABSENT : (texchip_state)t->slot[v].state;
+}
+
+static uint64_t next_rand(texchip *t)
+{
+    /* xorshift64*: deterministic from the seed. */
+    t->rng ^= t->rng >> 12;
+    t->rng ^= t->rng << 25;
+    t->rng ^= t->rng >> 27;
+    return t->rng * 0x2545f4914f6cdd1dull;
+}
+
+static bool evictable(const tex_slot *s)
+{
+    return s->pins == 0 && s->state != TEX_LOADING;
+}
+
+/* A free slot if any, else the policy's victim among unpinned slots; -1 if none. */
+static long pick_victim(texchip *t)
+{
+    long best = -1;
+    uint64_t cand = 0;
+    for (uint64_t i = 0; i < t->capacity; i++) {
+        const tex_slot *s = &t->slot[i];
+        if (s->tag_block < 0)
+            return (long)i;
+        if (!evictable(s))
+            continue;
+        cand++;
+        if (best < 0) {
+            best = (long)i;
+            continue;
+        }
+        const tex_slot *b = &t->slot[best];
+        if (t->p.policy == TEX_LRU && s->used < b->used)
+            best = (long)i;
+        else if (t->p.policy == TEX_FIFO && s->loaded < b->loaded)
+            best = (long)i;
+    }
+    if (best < 0 || t->p.policy != TEX_RANDOM)
+        return best;
+    uint64_t pick = next_rand(t) % cand;
+    for (uint64_t i = 0; i < t->capacity; i++)
+        if (evictable(&t->slot[i]) && pick-- == 0)
+            return (long)i;
+    return best;
+}
+
+static uint64_t evictable_count(const texchip *t, uint64_t need)
+{
+    uint64_t n = 0;
+    for (uint64_t i = 0; i < t->capacity && n < need; i++)
+        if (t->slot[i].tag_block < 0 || evictable(&t->slot[i]))
+            n++;
+    return n;
+}
+
+bool texchip_reserve(texchip *t, const texchip_tag *tags, int n, int *missing, int *nmissing)
+{
+    int absent = 0;
+    for (int i = 0; i < n; i++)
+        if (find_slot(t, tags[i]) < 0)
+            absent++;
+    /* All or nothing: a command holds its whole neighbourhood or none of it. */
+    if (absent && evictable_count(t, (uint64_t)absent) < (uint64_t)absent) {
+        t->n.refused++;
+        *nmissing = 0;
+        return false;
+    }
+    int m = 0;
+    for (int i = 0; i < n; i++) {
+        if (tags[i].block < 0)
+            continue;
+        long have = find_slot(t, tags[i]);
+        if (have >= 0) {
+            tex_slot *s = &t->slot[have];
+            if (s->pins++ == 0)
+                t->pinned++;
+            t->n.hits++;
+            continue;
+        }
+        long v = pick_victim(t);
+        if (v < 0)      /* cannot happen after the count above */
+            continue;
+        tex_slot *s = &t->slot[v];
+        if (s->tag_block >= 0) {
+            ht_erase(t, v);
+            t->n.evictions++;
+        }
+        s->tag_ptr = tags[i].ptr;
+        s->tag_block = tags[i].block;
+        s->state = TEX_LOADING;
+        s->pins = 1;
+        s->loaded = ++t->tick;
+        t->pinned++;
+        ht_insert(t, v);
+        t->n.misses++;
+        missing[m++] = i;
+    }
+    *nmissing = m;
+    return true;
+}
+
+/* Charge bytes on every chip's RAM from now; returns when the slowest is done. */
+static sim_time book(texchip *t, uint64_t bytes_per_chip)
+{
+    sim_time now = sim_now(t->k), end = now;
+    uint64_t wbytes = t->p.width_bits / 8;
+    uint64_t cycles = (bytes_per_chip + wbytes - 1) / wbytes;
+    for (uint64_t c = 0; c < t->p.chips; c++) {
+        sim_time start = t->ram_free[c] > now ? t->ram_free[c] : now;
+        sim_time done = sim_clock_after(&t->clk, start, cycles);
+        t->comp[c].busy_ps += done - start;
+        t->comp[c].work_items++;
+        t->ram_free[c] = done;
+        if (done > end)
+            end = done;
+    }
+    return end;
+}
+
+void texchip_loaded(texchip *t, texchip_tag tag, uint64_t bytes)
+{
+    long v = find_slot(t, tag);
+    if (v < 0)
+        return;
+    tex_slot *s = &t->slot[v];
+    if (s->state != TEX_LOADING)
+        return;
+    s->state = TEX_RESIDENT;
+    t->n.loads++;
+    t->n.bytes_loaded += bytes;
+    /* Every copy is written; the chips share the copies evenly. */
+    uint64_t per = (bytes * t->p.copies + t->p.chips - 1) / t->p.chips;
+    book(t, per);
+}
+
+bool texchip_all_resident(const texchip *t, const texchip_tag *tags, int n)
+{
+    for (int i = 0; i < n; i++)
+        if (texchip_block_state(t, tags[i]) != TEX_RESIDENT)
+            return false;
+    return true;
+}
+
+void texchip_release(texchip *t, const texchip_tag *tags, int n)
+{
+    for (int i = 0; i < n; i++) {
+        long v = find_slot(t, tags[i]);
+        if (v < 0)
+            continue;
+        tex_slot *s = &t->slot[v];
+        if (s->pins == 0)
+            continue;
+        s->used = ++t->tick;
+        if (--s->pins == 0)
+            t->pinned--;
+    }
+}
+
+sim_time texchip_read(texchip *t, uint64_t bytes)
+{
+    t->n.reads++;
+    t->n.bytes_read += bytes;
+    return book(t, (bytes + t->p.chips - 1) / t->p.chips);
+}
+
+uint64_t texchip_pinned(const texchip *t)
+{
+    return t->pinned;
+}
+
+texchip_counts texchip_get_counts(const texchip *t)
+{
+    return t->n;
+}
+
+double texchip_busy_frac(const texchip *t, sim_time end)
+{
+    if (end <= t->t0)
+        return 0;
+    double best = 0;
+    for (uint64_t c = 0; c < t->p.chips; c++) {
+        double f = (double)t->comp[c].busy_ps / (double)(end - t->t0);
+        if (f > best)
+            best = f;
+    }
+    return best > 1 ? 1 : best;
+}
+
+void texchip_report(const texchip *t, stats *s, sim_time end)
+{
+    sim_time span = end > t->t0 ? end - t->t0 : 0;
+    for (uint64_t c = 0; c < t->p.chips; c++) {
+        sim_component copy = t->comp[c];
+        if (copy.busy_ps > span)
+            copy.busy_ps = span;
+        stats_component(s, "chips.", &copy, span);
+    }
+    uint64_t resident = 0;
+    for (uint64_t i = 0; i < t->capacity; i++)
+        if (t->slot[i].state == TEX_RESIDENT)
+            resident++;
+    const texchip_counts *n = &t->n;
+    stats_set_u64(s, "texchip.capacity_blocks", t->capacity, "blocks",
+                  "cache slots: texture RAM / copies / block bytes");
+    stats_set_u64(s, "texchip.resident_blocks", resident, "blocks", "blocks resident at the end");
+    stats_set_u64(s, "texchip.hits", n->hits, "blocks", "block references found in the cache");
+    stats_set_u64(s, "texchip.misses", n->misses, "blocks", "block references that had to be loaded");
+    stats_set_f64(s, "texchip.miss_rate", n->hits + n->misses ?
+                  (double)n->misses / (double)(n->hits + n->misses) : 0, "fraction",
+                  "misses / (hits + misses)");
+    stats_set_u64(s, "texchip.loads", n->loads, "blocks", "blocks written through the load port");
+    stats_set_u64(s, "texchip.bytes_loaded", n->bytes_loaded, "B", "bytes written through the load port");
+    stats_set_u64(s, "texchip.evictions", n->evictions, "blocks", "blocks replaced");
+    stats_set_u64(s, "texchip.bytes_read", n->bytes_read, "B", "bytes read by the volume chips");
+    stats_set_u64(s, "texchip.refused", n->refused, "count",
+                  "reservations refused because every slot was pinned");
+}
+
+void texchip_reset(texchip *t, sim_time now)
+{
+    memset(&t->n, 0, sizeof t->n);
+    t->t0 = now;
+    for (uint64_t c = 0; c < t->p.chips; c++) {
+        /* RAM time already booked beyond now belongs to the new window. */
+        t->comp[c].busy_ps = t->ram_free[c] > now ? t->ram_free[c] - now : 0;
+        t->comp[c].stalled_ps = 0;
+        t->comp[c].work_items = 0;
+        t->comp[c].since = now;
+    }
+}

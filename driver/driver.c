@@ -1,0 +1,656 @@
+/*
+** driver/driver.c -- the host driver of the simulated VISUALIZE-48XP volume board,
+** as a Voxelator backend. Each call does two separate things:
+**   functional: the bit-true image, by the datapath model (chips/volchip_datapath.h)
+**               and the rasterizers' frame buffer (chips/raster_fb.h), in API order;
+**   timing:     the same work replayed through the discrete-event models (bus,
+**               texture cache, volume chipsets, geometry, rasterizers) from the
+**               datapath's per-block work counts.
+** So the image never depends on chip counts or timing parameters. A call returns
+** once the host has issued its work (driver.pipeline) or once everything is done;
+** a frame closes when the last work issued before its vxSwapBuffers is done, and
+** its report covers the time since the previous frame closed (docs/stats.md).
+*/
+#include "driver/driver.h"
+
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+#include "api/vx_blocks.h"
+#include "chips/raster_fb.h"
+#include "chips/volchip_datapath.h"
+#include "driver/cmdstream.h"
+#include "driver/empty_blocks.h"
+#include "driver/machine.h"
+#include "driver/report.h"
+#include "driver/traversal.h"
+
+/* A frame from its first call to the completion of its last work item. */
+typedef struct frame_rec {
+    drv_frame_info fi;
+    size_t         outstanding;         /* volume draws, triangle batches, clears */
+    bool           swapped;             /* vxSwapBuffers issued */
+} frame_rec;
+
+typedef struct drv_backend {
+    vx_backend       base;
+    drv_machine     *m;
+    drv_stream      *st;
+    drv_empty_cache *empty;
+    raster_fb       *fb;
+    rfb_interleave   il;
+    dp_work          work;
+    int              w, h;
+    char             msg[512];
+    bool             in_close;
+    /* open frames: issued and not yet complete, oldest first; the last one is
+    ** the frame the application is issuing */
+    frame_rec       *open;
+    size_t           nopen, open_cap;
+    uint64_t         next_frame;        /* number of open[0] */
+    sim_time         window_t0;         /* the models' windows start here */
+    /* closed frames */
+    stats          **frames;
+    size_t           nframes, frames_cap;
+    drv_frame_fn     cb;
+    void            *cb_ctx;
+    /* what the board holds */
+    bool             lut_valid;
+    uint64_t         lut_hash;
+    /* per-draw scratch */
+    int             *order;
+    size_t           order_cap;
+} drv_backend;
+
+static const vx_backend_ops drv_ops;
+
+static double wall_now(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+static int chip_of(const void *ctx, int x, int y)
+{
+    return raster_chip_of((const raster_array *)ctx, x, y);
+}
+
+/* ---- small helpers ---- */
+
+static uint64_t mix(uint64_t h, uint64_t v)
+{
+    h ^= v + 0x9e3779b97f4a7c15ull + (h << 6) + (h >> 2);
+    h ^= h >> 31;
+    h *= 0xbf58476d1ce4e5b9ull;
+    h ^= h >> 29;
+    return h;
+}
+
+/* What the board's LUT memory holds: the table, opacity-corrected for the
+** sample distance, so either change means a download. */
+static uint64_t lut_hash(const vx_state *s)
+{
+    uint64_t h = mix(0x243f6a8885a308d3ull, (uint64_t)s->lut_size);
+    uint64_t d;
+    memcpy(&d, &s->sample_distance, sizeof d);
+    h = mix(h, d);
+    memcpy(&d, &s->lut_ref_distance, sizeof d);
+    h = mix(h, d);
+    size_t n = (size_t)s->lut_size * 4;
+    for (size_t i = 0; s->lut && i + 1 < n; i += 2) {
+        uint32_t a, b;
+        memcpy(&a, &s->lut[i], 4);
+        memcpy(&b, &s->lut[i + 1], 4);
+        h = mix(h, ((uint64_t)a << 32) | b);
+    }
+    return h;
+}
+
+static bool grow_order(drv_backend *b, size_t n)
+{
+    if (n <= b->order_cap)
+        return true;
+    int *o = realloc(b->order, sizeof *o * n);
+    if (!o)
+        return false;
+    b->order = o;
+    b->order_cap = n;
+    return true;
+}
+
+/* ---- frames ---- */
+
+static frame_rec *issuing(drv_backend *b)
+{
+    return &b->open[b->nopen - 1];
+}
+
+static bool open_frame(drv_backend *b)
+{
+    if (b->nopen == b->open_cap) {
+        size_t ncap = b->open_cap ? 2 * b->open_cap : 4;
+        frame_rec *f = realloc(b->open, sizeof *f * ncap);
+        if (!f)
+            return false;
+        b->open = f;
+        b->open_cap = ncap;
+    }
+    frame_rec *f = &b->open[b->nopen++];
+    memset(f, 0, sizeof *f);
+    f->fi.frame = b->next_frame + b->nopen - 1;
+    f->fi.image = b->m->run.image;
+    return true;
+}
+
+/* Start every model's measurement window at now. */
+static void reset_windows(drv_backend *b)
+{
+    drv_machine *m = b->m;
+    sim_time now = sim_now(m->k);
+    gsc_reset_stats(m->bus, now);
+    raster_reset(m->raster, now);
+    geom_reset(m->geom, now);
+    if (m->tex)
+        texchip_reset(m->tex, now);
+    volchip_reset(m->vol, now);
+    drv_stream_reset(b->st, now);
+    b->window_t0 = now;
+}
+
+/* Close every leading frame that is swapped and complete, in order. */
+static void try_close(drv_backend *b)
+{
+    if (b->in_close)
+        return;
+    b->in_close = true;
+    while (b->nopen > 1 && b->open[0].swapped && b->open[0].outstanding == 0) {
+        frame_rec *f = &b->open[0];
+        stats *s = stats_create();
+        if (s && b->nframes == b->frames_cap) {
+            size_t ncap = b->frames_cap ? 2 * b->frames_cap : 16;
+            stats **fs = realloc(b->frames, sizeof *fs * ncap);
+            if (fs) {
+                b->frames = fs;
+                b->frames_cap = ncap;
+            }
+        }
+        if (s && b->nframes < b->frames_cap) {
+            f->fi.t0 = b->window_t0;
+            f->fi.end = sim_now(b->m->k);
+            drv_report_frame(s, b->m, b->st, &f->fi);
+            b->frames[b->nframes++] = s;
+            if (b->cb)
+                b->cb(b->cb_ctx, f->fi.frame, s);
+        } else {
+            stats_destroy(s);
+        }
+        reset_windows(b);
+        memmove(b->open, b->open + 1, sizeof *b->open * (b->nopen - 1));
+        b->nopen--;
+        b->next_frame++;
+    }
+    b->in_close = false;
+}
+
+static frame_rec *frame_of(drv_backend *b, uint64_t frame)
+{
+    if (frame < b->next_frame || frame - b->next_frame >= b->nopen)
+        return NULL;
+    return &b->open[frame - b->next_frame];
+}
+
+/* A volume draw, triangle batch or clear of `frame` has completed. */
+static void item_done(drv_backend *b, uint64_t frame)
+{
+    frame_rec *f = frame_of(b, frame);
+    if (f && f->outstanding)
+        f->outstanding--;
+    try_close(b);
+}
+
+static void on_draw_done(void *ctx, uint64_t frame)
+{
+    item_done(ctx, frame);
+}
+
+static void on_geom_done(sim_kernel *k, void *ctx, uint64_t frame)
+{
+    (void)k;
+    item_done(ctx, frame);
+}
+
+/* After a call: pipelined, run until the host is free (the board may still be
+** busy); else until everything is done. */
+static VXenum settle(drv_backend *b)
+{
+    if (b->m->drv.pipeline) {
+        drv_stream_run_host(b->st);
+        return VX_NO_ERROR;
+    }
+    sim_run(b->m->k, SIM_TIME_MAX);
+    char err[400];
+    if (!drv_stream_check_idle(b->st, err, sizeof err)) {
+        snprintf(b->msg, sizeof b->msg, "vis48xp: %s", err);
+        return VX_INVALID_OPERATION;
+    }
+    return VX_NO_ERROR;
+}
+
+/* ---- the backend operations ---- */
+
+static void drv_destroy(vx_backend *vb)
+{
+    drv_backend *b = (drv_backend *)vb;
+    if (!b)
+        return;
+    for (size_t i = 0; i < b->nframes; i++)
+        stats_destroy(b->frames[i]);
+    free(b->frames);
+    free(b->open);
+    dp_work_free(&b->work);
+    rfb_destroy(b->fb);
+    drv_empty_destroy(b->empty);
+    drv_stream_destroy(b->st);
+    drv_machine_destroy(b->m);
+    free(b->order);
+    free(b);
+}
+
+static void drv_caps(vx_backend *vb, vx_caps *out)
+{
+    drv_backend *b = (drv_backend *)vb;
+    memset(out, 0, sizeof *out);
+    out->renderer = "HP VISUALIZE-48XP with the volume board (simulated)";
+    out->block = (int)b->m->drv.block;
+    out->lut_size = (int)b->m->drv.lut_entries;
+    out->max_volume_dim = 4096;
+    out->max_volume_voxels = (int64_t)1 << 34;     /* host memory: blocks stream through the cache */
+    out->max_viewport[0] = RFB_MAX_DIM;
+    out->max_viewport[1] = RFB_MAX_DIM;
+}
+
+static VXenum drv_clear(vx_backend *vb, const vx_state *s, VXbitfield mask)
+{
+    drv_backend *b = (drv_backend *)vb;
+    double t = wall_now();
+    b->msg[0] = '\0';
+    if (b->m->run.image) {
+        VXenum e = rfb_clear(b->fb, s, mask, b->msg, sizeof b->msg);
+        if (e != VX_NO_ERROR)
+            return e;
+    }
+    /* The 2D chip's block fill through the rasterizers. */
+    frame_rec *f = issuing(b);
+    if (!geom_submit_2d(b->m->geom, CHIP2D_FILL, 0, 0, b->w, b->h, on_geom_done, b, f->fi.frame)) {
+        snprintf(b->msg, sizeof b->msg, "vis48xp: clear: %s", geom_error(b->m->geom));
+        return VX_OUT_OF_MEMORY;
+    }
+    f->outstanding++;
+    f->fi.clears++;
+    VXenum e = settle(b);
+    issuing(b)->fi.wall_s += wall_now() - t;
+    return e;
+}
+
+/* The 27-neighbourhood of block bi that must be resident (VX_SKIP blocks read as
+** zeros and are never transferred). */
+static int neighbourhood(const vx_block_geom *g, const vx_block_list *bl, int bi, texchip_tag *out)
+{
+    int bx = bi % g->nbx, by = (bi / g->nbx) % g->nby, bz = bi / g->nbx / g->nby;
+    int n = 0;
+    for (int z = bz - 1; z <= bz + 1; z++)
+        for (int y = by - 1; y <= by + 1; y++)
+            for (int x = bx - 1; x <= bx + 1; x++) {
+                if (x < 0 || y < 0 || z < 0 || x >= g->nbx || y >= g->nby || z >= g->nbz)
+                    continue;
+                int nb = x + g->nbx * (y + g->nby * z);
+                if (bl->action[nb] != VX_SKIP) {
+                    out[n].ptr = bl->ptr[nb];
+                    out[n].block = nb;
+                    n++;
+                }
+            }
+    return n;
+}
+
+/* Texture RAM bytes a chipset reads for block bi: the block and a halo of h voxels. */
+static uint64_t read_bytes(const vx_block_geom *g, int bi, uint64_t stored, uint64_t h)
+{
+    int lo[3], dim[3], n[3] = { g->nx, g->ny, g->nz };
+    vx_block_extent(g, bi, lo, dim);
+    double f = 1;
+    for (int a = 0; a < 3; a++) {
+        int64_t l = lo[a] - (int64_t)h, u = lo[a] + dim[a] + (int64_t)h;
+        if (l < 0)
+            l = 0;
+        if (u > n[a])
+            u = n[a];
+        f *= (double)(u - l) / (double)dim[a];
+    }
+    return (uint64_t)((double)stored * f + 0.5);
+}
+
+static VXenum drv_draw_volume(vx_backend *vb, const vx_state *s, const vx_block_list *bl)
+{
+    drv_backend *b = (drv_backend *)vb;
+    drv_machine *m = b->m;
+    double t_start = wall_now();
+    char err[400] = "";
+    b->msg[0] = '\0';
+    vx_block_geom g;
+    if (!vx_block_geom_init(&g, s->nx, s->ny, s->nz, s->block) || g.count != bl->count) {
+        snprintf(b->msg, sizeof b->msg, "vis48xp: block list of %d does not match the %dx%dx%d"
+                 " volume in %d^3 blocks", bl->count, s->nx, s->ny, s->nz, s->block);
+        return VX_INVALID_OPERATION;
+    }
+    if ((uint64_t)s->block != m->drv.block) {
+        snprintf(b->msg, sizeof b->msg, "vis48xp: block edge %d, the board uses %llu", s->block,
+                 (unsigned long long)m->drv.block);
+        return VX_INVALID_OPERATION;
+    }
+    /* Functional: the image (or the counts alone), in API order. */
+    dp_options opt;
+    memset(&opt, 0, sizeof opt);
+    opt.path = m->vol_p.fragment_path == VOLCHIP_PATH_ACCUMULATION ? DP_PATH_ACCUMULATION
+                                                                    : DP_PATH_RASTERIZER;
+    opt.interleave = &b->il;
+    VXenum e = m->run.image ? dp_render_volume(b->fb, s, bl, &m->prec, &opt, &b->work, err, sizeof err)
+                            : dp_count_work(s, bl, &opt, &b->work, err, sizeof err);
+    if (e != VX_NO_ERROR) {
+        snprintf(b->msg, sizeof b->msg, "vis48xp: %s", err);
+        return e;
+    }
+    int nchips = raster_nchips(m->raster);
+    if (b->work.nblocks != g.count || b->work.nchips != nchips) {
+        snprintf(b->msg, sizeof b->msg, "vis48xp: the datapath counted %d blocks on %d chips,"
+                 " expected %d on %d", b->work.nblocks, b->work.nchips, g.count, nchips);
+        return VX_INVALID_OPERATION;
+    }
+    /* Empty blocks under this classification (host scan when it is new). */
+    const drv_empty_list *el = NULL;
+    sim_time scan_ps = 0;
+    bool scanned = false;
+    if (m->drv.empty_skip) {
+        el = drv_empty_get(b->empty, s, bl, &scanned, err, sizeof err);
+        if (!el) {
+            snprintf(b->msg, sizeof b->msg, "vis48xp: %s", err);
+            return VX_INVALID_OPERATION;
+        }
+        if (scanned && m->host.scan_voxels_per_s > 0)
+            scan_ps = (sim_time)((double)el->scanned_voxels / m->host.scan_voxels_per_s * 1e12);
+    }
+    /* The cache, sized for this format's blocks (a new size flushes it: drain first). */
+    uint64_t per_voxel = (uint64_t)vx_format_voxel_bytes(s->format) + (s->has_index ? 1 : 0);
+    uint64_t slot = (uint64_t)s->block * s->block * s->block * per_voxel;
+    if (m->tex && m->tex_block_bytes != slot && drv_stream_in_flight(b->st))
+        sim_run(m->k, SIM_TIME_MAX);
+    texchip *t = drv_machine_texchip(m, slot, err, sizeof err);
+    if (!t) {
+        snprintf(b->msg, sizeof b->msg, "vis48xp: %s", err);
+        return VX_INVALID_OPERATION;
+    }
+    if (!grow_order(b, (size_t)g.count)) {
+        snprintf(b->msg, sizeof b->msg, "vis48xp: out of memory for %d blocks", g.count);
+        return VX_OUT_OF_MEMORY;
+    }
+    /* Reservations beyond the cache wait in the queue, so the lookahead adds
+    ** nothing to the working set the traversal must fit. */
+    drv_traversal_info info;
+    if (!drv_traversal_order(s, &g, (drv_trav_policy)m->drv.traversal, texchip_capacity(t),
+                             0, b->order, &info, err, sizeof err)) {
+        /* Singular matrices: no ray sees the volume, any order will do. */
+        for (int i = 0; i < g.count; i++)
+            b->order[i] = i;
+    }
+    drv_draw *d = drv_draw_alloc((size_t)g.count, g.count, nchips);
+    if (!d) {
+        snprintf(b->msg, sizeof b->msg, "vis48xp: out of memory for %d block commands", g.count);
+        return VX_OUT_OF_MEMORY;
+    }
+    /* Host addresses: each block page-aligned, so DMA costs do not depend on malloc. */
+    uint64_t page = m->drv.host_page_bytes;
+    uint64_t stride = (slot + page - 1) / page * page;
+    for (int i = 0; i < g.count; i++) {
+        int lo[3], dim[3];
+        vx_block_extent(&g, i, lo, dim);
+        uint64_t raw = (uint64_t)dim[0] * dim[1] * dim[2] * per_voxel;
+        d->dma_bytes[i] = bl->action[i] == VX_RENDER_COMPRESSED && bl->size ? (uint64_t)bl->size[i] : raw;
+        if (d->dma_bytes[i] == 0)
+            d->dma_bytes[i] = 1;
+        d->host_addr[i] = (uint64_t)i * stride;
+    }
+    /* One command per block to process, in traversal order. */
+    frame_rec *f = issuing(b);
+    drv_frame_info *fi = &f->fi;
+    size_t nc = 0;
+    for (int i = 0; i < g.count; i++) {
+        int bi = b->order[i];
+        int lo[3], dim[3];
+        vx_block_extent(&g, bi, lo, dim);
+        uint64_t nvox = (uint64_t)dim[0] * dim[1] * dim[2];
+        fi->voxels_total += nvox;
+        if (bl->action[bi] == VX_SKIP) {
+            fi->blocks_skipped++;
+            fi->voxels_skipped += nvox;
+            continue;
+        }
+        if (el && el->empty[bi]) {
+            fi->blocks_empty++;
+            fi->voxels_empty += nvox;
+            fi->voxels_skipped += nvox;
+            continue;
+        }
+        const dp_block_work *w = &b->work.blocks[bi];
+        uint32_t *fr = d->frags + nc * (size_t)nchips;
+        drv_cmd *c = &d->cmds[nc++];
+        memset(c, 0, sizeof *c);
+        c->block = bi;
+        c->nnbr = neighbourhood(&g, bl, bi, c->nbr);
+        c->voxels = w->voxels ? w->voxels : nvox;
+        c->samples = w->samples;
+        memcpy(fr, w->frags_per_chip, sizeof *fr * (size_t)nchips);
+        c->frags = fr;
+        for (int k = 0; k < nchips; k++)
+            c->fragments += fr[k];
+        c->compressed = bl->action[bi] == VX_RENDER_COMPRESSED;
+        c->read_bytes = read_bytes(&g, bi, d->dma_bytes[bi], m->vol_p.halo_voxels);
+        fi->blocks_processed++;
+        fi->voxels_processed += c->voxels;
+        fi->samples += c->samples;
+        fi->fragments += c->fragments;
+    }
+    d->ncmds = nc;
+    /* The LUT goes down only when what the board holds is stale. */
+    uint64_t lh = lut_hash(s);
+    if (!b->lut_valid || lh != b->lut_hash) {
+        d->lut_bytes = (uint64_t)s->lut_size * m->drv.lut_entry_bytes;
+        b->lut_valid = true;
+        b->lut_hash = lh;
+    }
+    d->state_bytes = m->drv.state_bytes;
+    d->host_scan_ps = scan_ps;
+    d->host_setup_ps = scan_ps + (sim_time)((double)m->host.draw_cycles * 1e12 / (double)m->host.clock_hz);
+    d->tag = fi->frame;
+    fi->volume_draws++;
+    fi->empty_scans += scanned;
+    f->outstanding++;
+    drv_stream_submit(b->st, t, d);
+    e = settle(b);
+    if (e != VX_NO_ERROR)
+        b->lut_valid = false;
+    issuing(b)->fi.wall_s += wall_now() - t_start;
+    return e;
+}
+
+static VXenum drv_draw_triangles(vx_backend *vb, const vx_state *s, const vx_tri_batch *t)
+{
+    drv_backend *b = (drv_backend *)vb;
+    double t0 = wall_now();
+    b->msg[0] = '\0';
+    if (b->m->run.image) {
+        VXenum e = rfb_draw_triangles(b->fb, s, t, &b->il, NULL, NULL, b->msg, sizeof b->msg);
+        if (e != VX_NO_ERROR)
+            return e;
+    }
+    frame_rec *f = issuing(b);
+    if (!geom_submit(b->m->geom, s, t, on_geom_done, b, f->fi.frame)) {
+        snprintf(b->msg, sizeof b->msg, "vis48xp: geometry: %s", geom_error(b->m->geom));
+        return VX_INVALID_VALUE;
+    }
+    f->outstanding++;
+    f->fi.triangle_draws++;
+    if (t->count >= 3)
+        f->fi.triangles += t->mode == VX_TRIANGLE_STRIP ? (uint64_t)(t->count - 2) : (uint64_t)(t->count / 3);
+    VXenum e = settle(b);
+    issuing(b)->fi.wall_s += wall_now() - t0;
+    return e;
+}
+
+static void drv_read_pixels(vx_backend *vb, int x, int y, int w, int h, VXenum format,
+                            VXenum type, void *out)
+{
+    drv_backend *b = (drv_backend *)vb;
+    rfb_read_pixels(b->fb, x, y, w, h, format, type, out);
+}
+
+static void drv_end_frame(vx_backend *vb)
+{
+    drv_backend *b = (drv_backend *)vb;
+    double t0 = wall_now();
+    frame_rec *f = issuing(b);
+    f->swapped = true;
+    f->fi.wall_s += wall_now() - t0;
+    if (!open_frame(b))
+        return;     /* out of memory: the frame stays open; later calls keep adding to it */
+    try_close(b);
+}
+
+static void drv_finish(vx_backend *vb)
+{
+    /* Everything issued runs to completion; complete frames close on the way. */
+    drv_backend *b = (drv_backend *)vb;
+    sim_run(b->m->k, SIM_TIME_MAX);
+    try_close(b);
+}
+
+static const char *drv_last_message(vx_backend *vb)
+{
+    return ((drv_backend *)vb)->msg;
+}
+
+static const vx_backend_ops drv_ops = {
+    .name = "vis48xp",
+    .destroy = drv_destroy,
+    .caps = drv_caps,
+    .clear = drv_clear,
+    .draw_volume = drv_draw_volume,
+    .draw_triangles = drv_draw_triangles,
+    .read_pixels = drv_read_pixels,
+    .end_frame = drv_end_frame,
+    .finish = drv_finish,
+    .last_message = drv_last_message,
+};
+
+vx_backend *drv_backend_create(const char *machine, int width, int height,
+                               const char *const *settings, char *err, size_t errlen)
+{
+    char dummy[8];
+    if (!err || errlen == 0) {
+        err = dummy;
+        errlen = sizeof dummy;
+    }
+    err[0] = '\0';
+    if (width < 1 || height < 1 || width > RFB_MAX_DIM || height > RFB_MAX_DIM) {
+        snprintf(err, errlen, "vis48xp: drawable %dx%d outside 1..%d", width, height, RFB_MAX_DIM);
+        return NULL;
+    }
+    cfg *c = drv_machine_config(machine, settings, err, errlen);
+    if (!c)
+        return NULL;
+    drv_backend *b = calloc(1, sizeof *b);
+    if (!b) {
+        cfg_destroy(c);
+        snprintf(err, errlen, "vis48xp: out of memory");
+        return NULL;
+    }
+    b->base.ops = &drv_ops;
+    b->w = width;
+    b->h = height;
+    b->m = drv_machine_create(c, err, errlen);
+    if (!b->m)
+        goto fail;
+    b->st = drv_stream_create(b->m, err, errlen);
+    if (!b->st)
+        goto fail;
+    b->empty = drv_empty_create((int)b->m->drv.empty_lists);
+    if (!b->empty) {
+        snprintf(err, errlen, "vis48xp: out of memory");
+        goto fail;
+    }
+    b->fb = dp_fb_create(&b->m->prec, width, height, err, errlen);
+    if (!b->fb)
+        goto fail;
+    b->il.nchips = raster_nchips(b->m->raster);
+    b->il.chip_of = chip_of;
+    b->il.ctx = b->m->raster;
+    drv_stream_on_done(b->st, on_draw_done, b);
+    if (!open_frame(b)) {
+        snprintf(err, errlen, "vis48xp: out of memory");
+        goto fail;
+    }
+    reset_windows(b);
+    return &b->base;
+fail:
+    drv_destroy(&b->base);
+    return NULL;
+}
+
+/* ---- accessors (driver/report.h) ---- */
+
+bool drv_is_backend(const vx_backend *b)
+{
+    return b && b->ops == &drv_ops;
+}
+
+const stats *drv_frame_stats(vx_backend *vb)
+{
+    if (!drv_is_backend(vb))
+        return NULL;
+    drv_backend *b = (drv_backend *)vb;
+    return b->nframes ? b->frames[b->nframes - 1] : NULL;
+}
+
+size_t drv_frame_count(vx_backend *vb)
+{
+    return drv_is_backend(vb) ? ((drv_backend *)vb)->nframes : 0;
+}
+
+const stats *drv_frame_stats_at(vx_backend *vb, size_t i)
+{
+    if (!drv_is_backend(vb))
+        return NULL;
+    drv_backend *b = (drv_backend *)vb;
+    return i < b->nframes ? b->frames[i] : NULL;
+}
+
+void drv_set_frame_callback(vx_backend *vb, drv_frame_fn fn, void *ctx)
+{
+    if (!drv_is_backend(vb))
+        return;
+    drv_backend *b = (drv_backend *)vb;
+    b->cb = fn;
+    b->cb_ctx = ctx;
+}
+
+const cfg *drv_config(vx_backend *vb)
+{
+    return drv_is_backend(vb) ? ((drv_backend *)vb)->m->cfg : NULL;
+}
+
+drv_machine *drv_backend_machine(vx_backend *vb)
+{
+    return drv_is_backend(vb) ? ((drv_backend *)vb)->m : NULL;
+}

@@ -1,0 +1,126 @@
+/*
+** driver/machine.h -- the simulated VISUALIZE-48XP with the volume board: every
+** configuration section of the machine, the configuration built from the
+** "vis48xp" defaults or an INI file plus overrides, and the board wiring
+** (kernel, GSC bus, rasterizers, geometry path, texture chips, volume chipsets).
+**
+** The driver's own sections:
+**   [host]   the PA-8000 host CPU: clock, interrupt latency and service costs;
+**   [driver] the host driver's protocol: block edge, command sizes, the board's
+**            command queue (lookahead), traversal, empty-block skipping;
+**   [run]    what a run computes (run.image: the bit-true image, or timing only).
+*/
+#ifndef DRV_MACHINE_H
+#define DRV_MACHINE_H
+
+#include <stdbool.h>
+#include <stddef.h>
+#include <stdint.h>
+
+#include "api/vx_backend.h"
+#include "bus/gsc.h"
+#include "chips/geometry.h"
+#include "chips/rasterizer.h"
+#include "chips/texchip.h"
+#include "chips/volchip_datapath.h"
+#include "chips/volchip.h"
+#include "sim/config.h"
+#include "sim/event.h"
+#include "sim/stats.h"
+
+/* [host] */
+typedef struct drv_host_params {
+    uint64_t clock_hz;              /* host CPU */
+    uint64_t irq_latency_ps;        /* interrupt raised -> handler runs */
+    uint64_t irq_service_ps;        /* handler cost per interrupt */
+    uint64_t irq_block_ps;          /* handler cost per block programmed for DMA */
+    uint64_t cmd_cycles;            /* CPU cycles to build one block command */
+    uint64_t draw_cycles;           /* CPU cycles of per-draw setup (traversal, state) */
+    double   scan_voxels_per_s;     /* empty-block scan rate (0: free) */
+} drv_host_params;
+
+/* [driver] */
+typedef struct drv_driver_params {
+    uint64_t block;                 /* block edge, voxels */
+    uint64_t cmd_bytes;             /* PIO bytes per block command */
+    uint64_t state_bytes;           /* PIO bytes of state per volume draw */
+    uint64_t fifo_commands;         /* board command queue: the residency lookahead */
+    uint64_t cmd_batch;             /* commands per PIO burst */
+    uint64_t lut_entry_bytes;       /* bytes per LUT entry downloaded by DMA */
+    uint64_t lut_entries;           /* classification LUT size (a power of two) */
+    int      traversal;             /* drv_trav_policy */
+    bool     empty_skip;            /* use the empty-block list */
+    uint64_t empty_lists;           /* empty-block lists cached */
+    uint64_t host_page_bytes;       /* alignment of blocks in host memory (DMA addresses) */
+    bool     pipeline;              /* calls return when the host is free, not the board */
+} drv_driver_params;
+
+/* [run] */
+typedef struct drv_run_params {
+    bool image;                     /* compute the bit-true image */
+} drv_run_params;
+
+extern const cfg_section drv_host_section;
+extern const cfg_section drv_driver_section;
+extern const cfg_section drv_run_section;
+
+/* Every section of the machine, in INI order (bus, chips, precision, host,
+** driver, run). *n gets the count. */
+const cfg_section *const *drv_machine_sections(size_t *n);
+
+/* The configuration: defaults ("vis48xp" or NULL), else the INI file `machine`,
+** then each "section.key=value" of settings (NULL-terminated, may be NULL). NULL
+** with the file/line/key in err on any error. */
+cfg *drv_machine_config(const char *machine, const char *const *settings,
+                        char *err, size_t errlen);
+
+typedef struct drv_machine {
+    cfg               *cfg;         /* owned */
+    sim_kernel        *k;
+    gsc_bus           *bus;
+    raster_array      *raster;
+    geom_path         *geom;
+    volchip           *vol;         /* hooks set by the command stream */
+    texchip           *tex;         /* created for the block size in use (drv_machine_texchip) */
+    uint64_t           tex_block_bytes;
+    gsc_params         bus_p;
+    raster_params      raster_p;
+    texchip_params     tex_p;
+    volchip_params     vol_p;
+    dp_precision       prec;
+    drv_host_params    host;
+    drv_driver_params  drv;
+    drv_run_params     run;
+} drv_machine;
+
+/* Wire the board for configuration c (taken over: destroyed with the machine,
+** also on failure). NULL with the reason in err. */
+drv_machine *drv_machine_create(cfg *c, char *err, size_t errlen);
+void         drv_machine_destroy(drv_machine *m);
+/* The texture chips for blocks of block_bytes, re-created (cache flushed) when the
+** slot size changes. NULL with the reason in err. */
+texchip     *drv_machine_texchip(drv_machine *m, uint64_t block_bytes, char *err, size_t errlen);
+
+/* ---- the board driver's frames, for tools (implemented in driver/driver.c) ----
+** A frame is everything issued up to its vxSwapBuffers; it closes when its last
+** work item has finished on the board. With driver.pipeline (the default) the
+** host goes on with the next frame meanwhile, so right after vxSwapBuffers the
+** frame just swapped is usually still open: use the callback (called as each
+** frame closes), or vxFinish() (closes every swapped frame) and then
+** drv_frame_stats_at; "summary.frame" names the frame a report is about. With
+** driver.pipeline=false every call runs to completion and a frame closes inside
+** its vxSwapBuffers. Closed frames' statistics are kept for the backend's life.
+** These return NULL / 0 for a backend that is not the board driver. */
+bool         drv_is_backend(const vx_backend *b);
+const stats *drv_frame_stats(vx_backend *b);                /* the last closed frame, or NULL */
+size_t       drv_frame_count(vx_backend *b);
+const stats *drv_frame_stats_at(vx_backend *b, size_t i);   /* frame i, 0-based */
+/* Called at each frame's close with its statistics (valid during the call and
+** afterwards through drv_frame_stats_at). fn NULL: none. */
+typedef void (*drv_frame_fn)(void *ctx, uint64_t frame, const stats *s);
+void         drv_set_frame_callback(vx_backend *b, drv_frame_fn fn, void *ctx);
+const cfg   *drv_config(vx_backend *b);
+/* The wired machine (tests and tools that read models directly). */
+drv_machine *drv_backend_machine(vx_backend *b);
+
+#endif

@@ -1,0 +1,44 @@
+/*
+** driver/report.h -- the per-frame report of the simulated board, written into a
+** statistics registry (sim/stats.h); docs/stats.md documents every key.
+**
+** The bottleneck is the resource with the highest busy fraction over the frame,
+** in words with its cause (e.g. "GSC-2X bus (DMA of cache misses)"). Candidates,
+** in the fixed order that breaks ties: the bus (utilisation), the host CPU, the
+** volume chipsets (the busiest), the texture RAM (the busiest chip), the
+** rasterizers (the busiest), the lighting chips (the busiest), the distributor,
+** the concentrator, the 2D chip.
+*/
+#ifndef DRV_REPORT_H
+#define DRV_REPORT_H
+
+#include <stdint.h>
+#include "driver/cmdstream.h"
+#include "driver/machine.h"
+#include "sim/stats.h"
+
+/* What the driver counted over the frame, beside the models' own counters. */
+typedef struct drv_frame_info {
+    uint64_t frame;                 /* 0-based */
+    sim_time t0, end;               /* simulated window */
+    double   wall_s;                /* host wall-clock time spent in the backend */
+    uint64_t volume_draws, triangle_draws, clears;
+    uint64_t voxels_processed, voxels_skipped, voxels_empty, voxels_total;
+    uint64_t blocks_processed, blocks_skipped, blocks_empty;
+    uint64_t samples, fragments;
+    uint64_t triangles;
+    uint64_t empty_scans;           /* empty-block lists computed */
+    bool     image;                 /* bit-true image computed */
+} drv_frame_info;
+
+/* Write the frame's figures into s (which should be empty). */
+void drv_report_frame(stats *s, drv_machine *m, const drv_stream *st, const drv_frame_info *fi);
+
+/* The bottleneck rule alone, over the figures already in s (for tests): returns
+** a static or s-owned string; *busy gets the winner's busy fraction. */
+const char *drv_report_bottleneck(const stats *s, const drv_machine *m, char *buf, size_t buflen,
+                                  double *busy);
+
+/* The frame accessors for tools (drv_frame_stats, ...) are in driver/machine.h. */
+
+#endif

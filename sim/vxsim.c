@@ -1,0 +1,428 @@
+/*
+** sim/vxsim.c -- the vxsim command: run a built-in scene or replay a captured
+** trace on a simulated machine, and report every frame (human table, JSON, CSV,
+** PNG). `vxsim config --dump` prints the effective machine description.
+*/
+#include <cjson/cJSON.h>
+#include <errno.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+#include "api/vx_backend.h"
+#include "driver/driver.h"
+#include "driver/machine.h"
+#include "sim/config.h"
+#include "sim/image.h"
+#include "sim/scenes.h"
+#include "sim/stats.h"
+#include "traces/replay.h"
+
+#define MAX_SETS 256
+
+typedef struct opts {
+    const char *cmd;
+    const char *scene, *config, *image, *stats_path, *csv_path, *trace;
+    const char *sets[MAX_SETS + 2];
+    int         nsets;
+    int         frames, scale, frame_a, frame_b;
+    int         quiet, dump, compare;
+} opts;
+
+static void usage(FILE *f)
+{
+    fprintf(f,
+"usage: vxsim COMMAND [options]\n"
+"\n"
+"commands:\n"
+"  run                 render a built-in scene on the simulated board and report every frame\n"
+"  replay TRACE        replay a captured Voxelator trace on the simulated board, same reports\n"
+"  config --dump       print the effective machine description (INI, reloadable)\n"
+"  scenes              list the built-in scenes\n"
+"  help                this text\n"
+"\n"
+"options (run, replay, config):\n"
+"  --config FILE       machine description (INI); default: the built-in VISUALIZE-48XP (vis48xp)\n"
+"  --set SEC.KEY=VAL   override one parameter (repeatable), e.g. --set volchip.chipsets=2\n"
+"  --timing-only       skip the bit-true image (same as --set run.image=false)\n"
+"options (run, replay):\n"
+"  --scene NAME        built-in scene (run; default head; see `vxsim scenes`)\n"
+"  --frames N | A-B    number of frames (run), or the frame range to replay (replay)\n"
+"  --scale N           divide the scene's volume dimensions by N (quick looks)\n"
+"  --image FILE.png    write the last frame's image\n"
+"  --stats FILE        write JSON: the last frame's report, every frame, the configuration\n"
+"  --csv FILE          write CSV: one row per frame and figure\n"
+"  --compare           also render on the float64 reference and print the image error\n"
+"  --quiet             print only the last frame's report\n"
+"\n"
+"docs/vxsim.md describes the report; docs/stats.md every figure.\n");
+}
+
+static int fail(const char *fmt, const char *a, const char *b)
+{
+    fprintf(stderr, "vxsim: ");
+    fprintf(stderr, fmt, a, b);
+    fputc('\n', stderr);
+    return 2;
+}
+
+static int parse_int(const char *s, int lo, int hi, int *out)
+{
+    char *end;
+    errno = 0;
+    long v = strtol(s, &end, 10);
+    if (errno || end == s || *end || v < lo || v > hi) return 0;
+    *out = (int)v;
+    return 1;
+}
+
+static int parse_args(int argc, char **argv, opts *o)
+{
+    memset(o, 0, sizeof *o);
+    o->scene = "head";
+    o->frames = -1;
+    o->scale = 1;
+    o->frame_a = 0;
+    o->frame_b = -1;
+    if (argc < 2) return fail("no command given (try `vxsim help`)", "", "");
+    o->cmd = argv[1];
+    int i = 2;
+    if (strcmp(o->cmd, "replay") == 0) {
+        if (argc < 3 || argv[2][0] == '-') return fail("replay needs a trace file", "", "");
+        o->trace = argv[2];
+        i = 3;
+    }
+    for (; i < argc; i++) {
+        const char *a = argv[i];
+        const char *v = i + 1 < argc ? argv[i + 1] : NULL;
+        int takes = 1;
+        if (strcmp(a, "--help") == 0 || strcmp(a, "-h") == 0) { usage(stdout); exit(0); }
+        else if (strcmp(a, "--quiet") == 0) { o->quiet = 1; takes = 0; }
+        else if (strcmp(a, "--dump") == 0) { o->dump = 1; takes = 0; }
+        else if (strcmp(a, "--compare") == 0) { o->compare = 1; takes = 0; }
+        else if (strcmp(a, "--timing-only") == 0) {
+            if (o->nsets >= MAX_SETS) return fail("too many --set options (at most %s)", "256", "");
+            o->sets[o->nsets++] = "run.image=false";
+            takes = 0;
+        }
+        if (!takes) continue;
+        if (!v) return fail("option %s needs a value", a, "");
+        if (strcmp(a, "--scene") == 0) o->scene = v;
+        else if (strcmp(a, "--config") == 0) o->config = v;
+        else if (strcmp(a, "--image") == 0) o->image = v;
+        else if (strcmp(a, "--stats") == 0) o->stats_path = v;
+        else if (strcmp(a, "--csv") == 0) o->csv_path = v;
+        else if (strcmp(a, "--set") == 0) {
+            if (o->nsets >= MAX_SETS) return fail("too many --set options (at most %s)", "256", "");
+            o->sets[o->nsets++] = v;
+        } else if (strcmp(a, "--scale") == 0) {
+            if (!parse_int(v, 1, 16, &o->scale)) return fail("--scale %s: expected an integer 1..16", v, "");
+        } else if (strcmp(a, "--frames") == 0) {
+            const char *dash = strchr(v, '-');
+            if (dash && strcmp(o->cmd, "replay") == 0) {
+                char buf[32];
+                size_t n = (size_t)(dash - v);
+                if (n == 0 || n >= sizeof buf) return fail("--frames %s: expected A-B", v, "");
+                memcpy(buf, v, n); buf[n] = 0;
+                if (!parse_int(buf, 0, 1 << 30, &o->frame_a) || !parse_int(dash + 1, 0, 1 << 30, &o->frame_b)
+                    || o->frame_b < o->frame_a)
+                    return fail("--frames %s: expected A-B with 0 <= A <= B", v, "");
+            } else if (strcmp(o->cmd, "replay") == 0) {
+                if (!parse_int(v, 0, 1 << 30, &o->frame_a)) return fail("--frames %s: expected N or A-B", v, "");
+                o->frame_b = o->frame_a;
+            } else if (!parse_int(v, 1, 100000, &o->frames))
+                return fail("--frames %s: expected an integer 1..100000", v, "");
+        } else return fail("unknown option %s (try `vxsim help`)", a, "");
+        i++;
+    }
+    o->sets[o->nsets] = NULL;
+    return 0;
+}
+
+static double wall_now(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return ts.tv_sec + ts.tv_nsec * 1e-9;
+}
+
+/* ---- a run's outputs, shared by run and replay ---- */
+
+typedef struct run_out {
+    const opts *o;
+    cJSON      *frames;         /* array of per-frame reports */
+    cJSON      *last;           /* last frame's report (owned copy) */
+    FILE       *csv;
+    int         nframes;
+    double      sim_s, wall_s;
+} run_out;
+
+static int out_open(run_out *r, const opts *o)
+{
+    memset(r, 0, sizeof *r);
+    r->o = o;
+    r->frames = cJSON_CreateArray();
+    if (o->csv_path) {
+        r->csv = fopen(o->csv_path, "w");
+        if (!r->csv) return fail("cannot write %s: %s", o->csv_path, strerror(errno));
+        fprintf(r->csv, "frame,name,value,unit\n");
+    }
+    return 0;
+}
+
+/* As each frame closes on the board (driver frame callback): report it. With
+** the driver's pipelining a frame closes after its vxSwapBuffers, when its last
+** work item has finished, so reports are taken here and not after the swap. */
+static void out_frame(void *arg, uint64_t frame_no, const stats *st)
+{
+    run_out *r = arg;
+    int frame = (int)frame_no;
+    double sim = 0, wall = 0;
+    r->nframes++;
+    stats_get_f64(st, "summary.sim_time_s", &sim);
+    stats_get_f64(st, "host.wall_s", &wall);
+    r->sim_s += sim;
+    if (!r->o->quiet) {
+        printf("== frame %d\n", frame);
+        stats_print_table(st, stdout);
+        printf("\n");
+    }
+    cJSON *j = stats_to_json(st);
+    cJSON_AddNumberToObject(j, "frame", frame);
+    cJSON_AddItemToArray(r->frames, cJSON_Duplicate(j, 1));
+    cJSON_Delete(r->last);
+    r->last = j;
+    if (r->csv) {
+        char *buf = NULL;
+        size_t len = 0;
+        FILE *m = open_memstream(&buf, &len);
+        if (m) {
+            stats_write_csv(st, m);
+            fclose(m);
+            char *line = strchr(buf, '\n');     /* skip the header */
+            while (line && line[1]) {
+                char *next = strchr(line + 1, '\n');
+                fprintf(r->csv, "%d,%.*s\n", frame, (int)(next ? next - line - 1 : (long)strlen(line + 1)), line + 1);
+                line = next;
+            }
+            free(buf);
+        }
+    }
+}
+
+static int out_close(run_out *r, vx_backend *be, const stats *last_stats, double wall_s)
+{
+    int rc = 0;
+    r->wall_s = wall_s;
+    if (r->o->quiet && last_stats) {
+        stats_print_table(last_stats, stdout);
+    }
+    printf("run: %d frame%s, %.6f s simulated, %.3f s wall, %.3fx real time\n", r->nframes,
+           r->nframes == 1 ? "" : "s", r->sim_s, r->wall_s, r->wall_s > 0 ? r->sim_s / r->wall_s : 0);
+    if (r->o->stats_path) {
+        cJSON *root = r->last ? r->last : cJSON_CreateObject();
+        r->last = NULL;
+        cJSON *run = cJSON_CreateObject();
+        cJSON_AddStringToObject(run, "command", r->o->cmd);
+        if (r->o->trace) cJSON_AddStringToObject(run, "trace", r->o->trace);
+        else cJSON_AddStringToObject(run, "scene", r->o->scene);
+        cJSON_AddNumberToObject(run, "frames", r->nframes);
+        cJSON_AddNumberToObject(run, "sim_time_s", r->sim_s);
+        cJSON_AddNumberToObject(run, "wall_s", r->wall_s);
+        cJSON_AddNumberToObject(run, "real_time_factor", r->wall_s > 0 ? r->sim_s / r->wall_s : 0);
+        cJSON_AddItemToObject(root, "run", run);
+        const cfg *c = be ? drv_config(be) : NULL;
+        if (c) cJSON_AddItemToObject(root, "config", cfg_to_json(c));
+        cJSON_AddItemToObject(root, "frames", r->frames);
+        r->frames = NULL;
+        char *text = cJSON_Print(root);
+        FILE *f = fopen(r->o->stats_path, "w");
+        if (!f || !text || fputs(text, f) < 0 || fputc('\n', f) < 0) {
+            fprintf(stderr, "vxsim: cannot write %s: %s\n", r->o->stats_path, strerror(errno));
+            rc = 1;
+        }
+        if (f && fclose(f) != 0) rc = 1;
+        free(text);
+        cJSON_Delete(root);
+    }
+    if (r->csv && fclose(r->csv) != 0) {
+        fprintf(stderr, "vxsim: error writing %s\n", r->o->csv_path);
+        rc = 1;
+    }
+    cJSON_Delete(r->frames);
+    cJSON_Delete(r->last);
+    return rc;
+}
+
+static int write_image(const char *path, int w, int h)
+{
+    uint8_t *px = malloc((size_t)w * h * 4);
+    if (!px) return fail("out of memory for the image", "", "");
+    vxReadPixels(0, 0, w, h, VX_RGBA, VX_UNSIGNED_BYTE, px);
+    char err[512];
+    int ok = vxs_image_write(path, w, h, px, err, sizeof err);
+    free(px);
+    if (!ok) return fail("%s", err, "");
+    printf("image: %s (%dx%d)\n", path, w, h);
+    return 0;
+}
+
+static const char *machine_of(const opts *o) { return o->config ? o->config : "vis48xp"; }
+
+/* ---- vxsim run ---- */
+
+static int cmd_run(const opts *o)
+{
+    const vxs_scene_info *info = vxs_scene_find(o->scene);
+    if (!info) return fail("unknown scene \"%s\" (see `vxsim scenes`)", o->scene, "");
+    int nframes = o->frames > 0 ? o->frames : info->frames;
+    VXcontext *ctx = vxCreateContext(machine_of(o), info->width, info->height, o->sets);
+    if (!ctx) return fail("%s", vxCreateError(), "");
+    vxMakeCurrent(ctx);
+    VXcontext *ref = NULL;
+    char err[512];
+    vxs_scene *sc = vxs_scene_create(o->scene, o->scale, err, sizeof err);
+    if (!sc) { vxDestroyContext(ctx); return fail("%s", err, ""); }
+    printf("vxsim: scene %s (%s), %d frame%s, machine %s, %.1f MiB of blocks\n", info->name, info->doc,
+           nframes, nframes == 1 ? "" : "s", machine_of(o), vxs_scene_bytes(sc) / 1048576.0);
+    run_out r;
+    int rc = out_open(&r, o);
+    vx_backend *be = vx_context_backend(ctx);
+    drv_set_frame_callback(be, out_frame, &r);
+    double t0 = wall_now();
+    for (int f = 0; rc == 0 && f < nframes; f++) {
+        vxs_scene_frame(sc, f, nframes);
+        vxSwapBuffers();
+        VXenum e = vxGetError();
+        if (e != VX_NO_ERROR) {
+            fprintf(stderr, "vxsim: frame %d: %s (%s)\n", f, vxErrorString(e), vxuErrorDetail());
+            rc = 1;
+        }
+    }
+    vxFinish();                     /* closes every swapped frame */
+    double wall = wall_now() - t0;
+    if (rc == 0 && o->compare) {
+        /* The same last frame on the float64 reference, for the image error. */
+        int w = info->width, h = info->height;
+        uint8_t *a = malloc((size_t)w * h * 4), *b = malloc((size_t)w * h * 4);
+        vxReadPixels(0, 0, w, h, VX_RGBA, VX_UNSIGNED_BYTE, a);
+        ref = vxCreateContext("reference", w, h, NULL);
+        if (ref && a && b) {
+            vxMakeCurrent(ref);
+            vxs_scene *rs = vxs_scene_create(o->scene, o->scale, err, sizeof err);
+            if (rs) {
+                vxs_scene_frame(rs, nframes - 1, nframes);
+                vxReadPixels(0, 0, w, h, VX_RGBA, VX_UNSIGNED_BYTE, b);
+                vxs_image_diff d = vxs_image_compare(a, b, (size_t)w * h, 4);
+                printf("compare: board vs float64 reference: max %d LSB, RMSE %.4f, PSNR %.2f dB"
+                       " (bounds: 2 LSB, 48 dB)\n", d.max_abs, d.rmse, d.psnr_db);
+                vxs_scene_destroy(rs);
+            }
+            vxMakeCurrent(ctx);
+            vxDestroyContext(ref);
+        }
+        free(a); free(b);
+    }
+    if (rc == 0 && o->image) rc = write_image(o->image, info->width, info->height);
+    int rc2 = out_close(&r, be, drv_frame_stats(be), wall);
+    vxs_scene_destroy(sc);
+    vxDestroyContext(ctx);
+    return rc ? rc : rc2;
+}
+
+/* ---- vxsim replay ---- */
+
+typedef struct replay_ctx {
+    const opts *o;
+    run_out     out;
+    VXcontext  *last_ctx;
+    int         w, h;
+} replay_ctx;
+
+static VXcontext *replay_create(void *arg, const char *machine, int w, int h, const char *const *settings)
+{
+    replay_ctx *rc = arg;
+    (void)machine; (void)settings;  /* the replayer chooses the machine: --config/--set */
+    VXcontext *c = vxCreateContext(machine_of(rc->o), w, h, rc->o->sets);
+    if (c) {
+        rc->last_ctx = c; rc->w = w; rc->h = h;
+        drv_set_frame_callback(vx_context_backend(c), out_frame, &rc->out);
+    }
+    return c;
+}
+
+static void replay_frame(void *arg, VXcontext *c, int frame)
+{
+    replay_ctx *rc = arg;
+    (void)frame;                    /* reports come from the board as frames close */
+    rc->last_ctx = c;
+}
+
+static int cmd_replay(const opts *o)
+{
+    char err[512];
+    trace_replay *tr = trace_replay_open(o->trace, err, sizeof err);
+    if (!tr) return fail("%s", err, "");
+    replay_ctx rc;
+    memset(&rc, 0, sizeof rc);
+    rc.o = o;
+    int r = out_open(&rc.out, o);
+    if (r) { trace_replay_close(tr); return r; }
+    printf("vxsim: replay %s, machine %s\n", o->trace, machine_of(o));
+    double t0 = wall_now();
+    trace_replay_callbacks cb = {replay_create, replay_frame, &rc};
+    int ok = trace_replay_run(tr, o->frame_a, o->frame_b, &cb, err, sizeof err);
+    if (!ok) { fprintf(stderr, "vxsim: %s\n", err); r = 1; }
+    vx_backend *be = rc.last_ctx ? vx_context_backend(rc.last_ctx) : NULL;
+    if (rc.last_ctx) {
+        vxMakeCurrent(rc.last_ctx);
+        vxFinish();                 /* closes every swapped frame */
+    }
+    double wall = wall_now() - t0;
+    if (r == 0 && o->image && rc.last_ctx) r = write_image(o->image, rc.w, rc.h);
+    int r2 = out_close(&rc.out, be, be ? drv_frame_stats(be) : NULL, wall);
+    trace_replay_close(tr);     /* destroys the contexts it created */
+    return r ? r : r2;
+}
+
+/* ---- vxsim config / scenes ---- */
+
+static int cmd_config(const opts *o)
+{
+    if (!o->dump) return fail("config: nothing to do (use --dump)", "", "");
+    char err[512];
+    cfg *c = drv_machine_config(machine_of(o), o->sets, err, sizeof err);
+    if (!c) return fail("%s", err, "");
+    printf("; effective configuration of machine %s", machine_of(o));
+    for (int i = 0; i < o->nsets; i++) printf("%s --set %s", i ? "" : " with", o->sets[i]);
+    printf("\n");
+    cfg_dump_ini(c, stdout);
+    cfg_destroy(c);
+    return 0;
+}
+
+static int cmd_scenes(void)
+{
+    for (size_t i = 0; i < vxs_scene_count(); i++) {
+        const vxs_scene_info *s = vxs_scene_at(i);
+        printf("%-10s %4dx%-4d %2d frames  %s\n", s->name, s->width, s->height, s->frames, s->doc);
+    }
+    return 0;
+}
+
+int main(int argc, char **argv)
+{
+    opts o;
+    if (argc >= 2 && (strcmp(argv[1], "--help") == 0 || strcmp(argv[1], "-h") == 0 || strcmp(argv[1], "help") == 0)) {
+        usage(stdout);
+        return 0;
+    }
+    int rc = parse_args(argc, argv, &o);
+    if (rc) return rc;
+    if (strcmp(o.cmd, "run") == 0) return cmd_run(&o);
+    if (strcmp(o.cmd, "replay") == 0) return cmd_replay(&o);
+    if (strcmp(o.cmd, "config") == 0) return cmd_config(&o);
+    if (strcmp(o.cmd, "scenes") == 0) return cmd_scenes();
+    return fail("unknown command \"%s\" (try `vxsim help`)", o.cmd, "");
+}

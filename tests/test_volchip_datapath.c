@@ -1,0 +1,759 @@
+/*
+** tests/test_volchip_datapath.c -- the volume chip datapath (chips/volchip_datapath.c):
+** the [precision] section, the fixed-point primitives, the block traversal (every
+** sample exactly once, the out-of-order path), work counts (render == count-only),
+** determinism across threads, fast vs generic fragment paths, the two fragment paths
+** (rasterizer vs accumulation buffer), tiling, and every error path.
+** Image accuracy on full scenes is tests/test_bittrue.c's job.
+*/
+#include <math.h>
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <cmocka.h>
+
+#include "api/reference.h"
+#include "api/voxelator.h"
+#include "api/vx_backend.h"
+#include "api/vx_rays.h"
+#include "chips/raster_fb.h"
+#include "chips/volchip_datapath.h"
+#include "sim/config.h"
+
+/* ---------------------------------------------------------------- fixtures */
+
+static const char *const block16[] = { "reference.block=16", NULL };
+
+typedef struct vol {
+    VXUblocks    b;
+    vx_block_list bl;
+    int          n[3];
+} vol;
+
+/* A smooth blob with a shell: nonzero gradients everywhere, empty corners. */
+static uint16_t blob(int x, int y, int z, int n, int maxv)
+{
+    double c = (n - 1) / 2.0;
+    double r = sqrt((x - c) * (x - c) + (y - c) * (y - c) * 1.3 + (z - c) * (z - c) * 0.8) / (n / 2.0);
+    double v = r < 0.85 ? 0.45 + 0.25 * sin(x * 0.4) * cos(y * 0.3 + z * 0.2) : r < 0.95 ? 0.95 : 0.0;
+    return (uint16_t)floor(v * maxv + 0.5);
+}
+
+static void vol_build(vol *v, VXenum fmt, int n, int block)
+{
+    memset(v, 0, sizeof *v);
+    v->n[0] = v->n[1] = v->n[2] = n;
+    int bits = fmt == VX_INTENSITY8 ? 8 : fmt == VX_INTENSITY12 ? 12 : 16;
+    size_t nv = (size_t)n * n * n;
+    void *data = malloc(nv * (bits == 8 ? 1 : 2));
+    assert_non_null(data);
+    for (int z = 0; z < n; z++)
+        for (int y = 0; y < n; y++)
+            for (int x = 0; x < n; x++) {
+                size_t i = (size_t)x + (size_t)n * ((size_t)y + (size_t)n * z);
+                uint16_t val = blob(x, y, z, n, (1 << bits) - 1);
+                if (bits == 8)
+                    ((uint8_t *)data)[i] = (uint8_t)val;
+                else
+                    ((uint16_t *)data)[i] = val;
+            }
+    assert_int_equal(vxuBuildBlocks(fmt, n, n, n, data, NULL, block, &v->b), VX_NO_ERROR);
+    free(data);
+    v->bl.count = v->b.count;
+    v->bl.ptr = (const void *const *)v->b.blocks;
+    v->bl.action = v->b.actions;
+    v->bl.size = v->b.sizes;
+}
+
+static void vol_free(vol *v)
+{
+    vxuFreeBlocks(&v->b);
+}
+
+/* A reference context (block 16) with a standard view of an n^3 volume. */
+static VXcontext *view_ctx(int w, int h, int n, bool persp, double deg)
+{
+    VXcontext *c = vxCreateContext(NULL, w, h, block16);
+    assert_non_null(c);
+    vxMakeCurrent(c);
+    double cc = (n - 1) / 2.0, R = cc * 1.8 + 1;
+    vxMatrixMode(VX_PROJECTION);
+    vxLoadIdentity();
+    if (persp)
+        vxFrustum(-0.5, 0.5, -0.5, 0.5, 1.5, 10 * R);
+    else
+        vxOrtho(-R, R, -R, R, R, 5 * R);
+    vxMatrixMode(VX_MODELVIEW);
+    vxLoadIdentity();
+    vxTranslated(0, 0, persp ? -2.6 * R : -3 * R);
+    vxRotated(25, 1, 0, 0);
+    vxRotated(deg, 0, 1, 0);
+    vxTranslated(-cc, -cc, -cc);
+    vxVolumeFormat(VX_INTENSITY8);
+    vxVolumeSize(n, n, n);
+    vxClassifyField(VX_INTENSITY, 8, 8);
+    float *lut = malloc(65536 * 4 * sizeof(float));
+    for (int i = 0; i < 65536; i++) {
+        double t = (i >> 8) / 255.0;
+        lut[4 * i] = (float)t;
+        lut[4 * i + 1] = (float)(1 - t);
+        lut[4 * i + 2] = 0.5f;
+        lut[4 * i + 3] = (float)(t > 0.2 ? 0.05 + 0.2 * t : 0);
+    }
+    vxLookupTable(65536, VX_FLOAT, lut);
+    free(lut);
+    vxEnable(VX_BLEND);
+    vxOrdering(VX_BACK_TO_FRONT);
+    vxBlendFunc(VX_ONE, VX_ONE_MINUS_SRC_ALPHA);
+    return c;
+}
+
+static void front_to_back(void)
+{
+    vxOrdering(VX_FRONT_TO_BACK);
+    vxBlendFunc(VX_ONE_MINUS_DST_ALPHA, VX_ONE);
+}
+
+static raster_fb *fb_new(const dp_precision *p, int w, int h)
+{
+    raster_fb *fb = dp_fb_create(p, w, h, NULL, 0);
+    assert_non_null(fb);
+    return fb;
+}
+
+static bool fb_same(const raster_fb *a, const raster_fb *b)
+{
+    size_t n = (size_t)a->w * a->h;
+    return memcmp(a->rgba, b->rgba, n * 4 * sizeof *a->rgba) == 0 &&
+           memcmp(a->depth, b->depth, n * sizeof *a->depth) == 0;
+}
+
+static bool work_same(const dp_work *a, const dp_work *b)
+{
+    if (a->nblocks != b->nblocks || a->nchips != b->nchips || a->voxels != b->voxels ||
+        a->samples != b->samples || a->fragments != b->fragments || a->rays != b->rays)
+        return false;
+    for (int i = 0; i < a->nblocks; i++) {
+        if (a->blocks[i].block != i || b->blocks[i].block != i ||
+            a->blocks[i].voxels != b->blocks[i].voxels || a->blocks[i].samples != b->blocks[i].samples)
+            return false;
+        if (memcmp(a->blocks[i].frags_per_chip, b->blocks[i].frags_per_chip,
+                   (size_t)a->nchips * sizeof(uint32_t)) != 0)
+            return false;
+    }
+    return true;
+}
+
+static int chip10(const void *ctx, int x, int y)
+{
+    (void)ctx;
+    return (x + 3 * y) % 10;
+}
+
+static const rfb_interleave il10 = { 10, chip10, NULL };
+
+/* max |a - b| over ubyte read-backs */
+static int ubyte_maxdiff(const raster_fb *a, const raster_fb *b)
+{
+    size_t n = (size_t)a->w * a->h * 4;
+    uint8_t *x = malloc(n), *y = malloc(n);
+    rfb_read_pixels(a, 0, 0, a->w, a->h, VX_RGBA, VX_UNSIGNED_BYTE, x);
+    rfb_read_pixels(b, 0, 0, b->w, b->h, VX_RGBA, VX_UNSIGNED_BYTE, y);
+    int m = 0;
+    for (size_t i = 0; i < n; i++)
+        if (abs(x[i] - y[i]) > m)
+            m = abs(x[i] - y[i]);
+    free(x);
+    free(y);
+    return m;
+}
+
+static int ref_maxdiff(const vxref_fb *r, const raster_fb *b)
+{
+    size_t n = (size_t)b->w * b->h * 4;
+    uint8_t *x = malloc(n), *y = malloc(n);
+    vxref_read_pixels(r, 0, 0, b->w, b->h, VX_RGBA, VX_UNSIGNED_BYTE, x);
+    rfb_read_pixels(b, 0, 0, b->w, b->h, VX_RGBA, VX_UNSIGNED_BYTE, y);
+    int m = 0;
+    for (size_t i = 0; i < n; i++)
+        if (abs(x[i] - y[i]) > m)
+            m = abs(x[i] - y[i]);
+    free(x);
+    free(y);
+    return m;
+}
+
+/* ---------------------------------------------------------------- precision */
+
+static void test_precision_section(void **st)
+{
+    (void)st;
+    dp_precision p;
+    dp_precision_default(&p);
+    assert_int_equal(p.voxel_bits, 16);
+    assert_int_equal(p.lut_bits, 16);
+    assert_int_equal(p.weight_bits, 12);
+    assert_int_equal(p.color_bits, 16);
+    assert_int_equal(p.z_bits, 24);
+    char err[256];
+    assert_true(dp_precision_check(&p, err, sizeof err));
+    /* every key is in bits and documented */
+    for (size_t i = 0; i < dp_precision_section.nparams; i++) {
+        assert_int_equal(dp_precision_section.params[i].unit, CFG_UNIT_BITS);
+        assert_true(strlen(dp_precision_section.params[i].doc) > 20);
+    }
+    /* through the registry, as a machine description would set it */
+    const cfg_section *secs[] = { &dp_precision_section };
+    cfg *c = cfg_create(secs, 1);
+    assert_non_null(c);
+    assert_true(cfg_load_string(c, "[precision]\ncolor_bits = 8 bits\nz_bits = 16\n", "test", err,
+                                sizeof err));
+    dp_precision q;
+    assert_true(cfg_fill(c, "precision", &q));
+    assert_int_equal(q.color_bits, 8);
+    assert_int_equal(q.z_bits, 16);
+    assert_int_equal(q.lut_bits, 16);
+    assert_false(cfg_set(c, "precision.color_bits=17", "--set", err, sizeof err));
+    cfg_destroy(c);
+    /* range errors name the key */
+    q = p;
+    q.weight_bits = 0;
+    assert_false(dp_precision_check(&q, err, sizeof err));
+    assert_non_null(strstr(err, "weight_bits"));
+    q = p;
+    q.color_bits = 17;
+    assert_false(dp_precision_check(&q, err, sizeof err));
+    assert_non_null(strstr(err, "color_bits"));
+    assert_null(dp_fb_create(&q, 4, 4, err, sizeof err));
+    assert_false(dp_precision_check(NULL, err, sizeof err));
+    raster_fb *fb = dp_fb_create(&p, 4, 4, err, sizeof err);
+    assert_non_null(fb);
+    assert_int_equal(fb->cmax, 65535);
+    rfb_destroy(fb);
+}
+
+static void test_fixed_point_primitives(void **st)
+{
+    (void)st;
+    /* rounded division by 2^F - 1 by shifts: exact for x <= M^2 */
+    for (int F = 4; F <= 11; F++) {
+        uint64_t M = (1u << F) - 1;
+        for (uint64_t x = 0; x <= M * M; x++)
+            assert_int_equal(dp_rdiv_pow2m1(x, F), rfb_rdiv(x, M));
+    }
+    uint64_t s = 12345;
+    for (int i = 0; i < 200000; i++) {
+        s = s * 6364136223846793005ull + 1442695040888963407ull;
+        uint64_t x = (s >> 20) % (65535ull * 65535ull + 1);
+        assert_int_equal(dp_rdiv_pow2m1(x, 16), rfb_rdiv(x, 65535));
+    }
+    assert_int_equal(dp_rdiv_pow2m1(65535ull * 65535ull, 16), 65535);
+    assert_int_equal(dp_rdiv_pow2m1(255 * 255, 8), 255);     /* 0xff * 0xff is 0xff */
+    /* lerp: exact at both ends, the rounded blend between */
+    for (int W = 1; W <= 15; W += 7)
+        for (uint32_t a = 0; a <= 65535; a += 4097)
+            for (uint32_t b = 0; b <= 65535; b += 3001) {
+                assert_int_equal(dp_lerp(a, b, 0, W), a);
+                assert_int_equal(dp_lerp(a, b, 1u << W, W), b);
+                uint32_t w = (a + b) % (1u << W);
+                double t = w / (double)(1u << W);
+                assert_int_equal(dp_lerp(a, b, w, W), (uint32_t)floor(a * (1 - t) + b * t + 0.5));
+            }
+}
+
+/* ---------------------------------------------------------------- traversal */
+
+/* Sum of the per-block samples == sum over pixels of the shared ray's k range. */
+static uint64_t expected_samples(const vx_state *s)
+{
+    vx_ray_setup rs;
+    vx_rays_init(&rs, s);
+    uint64_t n = 0;
+    for (int y = 0; y < s->height; y++)
+        for (int x = 0; x < s->width; x++) {
+            vx_ray r;
+            vx_ray_for_pixel(&rs, x, y, &r);
+            if (r.k1 >= r.k0)
+                n += (uint64_t)(r.k1 - r.k0 + 1);
+        }
+    return n;
+}
+
+static void test_samples_exactly_once(void **st)
+{
+    (void)st;
+    vol v;
+    vol_build(&v, VX_INTENSITY8, 40, 16);
+    for (int cfgi = 0; cfgi < 6; cfgi++) {
+        VXcontext *c = view_ctx(48, 40, 40, cfgi >= 3, 30.0 + 40 * cfgi);
+        if (cfgi & 1)
+            front_to_back();
+        if (cfgi == 2 || cfgi == 5)
+            vxInterpolation(VX_NEAREST);
+        if (cfgi == 4)
+            vxSampleDistance(0.37);
+        const vx_state *s = vx_context_state(c);
+        dp_work w;
+        memset(&w, 0, sizeof w);
+        dp_options o = { DP_PATH_RASTERIZER, 0, &il10, false, false };
+        char err[256];
+        assert_int_equal(dp_count_work(s, &v.bl, &o, &w, err, sizeof err), VX_NO_ERROR);
+        uint64_t want = expected_samples(s);
+        assert_int_equal(w.samples, want);
+        assert_int_equal(w.fragments, want);
+        assert_int_equal(w.nblocks, 27);
+        assert_int_equal(w.voxels, 40 * 40 * 40);
+        dp_work_free(&w);
+        vxDestroyContext(c);
+    }
+    vol_free(&v);
+}
+
+/* Counts from a full render equal the count-only traversal, on both paths. */
+static void test_render_counts_equal_count_only(void **st)
+{
+    (void)st;
+    vol v;
+    vol_build(&v, VX_INTENSITY8, 40, 16);
+    dp_precision p;
+    dp_precision_default(&p);
+    for (int cfgi = 0; cfgi < 8; cfgi++) {
+        VXcontext *c = view_ctx(48, 40, 40, cfgi & 2, 10.0 + 47 * cfgi);
+        if (cfgi & 1)
+            front_to_back();
+        if (cfgi == 5)
+            vxInterpolation(VX_NEAREST);
+        v.b.actions[13] = cfgi == 6 ? VX_SKIP : VX_RENDER_UNCOMPRESSED;
+        const vx_state *s = vx_context_state(c);
+        dp_options o = { (cfgi & 4) ? DP_PATH_ACCUMULATION : DP_PATH_RASTERIZER, 0, &il10, false, false };
+        dp_work wr, wc;
+        memset(&wr, 0, sizeof wr);
+        memset(&wc, 0, sizeof wc);
+        raster_fb *fb = fb_new(&p, 48, 40);
+        char err[256];
+        assert_int_equal(dp_render_volume(fb, s, &v.bl, &p, &o, &wr, err, sizeof err), VX_NO_ERROR);
+        assert_int_equal(dp_count_work(s, &v.bl, &o, &wc, err, sizeof err), VX_NO_ERROR);
+        assert_true(work_same(&wr, &wc));
+        if (o.path == DP_PATH_ACCUMULATION)
+            assert_int_equal(wr.fragments, wr.rays);
+        else
+            assert_int_equal(wr.fragments, wr.samples);
+        if (cfgi == 6) {
+            assert_int_equal(wr.blocks[13].voxels, 0);      /* skipped: not processed */
+            assert_int_equal(wr.voxels, 40 * 40 * 40 - 16 * 16 * 16);
+        }
+        assert_true(wr.classified_blocks <= 27);            /* each block once, normal views */
+        assert_int_equal(wr.fallback_rays, 0);
+        rfb_destroy(fb);
+        dp_work_free(&wr);
+        dp_work_free(&wc);
+        vxDestroyContext(c);
+    }
+    vol_free(&v);
+}
+
+/* Every ray through the out-of-order path gives the identical image. */
+static void test_out_of_order_path(void **st)
+{
+    (void)st;
+    vol v;
+    vol_build(&v, VX_INTENSITY8, 40, 16);
+    dp_precision p;
+    dp_precision_default(&p);
+    for (int f2b = 0; f2b < 2; f2b++) {
+        VXcontext *c = view_ctx(40, 40, 40, f2b, 33);
+        if (f2b)
+            front_to_back();
+        const vx_state *s = vx_context_state(c);
+        raster_fb *a = fb_new(&p, 40, 40), *b = fb_new(&p, 40, 40);
+        dp_options o = { DP_PATH_RASTERIZER, 0, NULL, false, false };
+        dp_work wa, wb;
+        memset(&wa, 0, sizeof wa);
+        memset(&wb, 0, sizeof wb);
+        assert_int_equal(dp_render_volume(a, s, &v.bl, &p, &o, &wa, NULL, 0), VX_NO_ERROR);
+        o.reverse_order = true;
+        assert_int_equal(dp_render_volume(b, s, &v.bl, &p, &o, &wb, NULL, 0), VX_NO_ERROR);
+        printf("    %s: %llu of %llu rays out of order, image identical\n", f2b ? "f2b" : "b2f",
+               (unsigned long long)wb.fallback_rays, (unsigned long long)wb.rays);
+        assert_true(wb.fallback_rays > wb.rays / 2);
+        assert_true(fb_same(a, b));
+        assert_true(work_same(&wa, &wb));
+        rfb_destroy(a);
+        rfb_destroy(b);
+        dp_work_free(&wa);
+        dp_work_free(&wb);
+        vxDestroyContext(c);
+    }
+    vol_free(&v);
+}
+
+/* ---------------------------------------------------------------- determinism */
+
+static void test_threads_bit_identical(void **st)
+{
+    (void)st;
+    vol v;
+    vol_build(&v, VX_INTENSITY12, 48, 16);
+    dp_precision p;
+    dp_precision_default(&p);
+    VXcontext *c = view_ctx(64, 64, 48, true, 71);
+    vxVolumeFormat(VX_INTENSITY12);
+    vxClassifyField(VX_INTENSITY, 12, 4);
+    vxClassifyField(VX_GRADIENT_MAGNITUDE, 4, 0);
+    vxEnable(VX_LIGHTING);
+    vxEnable(VX_LIGHT0);
+    front_to_back();
+    const vx_state *s = vx_context_state(c);
+    raster_fb *a = fb_new(&p, 64, 64), *b = fb_new(&p, 64, 64);
+    dp_options o1 = { DP_PATH_RASTERIZER, 1, &il10, false, false };
+    dp_options o2 = { DP_PATH_RASTERIZER, 2, &il10, false, false };
+    dp_work wa, wb;
+    memset(&wa, 0, sizeof wa);
+    memset(&wb, 0, sizeof wb);
+    for (int rep = 0; rep < 3; rep++) {
+        assert_int_equal(dp_render_volume(a, s, &v.bl, &p, &o1, &wa, NULL, 0), VX_NO_ERROR);
+        assert_int_equal(dp_render_volume(b, s, &v.bl, &p, &o2, &wb, NULL, 0), VX_NO_ERROR);
+        assert_true(fb_same(a, b));
+        assert_true(work_same(&wa, &wb));
+    }
+    rfb_destroy(a);
+    rfb_destroy(b);
+    dp_work_free(&wa);
+    dp_work_free(&wb);
+    vxDestroyContext(c);
+    vol_free(&v);
+}
+
+/* The specialised fragment loops give exactly what rfb_fragment gives. */
+static void test_fast_paths_equal_generic(void **st)
+{
+    (void)st;
+    vol v;
+    vol_build(&v, VX_INTENSITY8, 40, 16);
+    dp_precision p;
+    dp_precision_default(&p);
+    for (int cfgi = 0; cfgi < 8; cfgi++) {
+        VXcontext *c = view_ctx(40, 40, 40, cfgi & 1, 20 + 30 * cfgi);
+        if (cfgi == 1 || cfgi == 4) {
+            front_to_back();
+            vxOrderingf(VX_TERMINATION_THRESHOLD, 0.6);
+        }
+        if (cfgi == 2 || cfgi == 3) {
+            vxBlendEquation(VX_MAX);
+            vxInterpolation(cfgi == 2 ? VX_NEAREST : VX_TRILINEAR);
+        }
+        if (cfgi >= 4) {
+            vxEnable(VX_DEPTH_TEST);
+            vxDepthMask(VX_FALSE);
+            vxDepthFunc(cfgi == 5 ? VX_LEQUAL : VX_LESS);
+        }
+        raster_fb *a = fb_new(&p, 40, 40), *b = fb_new(&p, 40, 40);
+        vxClearColor(0.1f, 0.2f, 0.3f, 0.0f);
+        vxClearDepth(0.7);          /* cuts the volume in depth */
+        const vx_state *s = vx_context_state(c);
+        rfb_clear(a, s, VX_COLOR_BUFFER_BIT | VX_DEPTH_BUFFER_BIT, NULL, 0);
+        rfb_clear(b, s, VX_COLOR_BUFFER_BIT | VX_DEPTH_BUFFER_BIT, NULL, 0);
+        for (int path = 0; path < 2; path++) {
+            dp_options o = { path ? DP_PATH_ACCUMULATION : DP_PATH_RASTERIZER, 0, NULL, false, false };
+            assert_int_equal(dp_render_volume(a, s, &v.bl, &p, &o, NULL, NULL, 0), VX_NO_ERROR);
+            o.generic_fragments = true;
+            assert_int_equal(dp_render_volume(b, s, &v.bl, &p, &o, NULL, NULL, 0), VX_NO_ERROR);
+            assert_true(fb_same(a, b));
+        }
+        rfb_destroy(a);
+        rfb_destroy(b);
+        vxDestroyContext(c);
+    }
+    vol_free(&v);
+}
+
+/* ---------------------------------------------------------------- fragment paths */
+
+/* Without geometry the accumulation buffer agrees with per-sample blending: exactly
+** front to back into a cleared buffer (1 - 0 = 1 is exact), within rounding back to
+** front over a background. */
+static void test_accumulation_agrees_without_geometry(void **st)
+{
+    (void)st;
+    vol v;
+    vol_build(&v, VX_INTENSITY8, 40, 16);
+    dp_precision p;
+    dp_precision_default(&p);
+    for (int f2b = 0; f2b < 2; f2b++) {
+        VXcontext *c = view_ctx(48, 48, 40, false, 40);
+        if (f2b)
+            front_to_back();
+        else
+            vxClearColor(0.3f, 0.5f, 0.1f, 1.0f);
+        const vx_state *s = vx_context_state(c);
+        raster_fb *a = fb_new(&p, 48, 48), *b = fb_new(&p, 48, 48);
+        rfb_clear(a, s, VX_COLOR_BUFFER_BIT, NULL, 0);
+        rfb_clear(b, s, VX_COLOR_BUFFER_BIT, NULL, 0);
+        dp_options o = { DP_PATH_RASTERIZER, 0, NULL, false, false };
+        assert_int_equal(dp_render_volume(a, s, &v.bl, &p, &o, NULL, NULL, 0), VX_NO_ERROR);
+        o.path = DP_PATH_ACCUMULATION;
+        assert_int_equal(dp_render_volume(b, s, &v.bl, &p, &o, NULL, NULL, 0), VX_NO_ERROR);
+        int worst16 = 0;
+        for (int i = 0; i < 48 * 48 * 4; i++)
+            if (abs(a->rgba[i] - b->rgba[i]) > worst16)
+                worst16 = abs(a->rgba[i] - b->rgba[i]);
+        int worst8 = ubyte_maxdiff(a, b);
+        printf("    %s: accumulation vs per-sample: max %d LSB of 16 bits, %d of 8 (bound %s)\n",
+               f2b ? "front to back, cleared" : "back to front over a background", worst16, worst8,
+               f2b ? "exact" : "1");
+        if (f2b)
+            assert_int_equal(worst16, 0);
+        else
+            assert_true(worst8 <= 1);
+        rfb_destroy(a);
+        rfb_destroy(b);
+        vxDestroyContext(c);
+    }
+    vol_free(&v);
+}
+
+/* With an opaque triangle through the volume, per-sample fragments are depth tested
+** one by one (matches float64); the accumulated pixel has one depth, so the samples
+** behind the triangle leak over it (or the whole ray is lost): the documented
+** limitation of the accumulation path. */
+static void test_accumulation_cannot_mix_geometry(void **st)
+{
+    (void)st;
+    int n = 40, W = 48;
+    vol v;
+    vol_build(&v, VX_INTENSITY8, n, 16);
+    dp_precision p;
+    dp_precision_default(&p);
+    VXcontext *c = view_ctx(W, W, n, false, 0);
+    vxClearColor(0, 0, 0, 0);
+    vxEnable(VX_DEPTH_TEST);
+    vxDisable(VX_BLEND);
+    vx_state s = *vx_context_state(c);
+    /* a square in the volume's mid plane (object space z = centre), opaque red */
+    double cc = (n - 1) / 2.0;
+    float pos[12] = { (float)(cc - 15), (float)(cc - 15), (float)cc, (float)(cc + 15), (float)(cc - 15),
+                      (float)cc, (float)(cc - 15), (float)(cc + 15), (float)cc, (float)(cc + 15),
+                      (float)(cc + 15), (float)cc };
+    float col[16];
+    for (int i = 0; i < 4; i++) {
+        col[4 * i] = 1; col[4 * i + 1] = 0; col[4 * i + 2] = 0; col[4 * i + 3] = 1;
+    }
+    vx_tri_batch tb = { VX_TRIANGLE_STRIP, 4, pos, NULL, col };
+    raster_fb *ras = fb_new(&p, W, W), *acc = fb_new(&p, W, W);
+    vxref_fb *ref = vxref_fb_create(W, W);
+    assert_int_equal(rfb_draw_triangles(ras, &s, &tb, NULL, NULL, NULL, NULL, 0), VX_NO_ERROR);
+    assert_int_equal(rfb_draw_triangles(acc, &s, &tb, NULL, NULL, NULL, NULL, 0), VX_NO_ERROR);
+    assert_int_equal(vxref_draw_triangles(ref, &s, &tb, NULL, 0), VX_NO_ERROR);
+    vxEnable(VX_BLEND);
+    vxDepthMask(VX_FALSE);
+    s = *vx_context_state(c);
+    dp_options o = { DP_PATH_RASTERIZER, 0, NULL, false, false };
+    assert_int_equal(dp_render_volume(ras, &s, &v.bl, &p, &o, NULL, NULL, 0), VX_NO_ERROR);
+    o.path = DP_PATH_ACCUMULATION;
+    assert_int_equal(dp_render_volume(acc, &s, &v.bl, &p, &o, NULL, NULL, 0), VX_NO_ERROR);
+    assert_int_equal(vxref_draw_volume(ref, &s, &v.bl, NULL, 0), VX_NO_ERROR);
+    int e_ras = ref_maxdiff(ref, ras), e_acc = ref_maxdiff(ref, acc);
+    printf("    opaque square in the volume: per-sample path max error %d LSB (bound 2),"
+           " accumulation path %d LSB (must be large)\n", e_ras, e_acc);
+    assert_true(e_ras <= 2);
+    assert_true(e_acc > 20);
+    rfb_destroy(ras);
+    rfb_destroy(acc);
+    vxref_fb_destroy(ref);
+    vxDestroyContext(c);
+    vol_free(&v);
+}
+
+/* A drawable wider than one 512-pixel tile, viewport partly off it. */
+static void test_tiles_and_viewport(void **st)
+{
+    (void)st;
+    int n = 24, W = 1100, H = 12;
+    vol v;
+    vol_build(&v, VX_INTENSITY8, n, 16);
+    dp_precision p;
+    dp_precision_default(&p);
+    VXcontext *c = view_ctx(W, H, n, false, 15);
+    vxViewport(-30, -290, W + 60, 600);
+    vxMatrixMode(VX_PROJECTION);
+    vxLoadIdentity();
+    vxOrtho(-60, 60, -30, 30, 10, 300);
+    const vx_state *s = vx_context_state(c);
+    raster_fb *fb = fb_new(&p, W, H);
+    vxref_fb *ref = vxref_fb_create(W, H);
+    dp_work w, wc;
+    memset(&w, 0, sizeof w);
+    memset(&wc, 0, sizeof wc);
+    assert_int_equal(dp_render_volume(fb, s, &v.bl, &p, NULL, &w, NULL, 0), VX_NO_ERROR);
+    assert_int_equal(dp_count_work(s, &v.bl, NULL, &wc, NULL, 0), VX_NO_ERROR);
+    assert_int_equal(vxref_draw_volume(ref, s, &v.bl, NULL, 0), VX_NO_ERROR);
+    int e = ref_maxdiff(ref, fb);
+    printf("    1100x12 drawable (3 tiles): %llu rays, max error %d LSB (bound 2)\n",
+           (unsigned long long)w.rays, e);
+    assert_true(w.rays > 0);
+    assert_true(e <= 2);
+    assert_true(work_same(&w, &wc));
+    /* a viewport off the drawable, and singular matrices: nothing drawn, no error */
+    raster_fb *empty = fb_new(&p, W, H), *blank = fb_new(&p, W, H);
+    vxViewport(5000, 0, 10, 10);
+    assert_int_equal(dp_render_volume(empty, vx_context_state(c), &v.bl, &p, NULL, &w, NULL, 0),
+                     VX_NO_ERROR);
+    assert_int_equal(w.samples, 0);
+    assert_int_equal(w.voxels, (uint64_t)n * n * n);
+    vxViewport(0, 0, W, H);
+    vxMatrixMode(VX_MODELVIEW);
+    vxScaled(0, 1, 1);
+    assert_int_equal(dp_render_volume(empty, vx_context_state(c), &v.bl, &p, NULL, &w, NULL, 0),
+                     VX_NO_ERROR);
+    assert_int_equal(w.rays, 0);
+    assert_true(fb_same(empty, blank));
+    rfb_destroy(fb);
+    rfb_destroy(empty);
+    rfb_destroy(blank);
+    vxref_fb_destroy(ref);
+    dp_work_free(&w);
+    dp_work_free(&wc);
+    vxDestroyContext(c);
+    vol_free(&v);
+}
+
+/* ---------------------------------------------------------------- errors */
+
+static void test_errors(void **st)
+{
+    (void)st;
+    vol v;
+    vol_build(&v, VX_INTENSITY8, 24, 16);
+    dp_precision p;
+    dp_precision_default(&p);
+    VXcontext *c = view_ctx(16, 16, 24, false, 0);
+    vx_state s = *vx_context_state(c);
+    raster_fb *fb = fb_new(&p, 16, 16), *blank = fb_new(&p, 16, 16);
+    dp_work w;
+    memset(&w, 0, sizeof w);
+    char err[256];
+    /* arguments */
+    assert_int_equal(dp_render_volume(NULL, &s, &v.bl, &p, NULL, NULL, err, sizeof err), VX_INVALID_VALUE);
+    assert_int_equal(dp_count_work(&s, &v.bl, NULL, NULL, err, sizeof err), VX_INVALID_VALUE);
+    dp_precision bad = p;
+    bad.lut_bits = 3;
+    assert_int_equal(dp_render_volume(fb, &s, &v.bl, &bad, NULL, NULL, err, sizeof err), VX_INVALID_VALUE);
+    assert_non_null(strstr(err, "lut_bits"));
+    bad = p;
+    bad.color_bits = 8;                         /* fb is 16-bit */
+    assert_int_equal(dp_render_volume(fb, &s, &v.bl, &bad, NULL, NULL, err, sizeof err), VX_INVALID_VALUE);
+    assert_non_null(strstr(err, "colour"));
+    raster_fb *small = fb_new(&p, 8, 16);
+    assert_int_equal(dp_render_volume(small, &s, &v.bl, &p, NULL, NULL, err, sizeof err), VX_INVALID_VALUE);
+    assert_non_null(strstr(err, "drawable"));
+    rfb_destroy(small);
+    dp_options o = { (dp_fragment_path)7, 0, NULL, false, false };
+    assert_int_equal(dp_render_volume(fb, &s, &v.bl, &p, &o, NULL, err, sizeof err), VX_INVALID_VALUE);
+    assert_non_null(strstr(err, "path"));
+    o.path = DP_PATH_RASTERIZER;
+    o.threads = 5;
+    assert_int_equal(dp_count_work(&s, &v.bl, &o, &w, err, sizeof err), VX_INVALID_VALUE);
+    assert_non_null(strstr(err, "threads"));
+    rfb_interleave none = { 0, NULL, NULL };
+    o.threads = 0;
+    o.interleave = &none;
+    assert_int_equal(dp_count_work(&s, &v.bl, &o, &w, err, sizeof err), VX_INVALID_VALUE);
+    assert_non_null(strstr(err, "interleave"));
+    /* state */
+    vx_state t = s;
+    t.nx = 0;
+    assert_int_equal(dp_render_volume(fb, &t, &v.bl, &p, NULL, NULL, err, sizeof err), VX_INVALID_OPERATION);
+    assert_non_null(strstr(err, "no volume"));
+    assert_int_equal(dp_count_work(&t, &v.bl, NULL, &w, err, sizeof err), VX_INVALID_OPERATION);
+    t = s;
+    t.field[VX_FIELD_GRADIENT].width = 8;
+    t.field[VX_FIELD_GRADIENT].shift = 12;
+    assert_int_equal(dp_render_volume(fb, &t, &v.bl, &p, NULL, NULL, err, sizeof err), VX_INVALID_OPERATION);
+    assert_non_null(strstr(err, "gradient"));
+    t = s;
+    t.spacing[1] = -1;
+    assert_int_equal(dp_render_volume(fb, &t, &v.bl, &p, NULL, NULL, err, sizeof err), VX_INVALID_OPERATION);
+    assert_non_null(strstr(err, "spacing"));
+    t = s;
+    t.sample_distance = 0;
+    assert_int_equal(dp_render_volume(fb, &t, &v.bl, &p, NULL, NULL, err, sizeof err), VX_INVALID_OPERATION);
+    t = s;
+    t.lut = NULL;
+    assert_int_equal(dp_render_volume(fb, &t, &v.bl, &p, NULL, NULL, err, sizeof err), VX_INVALID_OPERATION);
+    assert_non_null(strstr(err, "LUT"));
+    t = s;
+    t.bits = 7;
+    assert_int_equal(dp_render_volume(fb, &t, &v.bl, &p, NULL, NULL, err, sizeof err), VX_INVALID_OPERATION);
+    /* block lists */
+    vx_block_list bl = v.bl;
+    bl.count = 3;
+    assert_int_equal(dp_render_volume(fb, &s, &bl, &p, NULL, NULL, err, sizeof err), VX_INVALID_OPERATION);
+    assert_non_null(strstr(err, "blocks"));
+    VXenum act[8];
+    const void *ptr[8];
+    VXsizei sz[8];
+    for (int b = 0; b < 8; b++) {
+        act[b] = v.b.actions[b];
+        ptr[b] = v.b.blocks[b];
+        sz[b] = v.b.sizes[b];
+    }
+    bl.count = 8;
+    bl.ptr = ptr;
+    bl.action = act;
+    bl.size = sz;
+    act[2] = 0x77;
+    assert_int_equal(dp_render_volume(fb, &s, &bl, &p, NULL, NULL, err, sizeof err), VX_INVALID_OPERATION);
+    assert_non_null(strstr(err, "block 2"));
+    act[2] = VX_RENDER_UNCOMPRESSED;
+    ptr[4] = NULL;
+    assert_int_equal(dp_render_volume(fb, &s, &bl, &p, NULL, NULL, err, sizeof err), VX_INVALID_OPERATION);
+    assert_non_null(strstr(err, "block 4"));
+    ptr[4] = v.b.blocks[4];
+    sz[5] = 10;
+    assert_int_equal(dp_render_volume(fb, &s, &bl, &p, NULL, NULL, err, sizeof err), VX_INVALID_OPERATION);
+    assert_non_null(strstr(err, "block 5"));
+    sz[5] = v.b.sizes[5];
+    bl.size = NULL;
+    act[6] = VX_RENDER_COMPRESSED;
+    assert_int_equal(dp_render_volume(fb, &s, &bl, &p, NULL, NULL, err, sizeof err), VX_INVALID_OPERATION);
+    assert_non_null(strstr(err, "block 6"));
+    /* a compressed block that does not decode: named, and nothing drawn */
+    bl.size = sz;
+    static const uint8_t junk[3] = { 0x85, 1, 2 };       /* a literal run cut short */
+    ptr[6] = junk;
+    sz[6] = 3;
+    assert_int_equal(dp_render_volume(fb, &s, &bl, &p, NULL, NULL, err, sizeof err), VX_INVALID_OPERATION);
+    assert_non_null(strstr(err, "block 6 does not decode"));
+    assert_true(fb_same(fb, blank));
+    /* the count-only traversal does not read voxels: it still counts */
+    assert_int_equal(dp_count_work(&s, &bl, NULL, &w, err, sizeof err), VX_NO_ERROR);
+    assert_true(w.samples > 0);
+    dp_work_free(&w);
+    dp_work_free(NULL);
+    rfb_destroy(fb);
+    rfb_destroy(blank);
+    vxDestroyContext(c);
+    vol_free(&v);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_precision_section),
+        cmocka_unit_test(test_fixed_point_primitives),
+        cmocka_unit_test(test_samples_exactly_once),
+        cmocka_unit_test(test_render_counts_equal_count_only),
+        cmocka_unit_test(test_out_of_order_path),
+        cmocka_unit_test(test_threads_bit_identical),
+        cmocka_unit_test(test_fast_paths_equal_generic),
+        cmocka_unit_test(test_accumulation_agrees_without_geometry),
+        cmocka_unit_test(test_accumulation_cannot_mix_geometry),
+        cmocka_unit_test(test_tiles_and_viewport),
+        cmocka_unit_test(test_errors),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}
