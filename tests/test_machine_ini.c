@@ -1,0 +1,92 @@
+/*
+** test_machine_ini -- the machine descriptions shipped in sim/configs/ agree with
+** the models: vis48xp.ini sets every key of every section to its default (so the
+** file is the complete record of the default machine), gsc1x.ini differs only
+** where it says, and --set errors name the key, file and line.
+*/
+#include <stdarg.h>
+#include <stddef.h>
+#include <setjmp.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <string.h>
+#include <cmocka.h>
+#include <cjson/cJSON.h>
+#include "driver/machine.h"
+
+static void test_vis48xp_ini_is_the_default_machine(void **state)
+{
+    (void)state;
+    char err[512];
+    cfg *def = drv_machine_config("vis48xp", NULL, err, sizeof err);
+    assert_non_null(def);
+    cfg *file = drv_machine_config("sim/configs/vis48xp.ini", NULL, err, sizeof err);
+    if (!file) fprintf(stderr, "%s\n", err);
+    assert_non_null(file);
+    size_t n = 0, keys = 0, from_file = 0;
+    const cfg_section *const *secs = drv_machine_sections(&n);
+    for (size_t i = 0; i < n; i++)
+        for (size_t j = 0; j < secs[i]->nparams; j++) {
+            const char *o = cfg_origin(file, secs[i]->name, secs[i]->params[j].key);
+            keys++;
+            if (o && strncmp(o, "sim/configs/vis48xp.ini:", 24) == 0) from_file++;
+            else fprintf(stderr, "vis48xp.ini lacks [%s] %s\n", secs[i]->name, secs[i]->params[j].key);
+        }
+    printf("vis48xp.ini sets %zu of %zu keys in %zu sections (expected all)\n", from_file, keys, n);
+    assert_int_equal(from_file, keys);
+    cJSON *a = cfg_to_json(def), *b = cfg_to_json(file);
+    assert_true(cJSON_Compare(a, b, 1));
+    cJSON_Delete(a); cJSON_Delete(b);
+    cfg_destroy(def); cfg_destroy(file);
+}
+
+static void test_gsc1x_ini_changes_only_edges(void **state)
+{
+    (void)state;
+    char err[512];
+    cfg *def = drv_machine_config("vis48xp", NULL, err, sizeof err);
+    cfg *one = drv_machine_config("sim/configs/gsc1x.ini", NULL, err, sizeof err);
+    assert_non_null(def);
+    assert_non_null(one);
+    assert_int_equal(cfg_u64(one, "bus", "edges"), 1);
+    assert_int_equal(cfg_u64(def, "bus", "edges"), 2);
+    cfg *fix = cfg_clone(one);
+    assert_true(cfg_set(fix, "bus.edges=2", "--set", err, sizeof err));
+    cJSON *a = cfg_to_json(def), *b = cfg_to_json(fix);
+    assert_true(cJSON_Compare(a, b, 1));
+    cJSON_Delete(a); cJSON_Delete(b);
+    cfg_destroy(def); cfg_destroy(one); cfg_destroy(fix);
+}
+
+static void expect_error(const char *machine, const char *set, const char *needle)
+{
+    char err[512] = "";
+    const char *sets[] = {set, NULL};
+    cfg *c = drv_machine_config(machine, set ? sets : NULL, err, sizeof err);
+    printf("%-28s %-30s -> %s\n", machine, set ? set : "", err);
+    assert_null(c);
+    assert_non_null(strstr(err, needle));
+}
+
+static void test_errors_name_what_and_where(void **state)
+{
+    (void)state;
+    expect_error("vis48xp", "bus.clok=40MHz", "clok");
+    expect_error("vis48xp", "bus.clock=40 furlongs", "furlongs");
+    expect_error("vis48xp", "volchip.chipsets=0", "chipsets");
+    expect_error("vis48xp", "nosuch.key=1", "nosuch");
+    expect_error("vis48xp", "bus.clock", "=");
+    expect_error("vis48xp", "volchip.clock=nan", "clock");
+    expect_error("tests/data/config/bad_unit.ini", NULL, "bad_unit.ini:");
+    expect_error("no/such/file.ini", NULL, "no/such/file.ini");
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_vis48xp_ini_is_the_default_machine),
+        cmocka_unit_test(test_gsc1x_ini_changes_only_edges),
+        cmocka_unit_test(test_errors_name_what_and_where),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}

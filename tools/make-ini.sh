@@ -1,0 +1,32 @@
+#!/bin/sh
+# Regenerate sim/configs/vis48xp.ini from the models' parameter tables (their
+# defaults, units and one-line sources), in friendlier units. Run after changing a
+# cfg_param table; tests/test_machine_ini.c checks the file matches the defaults.
+set -eu
+vxsim=${1:-build/vxsim}
+{
+cat <<'HDR'
+; vis48xp.ini -- the HP VISUALIZE-48XP with the proposed volume board (Lichtenbelt,
+; "Design of a High Performance Volume Visualization System", 1997, section 5).
+; The default machine of vxsim: every key of every model, with its unit and a source:
+; the paper, hardware-facts.md, or "assumption: chosen to reproduce <figure>".
+; `vxsim run --config FILE --set section.key=value` overrides any key; a file may
+; give only the keys it changes (see gsc1x.ini). Regenerate with tools/make-ini.sh.
+HDR
+"$vxsim" config --dump | sed -e '1,3d' -e 's/ *\[default\]$//' | awk '
+function unit(v, u,   n) {
+  if (u == "Hz") { if (v % 1000000 == 0) return (v/1000000) " MHz"; if (v % 1000 == 0) return (v/1000) " kHz"; return v " Hz" }
+  if (u == "B")  { if (v >= 1048576 && v % 1048576 == 0) return (v/1048576) " MiB"; if (v >= 1024 && v % 1024 == 0) return (v/1024) " KiB"; return v " B" }
+  if (u == "ps") { if (v >= 1000000 && v % 1000000 == 0) return (v/1000000) " us"; if (v >= 1000 && v % 1000 == 0) return (v/1000) " ns"; return v " ps" }
+  return v " " u
+}
+/^[a-z_0-9]+ = / {
+  c = index($0, ";"); split(substr($0, 1, c - 1), kv, " ")
+  val = kv[3]; for (i = 4; i in kv; i++) val = val " " kv[i]
+  if (kv[4] == "Hz" || kv[4] == "B" || kv[4] == "ps") val = unit(kv[3], kv[4])
+  printf "%-32s ;%s\n", kv[1] " = " val, substr($0, c + 1)
+  next
+}
+{ print }'
+} > sim/configs/vis48xp.ini
+echo "wrote sim/configs/vis48xp.ini"
