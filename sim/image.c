@@ -22,20 +22,32 @@ bool vxs_image_write(const char *path, int w, int h, const uint8_t *rgba, char *
         snprintf(err, errlen, "%s: unsupported image format (only .png is supported)", path);
         return false;
     }
+    /* The display shows the colour planes; destination alpha is a compositing
+    ** value (0 where nothing was drawn), so the file is RGB. */
+    size_t n = (size_t)w * (size_t)h;
+    uint8_t *rgb = malloc(n * 3);
+    if (!rgb) {
+        snprintf(err, errlen, "%s: out of memory for a %dx%d image", path, w, h);
+        return false;
+    }
+    for (size_t i = 0; i < n; i++) {
+        rgb[3 * i] = rgba[4 * i];
+        rgb[3 * i + 1] = rgba[4 * i + 1];
+        rgb[3 * i + 2] = rgba[4 * i + 2];
+    }
     png_image img;
     memset(&img, 0, sizeof img);
     img.version = PNG_IMAGE_VERSION;
     img.width = (png_uint_32)w;
     img.height = (png_uint_32)h;
-    img.format = PNG_FORMAT_RGBA;
+    img.format = PNG_FORMAT_RGB;
     /* Negative row stride: the buffer's first row is the image's bottom row. */
-    png_int_32 stride = -(png_int_32)(w * 4);
-    if (!png_image_write_to_file(&img, path, 0, rgba, stride, NULL)) {
-        snprintf(err, errlen, "%s: %s", path, img.message);
-        png_image_free(&img);
-        return false;
-    }
-    return true;
+    png_int_32 stride = -(png_int_32)(w * 3);
+    bool ok = png_image_write_to_file(&img, path, 0, rgb, stride, NULL) != 0;
+    if (!ok) snprintf(err, errlen, "%s: %s", path, img.message);
+    png_image_free(&img);
+    free(rgb);
+    return ok;
 }
 
 vxs_image_diff vxs_image_compare(const uint8_t *a, const uint8_t *b, size_t npixels, int channels)

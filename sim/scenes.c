@@ -189,9 +189,9 @@ static void lut_head(float *lut)  /* index = intensity << 8 | gradient magnitude
 {
     for (int I = 0; I < 256; I++) for (int G = 0; G < 256; G++) {
         double g = G / 255.0, a = 0, r = 0, gg = 0, b = 0;
-        if (I >= 180) { r = 1.0; gg = 0.97; b = 0.9; a = 0.30 * (0.3 + 0.7 * g); }
-        else if (I >= 95 && I < 135) { r = 0.85; gg = 0.62; b = 0.58; a = 0.012; }
-        else if (I >= 45 && I < 95) { r = 0.95; gg = 0.72; b = 0.6; a = 0.06 * g; }
+        if (I >= 170) { r = 1.0; gg = 0.97; b = 0.9; a = 0.5 * (0.2 + 0.8 * g); }
+        else if (I >= 95 && I < 135) { r = 0.85; gg = 0.55; b = 0.5; a = 0.004 + 0.03 * g; }
+        else if (I >= 45 && I < 95) { r = 0.95; gg = 0.72; b = 0.6; a = 0.015 * g; }
         lut_set(lut, I << 8 | G, r, gg, b, a);
     }
 }
