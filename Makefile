@@ -11,6 +11,7 @@ CC      ?= gcc
 PREFIX  ?= /usr/local
 SAN     ?= 0
 WERROR  ?= 0
+FUZZ_SECONDS ?= 15
 
 ifeq ($(SAN),1)
   B       := build-san
@@ -82,7 +83,8 @@ run: deps
 test: deps
 	@$(MAKE) --no-print-directory WERROR=$(WERROR) all $(TESTBIN)
 	@$(MAKE) --no-print-directory SAN=1 WERROR=$(WERROR) all tests-san-bins
-	@sh tools/runtests.sh build build-san
+	@$(MAKE) --no-print-directory fuzz
+	@FUZZ_SECONDS=$(FUZZ_SECONDS) sh tools/runtests.sh build build-san
 
 tests-san-bins: $(TESTBIN)
 
@@ -95,11 +97,13 @@ bench: deps
 	@for b in $(BENCHBIN); do echo "== $$b"; ./$$b || exit 1; done
 
 # libFuzzer harness for the trace reader (clang only).
-fuzz:
-	@command -v clang >/dev/null 2>&1 || sh tools/deps.sh clang
+# The harness needs only the trace reader.
+fuzz: build-fuzz/fuzz_reader
+build-fuzz/fuzz_reader: traces/fuzz_reader.c traces/trace_format.c traces/trace_format.h
+	@sh tools/deps.sh fuzz
 	@mkdir -p build-fuzz
 	clang -std=c11 -D_POSIX_C_SOURCE=200809L -g -O1 -I. -fsanitize=fuzzer,address,undefined \
-	  traces/fuzz_reader.c $(filter traces/%.c,$(LIBSRC)) -o build-fuzz/fuzz_reader -lzstd -lm
+	  traces/fuzz_reader.c traces/trace_format.c -o $@ -lzstd -lm
 
 install: all
 	install -d $(DESTDIR)$(PREFIX)/lib $(DESTDIR)$(PREFIX)/bin $(DESTDIR)$(PREFIX)/include/vxsim \

@@ -676,6 +676,55 @@ static void test_general_lighting_compressed_masked(void **st)
     vxuFreeBlocks(&v.b);
 }
 
+/* Field layouts: the API's defaults (16-bit intensity field, ramp LUT), 12-bit data
+** with a 4-bit gradient field, and overlapping fields (OR-ed into one index). */
+static void test_field_layouts(void **st)
+{
+    (void)st;
+    int n = 40;
+    static const double one[3] = { 1, 1, 1 };
+    for (int layout = 0; layout < 3; layout++) {
+        VXcontext *ctx;
+        dual *d = dual_new(64, 64, 16, NULL, &ctx);
+        VXenum fmt = layout == 1 ? VX_INTENSITY12 : VX_INTENSITY8;
+        vol v;
+        vol_build(&v, V_HEAD, fmt, n, 16);
+        view(n, one, layout == 2, 15 + 50 * layout, 25);
+        float *lut = NULL;
+        if (layout > 0) {
+            lut = calloc(65536 * 4, sizeof(float));
+            for (int i = 0; i < 65536; i++) {
+                double t = (i >> 4) / 4095.0, g = (i & 15) / 15.0;
+                lut[4 * i] = (float)t;
+                lut[4 * i + 1] = (float)(0.5 + 0.5 * g);
+                lut[4 * i + 2] = (float)(1 - t);
+                lut[4 * i + 3] = (float)(t > 0.1 ? 0.02 + 0.05 * g + 0.05 * t : 0.0);
+            }
+            vxLookupTable(65536, VX_FLOAT, lut);
+        }
+        if (layout == 1) {
+            vxVolumeFormat(VX_INTENSITY12);
+            vxClassifyField(VX_INTENSITY, 12, 4);
+            vxClassifyField(VX_GRADIENT_MAGNITUDE, 4, 0);
+        } else if (layout == 2) {
+            vxClassifyField(VX_INTENSITY, 8, 8);
+            vxClassifyField(VX_GRADIENT_MAGNITUDE, 12, 0);      /* bits 8..11 overlap */
+            vxGradientf(VX_GRADIENT_MAGNITUDE_SCALE, 3.0);
+        }
+        vxEnable(VX_BLEND);
+        vxBlendFunc(VX_ONE, VX_ONE_MINUS_SRC_ALPHA);
+        vol_draw(&v);
+        static const char *names[3] = { "API defaults (16-bit field, ramp LUT), b2f:",
+                                        "12-bit data, fields 12@4 + gradient 4@0:",
+                                        "overlapping fields (8@8 | gradient 12@0):" };
+        check_bounds(names[layout], compare(d));
+        assert_true(nonzero_pixels(d) > 300);
+        free(lut);
+        vxuFreeBlocks(&v.b);
+        vxDestroyContext(ctx);
+    }
+}
+
 /* ---------------------------------------------------------------- precision experiments */
 
 static bool fb_differs(const raster_fb *a, const raster_fb *b)
@@ -740,6 +789,7 @@ int main(void)
         cmocka_unit_test(test_labels),
         cmocka_unit_test(test_mixed_geometry),
         cmocka_unit_test(test_general_lighting_compressed_masked),
+        cmocka_unit_test(test_field_layouts),
         cmocka_unit_test(test_precision_experiments),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);

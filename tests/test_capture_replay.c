@@ -251,7 +251,8 @@ static void assert_same_frames(const char *what, const run_log *a, const run_log
         const uint8_t *x = a->img[a0 + k], *y = b->img[b0 + k];
         if (a->w[a0 + k] != b->w[b0 + k] || a->h[a0 + k] != b->h[b0 + k] ||
             memcmp(x, y, (size_t)a->w[a0 + k] * (size_t)a->h[a0 + k] * 4) != 0)
-            fail_msg("%s: frame %d: images differ", what, k);
+            fail_msg("%s: frame %d: images differ (if an application changed, rerun "
+                     "tools/make-traces.sh)", what, k);
         const char *s = a->stats[a0 + k], *t = b->stats[b0 + k];
         if ((s == NULL) != (t == NULL) || (s && strcmp(s, t) != 0))
             fail_msg("%s: frame %d: statistics differ:\n--- live\n%s\n--- replay\n%s", what, k,
@@ -369,23 +370,13 @@ static void test_reference_bit_exact(void **state)
             assert_true(trace_replay_frame_image(tr, f, &w, &h, &img));
             identical += w == l.w[f] && h == l.h[f] && memcmp(img, l.img[f], (size_t)w * h * 4) == 0;
         }
-        /* The app as it is now draws frame 0 as the trace stored it (or the trace is stale). */
-        run_log live;
-        live_run(a, "reference", NULL, 1, NULL, &live);
-        int w, h;
-        const uint8_t *img0;
-        assert_true(trace_replay_frame_image(tr, 0, &w, &h, &img0));
-        bool fresh = memcmp(img0, live.img[0], (size_t)w * h * 4) == 0;
         printf("%-15s %7llu bytes, %d frames on the reference: %d of %d stored images bit-exact "
-               "(expected all), %llu recorded results compared, %llu differ; live frame 0 %s\n",
-               a->name, (unsigned long long)in->file_size, a->frames, identical, a->frames,
-               (unsigned long long)rep.checks, (unsigned long long)rep.mismatches,
-               fresh ? "matches" : "DIFFERS (run tools/make-traces.sh)");
+               "(expected all), %llu recorded results compared, %llu differ\n", a->name,
+               (unsigned long long)in->file_size, a->frames, identical, a->frames,
+               (unsigned long long)rep.checks, (unsigned long long)rep.mismatches);
         assert_int_equal(identical, a->frames);
         assert_int_equal(rep.mismatches, 0);
-        assert_true(fresh);
         log_free(&l);
-        log_free(&live);
         trace_replay_close(tr);
     }
 }
@@ -764,7 +755,7 @@ int main(int argc, char **argv)
         cmocka_unit_test(test_threads),
         cmocka_unit_test(test_vxtrace_command),
     };
-    if (getenv("TEST_FILTER"))
+    if (getenv("TEST_FILTER"))          /* e.g. TEST_FILTER=test_threads: one test, for timing */
         cmocka_set_test_filter(getenv("TEST_FILTER"));
     return cmocka_run_group_tests(tests, suite_setup, suite_teardown);
 }

@@ -10,6 +10,11 @@ have_hdr png.h             || need="$need libpng-dev"
 have_hdr zstd.h            || need="$need libzstd-dev"
 have_hdr cmocka.h          || need="$need libcmocka-dev"
 command -v pkg-config >/dev/null 2>&1 || need="$need pkg-config"
+# `tools/deps.sh fuzz`: the libFuzzer harness needs clang and its fuzzer runtime.
+if [ "${1:-}" = fuzz ]; then
+  command -v clang >/dev/null 2>&1 || need="$need clang"
+  ls /usr/lib/llvm-*/lib/clang/*/lib/linux/libclang_rt.fuzzer-x86_64.a >/dev/null 2>&1 || need="$need libclang-rt-dev"
+fi
 [ -z "$need" ] && exit 0
 echo "vxsim: installing missing Debian packages:$need"
 if [ "$(id -u)" != 0 ]; then

@@ -19,6 +19,21 @@ for dir in "$@"; do
     if [ -n "${VERBOSE:-}" ]; then cat "$log"; fi
   done
 done
+# The trace reader's fuzz harness, briefly, on a copy of the seed corpus (libFuzzer
+# writes new inputs into its corpus directory). A crash fails the run.
+fz=build-fuzz/fuzz_reader
+if [ -x "$fz" ] && [ "${FUZZ_SECONDS:-0}" -gt 0 ]; then
+  corpus=$(mktemp -d)
+  cp traces/fuzz-corpus/* "$corpus"/ 2>/dev/null
+  if "$fz" -max_total_time="$FUZZ_SECONDS" -print_final_stats=1 "$corpus" >"$log" 2>&1; then
+    pass=$((pass + 1))
+    echo "ok   $fz ($(sed -n 's/^stat::number_of_executed_units: *//p' "$log") executions in ${FUZZ_SECONDS} s, no crash)"
+  else
+    fail=$((fail + 1)); bad="$bad $fz"
+    echo "---- FAILED: $fz"; tail -n 40 "$log"
+  fi
+  rm -rf "$corpus"
+fi
 rm -f "$log"
 [ -n "$bad" ] && echo "failed suites:$bad"
 echo "$pass passed, $fail failed"

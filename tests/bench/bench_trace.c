@@ -1,6 +1,6 @@
 /*
 ** tests/bench/bench_trace.c -- what reading a trace costs against replaying it.
-** For each sample trace (traces/*.vxt): "read" opens it and reads everything a
+** For each sample trace (traces/NAME.vxt): "read" opens it and reads everything a
 ** replay reads (every record decoded, every blob chunk CRC-checked,
 ** decompressed and hash-verified), from a cold reader; "replay" is
 ** trace_replay_run on a fresh open of the trace, reading included, on the
