@@ -217,7 +217,8 @@ void vxOrdering(VXenum order);              /* default VX_BACK_TO_FRONT */
 /* Early ray termination (enabled by default): in front-to-back order with blending
 ** enabled, equation VX_FUNC_ADD and source factor VX_ONE_MINUS_DST_ALPHA
 ** (under-compositing), a ray's remaining samples are discarded once its pixel's destination
-** alpha is >= the threshold. Default 1 - 1/255; 1.0 never terminates. */
+** alpha is >= the threshold. Default 1 - 1/255; 1.0 stops only rays already opaque,
+** which later samples cannot change: the image is then exact. */
 #define VX_TERMINATION_THRESHOLD    0x8A72
 void vxOrderingf(VXenum pname, VXdouble value);
 

@@ -221,7 +221,9 @@ void rfb_ops_init(rfb_ops *o, const raster_fb *fb, const vx_state *s)
     o->eq = s->blend_equation;
     for (int c = 0; c < 4; c++)
         o->mask[c] = s->color_mask[c];
-    o->terminate = s->ordering == VX_FRONT_TO_BACK && s->blend && s->early_termination;
+    /* As the pipeline spec: only under-compositing may stop a ray (MIP never). */
+    o->terminate = s->ordering == VX_FRONT_TO_BACK && s->blend && s->early_termination &&
+                   s->blend_equation == VX_FUNC_ADD && s->blend_src == VX_ONE_MINUS_DST_ALPHA;
     o->term_q = o->terminate ? threshold(s->termination_threshold, M, false) : M + 1;
 
     /* zero_noop: see rfb_ops. Dropped by the tests, or identity on colour and no depth write. */

@@ -312,8 +312,9 @@ struct dp_ctx {
     double               maxval;
     double              *ftab;
     uint64_t            *lutq;          /* straight rgb + corrected alpha, lut_bits */
-    uint8_t             *int_zero;
-    uint32_t             int_zero_n;
+    uint8_t             *int_zero;      /* per intensity code: every reachable entry transparent */
+    uint32_t             int_zero_mask; /* table size - 1 (0: one entry, 0 = never skip) */
+    uint8_t             *zero_row;      /* labels of a format without an index plane */
     int                  fi_rs, fi_ls, fi_sh, fg_w, fg_sh, fx_rs, fx_ls, fx_sh;
     int                  gmode, lmode;
     int                  grad_drop;
@@ -934,9 +935,11 @@ static bool build_tables(dp_ctx *x, char *err, size_t errlen)
     if (!x->lutq)
         goto oom;
     double SCd = (double)x->SC;
+    double expo = s->sample_distance / s->lut_ref_distance;
     for (int e = 0; e < s->lut_size; e++) {
         const float *L = s->lut + 4 * (size_t)e;
-        double a = 1.0 - pow(1.0 - (double)L[3], s->sample_distance / s->lut_ref_distance);
+        /* pow(y, 1) is y exactly (a correctly rounded pow), so d == d0 needs no call */
+        double a = 1.0 - (expo == 1.0 ? 1.0 - (double)L[3] : pow(1.0 - (double)L[3], expo));
         uint64_t q[4];
         for (int ch = 0; ch < 3; ch++) {
             double v = L[ch];
@@ -947,18 +950,25 @@ static bool build_tables(dp_ctx *x, char *err, size_t errlen)
         q[3] = (uint64_t)floor(a * SCd + 0.5);
         x->lutq[e] = pack4(q[0], q[1], q[2], q[3]);
     }
-    /* intensity values whose every reachable entry is transparent (fields disjoint) */
-    x->int_zero_n = 0;
+    /* intensity values whose every reachable entry is transparent (fields disjoint);
+    ** otherwise a one-entry table that never skips */
+    x->int_zero_mask = 0;
+    x->int_zero = calloc(1, 1);
+    x->zero_row = calloc((size_t)x->g.B + 2, 1);
+    if (!x->int_zero || !x->zero_row)
+        goto oom;
     if (fi->width <= 20) {
         uint64_t mi = fi->width > 0 ? (((uint64_t)1 << fi->width) - 1) << fi->shift : 0;
         uint64_t mg = fg->width > 0 ? (((uint64_t)1 << fg->width) - 1) << fg->shift : 0;
         uint64_t mx = fx->width > 0 ? (((uint64_t)1 << fx->width) - 1) << fx->shift : 0;
         if (!(mi & mg) && !(mi & mx) && !(mg & mx)) {
-            x->int_zero_n = fi->width > 0 ? 1u << fi->width : 1u;
-            x->int_zero = malloc(x->int_zero_n);
+            uint32_t nz = fi->width > 0 ? 1u << fi->width : 1u;
+            free(x->int_zero);
+            x->int_zero = malloc(nz);
             if (!x->int_zero)
                 goto oom;
-            memset(x->int_zero, 1, x->int_zero_n);
+            x->int_zero_mask = nz - 1;
+            memset(x->int_zero, 1, nz);
             for (int e = 0; e < s->lut_size; e++)
                 if (x->lutq[e] >> 48)
                     x->int_zero[fi->width > 0 ? ((uint64_t)e & mi) >> fi->shift : 0] = 0;
@@ -1345,9 +1355,10 @@ typedef struct dp_rowctx {
 } dp_rowctx;
 
 /* Step 5: associated colour, rounded once to color_bits: c*a*SF / SC^2. */
-static inline uint64_t assoc(const dp_ctx *x, const int64_t c[3], int64_t a)
+static inline __attribute__((always_inline))
+uint64_t assoc(const dp_ctx *x, const int64_t c[3], int64_t a, const int same)
 {
-    if (x->same_bits) {                 /* c*a*SF/SC^2 = c*a/SC, by shifts */
+    if (same) {                         /* c*a*SF/SC^2 = c*a/SC, by shifts */
         int F = (int)x->p.color_bits;
         return pack4(dp_rdiv_pow2m1((uint64_t)(c[0] * a), F), dp_rdiv_pow2m1((uint64_t)(c[1] * a), F),
                      dp_rdiv_pow2m1((uint64_t)(c[2] * a), F), (uint64_t)a);
@@ -1360,7 +1371,7 @@ static inline uint64_t assoc(const dp_ctx *x, const int64_t c[3], int64_t a)
 }
 
 static inline __attribute__((always_inline))
-void classify_row_t(dp_ctx *x, const dp_rowctx *rc, const int gmode, const int lmode)
+void classify_row_t(dp_ctx *x, const dp_rowctx *rc, const int gmode, const int lmode, const int same)
 {
     const vx_state *s = x->s;
     int nx = x->n[0];
@@ -1375,7 +1386,7 @@ void classify_row_t(dp_ctx *x, const dp_rowctx *rc, const int gmode, const int l
             goto store;
         uint32_t r = rc->xr[o];
         uint32_t qi = (r >> x->fi_rs) << x->fi_ls;
-        if (x->int_zero_n && x->int_zero[qi < x->int_zero_n ? qi : 0])
+        if (x->int_zero[qi & x->int_zero_mask])
             goto store;
         uint32_t idx = qi << x->fi_sh;
         double g[3] = { 0, 0, 0 }, gmag = 0;
@@ -1404,17 +1415,12 @@ void classify_row_t(dp_ctx *x, const dp_rowctx *rc, const int gmode, const int l
                 g[2] = grad_comp_q(x, rc->zp, rc->zm, o, rc->z1s, s->spacing[2]);
             }
             gmag = sqrt(g[0] * g[0] + g[1] * g[1] + g[2] * g[2]);
-            if (x->fg_w > 0) {
-                double v = gmag * x->gscale;
-                if (!(v < 1.0))
-                    v = 1.0;
-                if (!(v > 0.0))
-                    v = 0.0;
-                idx |= (uint32_t)(v * x->gtop + 0.5) << x->fg_sh;
-            }
+            double v = gmag * x->gscale;            /* gtop = 0 when the field is unused */
+            v = !(v < 1.0) ? 1.0 : !(v > 0.0) ? 0.0 : v;
+            idx |= (uint32_t)(v * x->gtop + 0.5) << x->fg_sh;
         }
-        if (rc->ir)
-            idx |= (((uint32_t)rc->ir[o] >> x->fx_rs) << x->fx_ls) << x->fx_sh;
+        /* labels (a zero row without an index plane; fx_rs = 31 when the field is unused) */
+        idx |= (((uint32_t)rc->ir[o] >> x->fx_rs) << x->fx_ls) << x->fx_sh;
         uint64_t e = x->lutq[idx];
         int64_t a = (int64_t)(e >> 48);
         if (a == 0)
@@ -1432,7 +1438,7 @@ void classify_row_t(dp_ctx *x, const dp_rowctx *rc, const int gmode, const int l
         {
             int64_t c[3] = { (int64_t)(e & 0xffff), (int64_t)((e >> 16) & 0xffff),
                              (int64_t)((e >> 32) & 0xffff) };
-            qv = assoc(x, c, a);
+            qv = assoc(x, c, a, same);
         }
 store:
         rc->out[ii] = qv;
@@ -1449,20 +1455,29 @@ store:
             light_fast(x, t->lit_n + 3 * n, c, lit);
         else
             shade_voxel(x, t->lit_g + 3 * n, t->lit_gm[n], rc->i0 + t->lit_i[n], rc->j, rc->k, c, lit);
-        rc->out[t->lit_i[n]] = assoc(x, lit, (int64_t)(e >> 48));
+        rc->out[t->lit_i[n]] = assoc(x, lit, (int64_t)(e >> 48), same);
     }
 }
 
+/* One instantiation per (gradient mode, lighting mode, lut_bits == color_bits). */
 static void classify_row(dp_ctx *x, const dp_rowctx *rc)
 {
-    switch (x->gmode * 3 + x->lmode) {
-    case DP_G_NONE * 3 + DP_L_NONE:     classify_row_t(x, rc, DP_G_NONE, DP_L_NONE); break;
-    case DP_G_EXACT * 3 + DP_L_NONE:    classify_row_t(x, rc, DP_G_EXACT, DP_L_NONE); break;
-    case DP_G_EXACT * 3 + DP_L_FAST:    classify_row_t(x, rc, DP_G_EXACT, DP_L_FAST); break;
-    case DP_G_EXACT * 3 + DP_L_GENERAL: classify_row_t(x, rc, DP_G_EXACT, DP_L_GENERAL); break;
-    case DP_G_QUANT * 3 + DP_L_NONE:    classify_row_t(x, rc, DP_G_QUANT, DP_L_NONE); break;
-    case DP_G_QUANT * 3 + DP_L_FAST:    classify_row_t(x, rc, DP_G_QUANT, DP_L_FAST); break;
-    default:                            classify_row_t(x, rc, DP_G_QUANT, DP_L_GENERAL); break;
+    switch ((x->gmode * 3 + x->lmode) * 2 + (x->same_bits ? 1 : 0)) {
+    case (DP_G_NONE * 3 + DP_L_NONE) * 2 + 1: classify_row_t(x, rc, DP_G_NONE, DP_L_NONE, 1); break;
+    case (DP_G_NONE * 3 + DP_L_NONE) * 2 + 0: classify_row_t(x, rc, DP_G_NONE, DP_L_NONE, 0); break;
+    case (DP_G_EXACT * 3 + DP_L_NONE) * 2 + 1: classify_row_t(x, rc, DP_G_EXACT, DP_L_NONE, 1); break;
+    case (DP_G_EXACT * 3 + DP_L_NONE) * 2 + 0: classify_row_t(x, rc, DP_G_EXACT, DP_L_NONE, 0); break;
+    case (DP_G_EXACT * 3 + DP_L_FAST) * 2 + 1: classify_row_t(x, rc, DP_G_EXACT, DP_L_FAST, 1); break;
+    case (DP_G_EXACT * 3 + DP_L_FAST) * 2 + 0: classify_row_t(x, rc, DP_G_EXACT, DP_L_FAST, 0); break;
+    case (DP_G_EXACT * 3 + DP_L_GENERAL) * 2 + 1: classify_row_t(x, rc, DP_G_EXACT, DP_L_GENERAL, 1); break;
+    case (DP_G_EXACT * 3 + DP_L_GENERAL) * 2 + 0: classify_row_t(x, rc, DP_G_EXACT, DP_L_GENERAL, 0); break;
+    case (DP_G_QUANT * 3 + DP_L_NONE) * 2 + 1: classify_row_t(x, rc, DP_G_QUANT, DP_L_NONE, 1); break;
+    case (DP_G_QUANT * 3 + DP_L_NONE) * 2 + 0: classify_row_t(x, rc, DP_G_QUANT, DP_L_NONE, 0); break;
+    case (DP_G_QUANT * 3 + DP_L_FAST) * 2 + 1: classify_row_t(x, rc, DP_G_QUANT, DP_L_FAST, 1); break;
+    case (DP_G_QUANT * 3 + DP_L_FAST) * 2 + 0: classify_row_t(x, rc, DP_G_QUANT, DP_L_FAST, 0); break;
+    case (DP_G_QUANT * 3 + DP_L_GENERAL) * 2 + 1: classify_row_t(x, rc, DP_G_QUANT, DP_L_GENERAL, 1); break;
+    case (DP_G_QUANT * 3 + DP_L_GENERAL) * 2 + 0: classify_row_t(x, rc, DP_G_QUANT, DP_L_GENERAL, 0); break;
+    default: break;     /* lighting always has a gradient mode */
     }
 }
 
@@ -1509,7 +1524,7 @@ static void classify_slices(dp_ctx *x, dp_thread *t, dp_qbuf *q, int z0, int z1)
             const uint16_t *base = t->raw;
             size_t own = (size_t)(j - r0[1]) * rowstride + (size_t)(k - r0[2]) * plane;
             rc.xr = base + own;
-            rc.ir = s->has_index && x->fx_rs < 31 ? t->idx + own : NULL;
+            rc.ir = s->has_index ? t->idx + own : x->zero_row;   /* indices o < B + 2 */
             int ny = x->n[1], nz = x->n[2];
             double sy = s->spacing[1], sz = s->spacing[2];
             if (ny == 1) {
@@ -1661,12 +1676,16 @@ void segment_t(const dp_segctx *sc, long ka, long kb, const int interp, const in
     const double r0 = x->sprec[0], r1 = x->sprec[1], r2 = x->sprec[2];
     const int hi0 = x->cmaxi[0], hi1 = x->cmaxi[1], hi2 = x->cmaxi[2];
     const int lo0 = q->lo[0], lo1 = q->lo[1], lo2 = q->lo[2];
-    const int lmax0 = q->qd[0] - 1, lmax1 = q->qd[1] - 1, lmax2 = q->qd[2] - 1;
     const size_t sy = q->sy, sz = q->sz;
     const size_t ox = x->n[0] > 1 ? 1 : 0, oy = x->n[1] > 1 ? sy : 0, oz = x->n[2] > 1 ? sz : 0;
+    /* local cell bounds: the segment keeps cells inside the block; the clamp (leaving room
+    ** for the +1 corner) only guarantees that nothing outside the buffer is ever read */
+    const int tri = interp == DP_I_TRILINEAR;
+    const int lmax0 = q->qd[0] - 1 - (tri && ox), lmax1 = q->qd[1] - 1 - (tri && oy);
+    const int lmax2 = q->qd[2] - 1 - (tri && oz);
     const uint64_t *Q = q->q;
     const int step = x->step;
-    const bool noop = ops->zero_noop;
+    const bool noop = mode != DP_M_GENERIC || ops->zero_noop;  /* fast modes require it */
     const uint32_t zd = tgt->depth[tn];
     const int64_t zle = x->zle;
     uint32_t dr = dst[0], dg = dst[1], db = dst[2], da = dst[3];
@@ -2097,6 +2116,7 @@ static void ctx_free(dp_ctx *x)
     free(x->ftab);
     free(x->lutq);
     free(x->int_zero);
+    free(x->zero_row);
     free(x->spec);
     rfb_destroy(x->acc);
     free(x->cur.q);

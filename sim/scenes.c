@@ -276,8 +276,8 @@ vxs_scene *vxs_scene_create(const char *name, int scale, char *err, size_t errle
     uint8_t *v = malloc(nv), *lab = s->format == VX_INTENSITY8_INDEX8 ? malloc(nv) : NULL;
     s->lut = malloc(65536 * 4 * sizeof(float));
     if (!v || !s->lut || (s->format == VX_INTENSITY8_INDEX8 && !lab)) {
-        free(v); free(lab); vxs_scene_destroy(s);
         snprintf(err, errlen, "out of memory for a %dx%dx%d volume", s->nx, s->ny, s->nz);
+        free(v); free(lab); vxs_scene_destroy(s);
         return NULL;
     }
     switch (s->kind) {

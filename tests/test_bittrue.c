@@ -413,11 +413,12 @@ typedef struct head_case {
 } head_case;
 
 /* Shaded head: intensity x gradient-magnitude LUT, two lights, at 8, 12, 16 bits. */
-static metrics run_head(const head_case *hc, const dp_precision *p, dual **dout, VXcontext **cout)
+static metrics run_head(const head_case *hc, const dp_precision *p, int size, dual **dout,
+                        VXcontext **cout)
 {
     int n = 48;
     VXcontext *ctx;
-    dual *d = dual_new(96, 96, 16, p, &ctx);
+    dual *d = dual_new(size, size, 16, p, &ctx);
     vol v;
     vol_build(&v, V_HEAD, hc->fmt, n, 16);
     float *lut = calloc(65536 * 4, sizeof(float));
@@ -435,7 +436,7 @@ static metrics run_head(const head_case *hc, const dp_precision *p, dual **dout,
     compositing(hc->f2b);
     vol_draw(&v);
     metrics m = compare(d);
-    assert_true(nonzero_pixels(d) > 500);
+    assert_true(nonzero_pixels(d) > size * size / 20);
     free(lut);
     vxuFreeBlocks(&v.b);
     if (dout) {
@@ -458,7 +459,7 @@ static void test_head_scenes(void **st)
 {
     (void)st;
     for (size_t i = 0; i < sizeof head_cases / sizeof head_cases[0]; i++)
-        check_bounds(head_cases[i].name, run_head(&head_cases[i], NULL, NULL, NULL));
+        check_bounds(head_cases[i].name, run_head(&head_cases[i], NULL, 96, NULL, NULL));
 }
 
 /* MIP: blend equation MAX; nearest interpolation must match exactly (and be the same
@@ -742,8 +743,8 @@ static void test_precision_experiments(void **st)
     dp_precision_default(&def);
     dual *d0;
     VXcontext *c0;
-    metrics m0 = run_head(hc, &def, &d0, &c0);
-    report("default precision (head 8-bit f2b):", m0);
+    metrics m0 = run_head(hc, &def, 64, &d0, &c0);
+    report("default precision (head 8-bit f2b, 64x64):", m0);
     static const struct { const char *key; size_t off; uint64_t value; } ex[] = {
         { "color_bits = 8 (stock VISUALIZE-48XP planes)", offsetof(dp_precision, color_bits), 8 },
         { "color_bits = 12", offsetof(dp_precision, color_bits), 12 },
@@ -759,7 +760,7 @@ static void test_precision_experiments(void **st)
         *(uint64_t *)((char *)&p + ex[i].off) = ex[i].value;
         dual *d;
         VXcontext *c;
-        metrics m = run_head(hc, &p, &d, &c);
+        metrics m = run_head(hc, &p, 64, &d, &c);
         char name[96];
         snprintf(name, sizeof name, "%s:", ex[i].key);
         report(name, m);

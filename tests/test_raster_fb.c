@@ -335,6 +335,15 @@ static void test_termination_threshold(void **st)
     vx_state s = state_of(c);
     rfb_ops o;
     rfb_ops_init(&o, fb, &s);
+    assert_false(o.terminate);              /* (ONE, ZERO) is not under-compositing */
+    vxBlendFunc(VX_ONE_MINUS_DST_ALPHA, VX_ONE);
+    vxBlendEquation(VX_MAX);
+    s = state_of(c);
+    rfb_ops_init(&o, fb, &s);
+    assert_false(o.terminate);              /* MIP never stops early */
+    vxBlendEquation(VX_FUNC_ADD);
+    s = state_of(c);
+    rfb_ops_init(&o, fb, &s);
     assert_true(o.terminate);
     assert_int_equal(o.term_q, 254);        /* 1 - 1/255 at 8 bits */
     vxOrderingf(VX_TERMINATION_THRESHOLD, 1.0);
