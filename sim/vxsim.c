@@ -27,7 +27,7 @@ typedef struct opts {
     const char *sets[MAX_SETS + 2];
     int         nsets;
     int         frames, scale, frame_a, frame_b;
-    int         quiet, dump, compare;
+    int         quiet, dump, compare, full;
 } opts;
 
 static void usage(FILE *f)
@@ -54,6 +54,7 @@ static void usage(FILE *f)
 "  --stats FILE        write JSON: the last frame's report, every frame, the configuration\n"
 "  --csv FILE          write CSV: one row per frame and figure\n"
 "  --compare           also render on the float64 reference and print the image error\n"
+"  --full              print every figure of each frame (default: the summary and the chips)\n"
 "  --quiet             print only the last frame's report\n"
 "\n"
 "docs/vxsim.md describes the report; docs/stats.md every figure.\n");
@@ -101,6 +102,7 @@ static int parse_args(int argc, char **argv, opts *o)
         else if (strcmp(a, "--quiet") == 0) { o->quiet = 1; takes = 0; }
         else if (strcmp(a, "--dump") == 0) { o->dump = 1; takes = 0; }
         else if (strcmp(a, "--compare") == 0) { o->compare = 1; takes = 0; }
+        else if (strcmp(a, "--full") == 0) { o->full = 1; takes = 0; }
         else if (strcmp(a, "--timing-only") == 0) {
             if (o->nsets >= MAX_SETS) return fail("too many --set options (at most %s)", "256", "");
             o->sets[o->nsets++] = "run.image=false";
@@ -171,6 +173,47 @@ static int out_open(run_out *r, const opts *o)
     return 0;
 }
 
+static double jnum(const cJSON *o, const char *path)
+{
+    char buf[128];
+    snprintf(buf, sizeof buf, "%s", path);
+    const cJSON *cur = o;
+    for (char *tok = strtok(buf, "."); tok && cur; tok = strtok(NULL, "."))
+        cur = cJSON_GetObjectItemCaseSensitive(cur, tok);
+    return cJSON_IsNumber(cur) ? cur->valuedouble : 0;
+}
+
+/* The frame's report in a screenful: the summary figures and every chip's
+** busy/stalled/idle; --full prints the whole registry instead. */
+static void print_compact(const stats *st, int frame)
+{
+    cJSON *j = stats_to_json(st);
+    const cJSON *sum = cJSON_GetObjectItemCaseSensitive(j, "summary");
+    const cJSON *bn = cJSON_GetObjectItemCaseSensitive(sum, "bottleneck");
+    printf("== frame %d: %.6f s simulated, %.1f M voxels/s\n", frame, jnum(sum, "sim_time_s"),
+           jnum(sum, "voxels_per_s") / 1e6);
+    printf("   bottleneck: %s (busy %.3f)\n", cJSON_IsString(bn) ? bn->valuestring : "?",
+           jnum(sum, "bottleneck_busy_frac"));
+    printf("   voxels %.0f processed, %.0f skipped (%.0f empty); samples %.0f; fragments %.0f; triangles %.0f\n",
+           jnum(sum, "voxels_processed"), jnum(sum, "voxels_skipped"), jnum(sum, "voxels_empty"),
+           jnum(sum, "samples"), jnum(sum, "fragments"), jnum(sum, "triangles"));
+    printf("   cache: %.0f hits, %.0f misses (miss rate %.3f), %.0f B loaded, %.0f interrupts\n",
+           jnum(sum, "cache.hits"), jnum(sum, "cache.misses"), jnum(sum, "cache.miss_rate"),
+           jnum(sum, "cache.bytes_loaded"), jnum(sum, "cache.interrupts"));
+    printf("   bus: %.0f B, utilization %.3f, saturated %.3f; rasterizer imbalance %.3f\n",
+           jnum(sum, "bus.bytes"), jnum(sum, "bus.utilization"), jnum(sum, "bus.saturated_fraction"),
+           jnum(sum, "raster_imbalance"));
+    printf("   %-14s %7s %8s %7s\n", "chip", "busy", "stalled", "idle");
+    const cJSON *chips = cJSON_GetObjectItemCaseSensitive(j, "chips"), *c;
+    cJSON_ArrayForEach(c, chips)
+        printf("   %-14s %7.3f %8.3f %7.3f\n", c->string, jnum(c, "busy_frac"), jnum(c, "stalled_frac"),
+               jnum(c, "idle_frac"));
+    printf("   bus            %7.3f\n", jnum(j, "bus.busy_frac"));
+    printf("   host: %.3f s wall for the frame, %.3fx real time\n\n", jnum(j, "host.wall_s"),
+           jnum(j, "host.real_time_factor"));
+    cJSON_Delete(j);
+}
+
 /* As each frame closes on the board (driver frame callback): report it. With
 ** the driver's pipelining a frame closes after its vxSwapBuffers, when its last
 ** work item has finished, so reports are taken here and not after the swap. */
@@ -183,11 +226,11 @@ static void out_frame(void *arg, uint64_t frame_no, const stats *st)
     stats_get_f64(st, "summary.sim_time_s", &sim);
     stats_get_f64(st, "host.wall_s", &wall);
     r->sim_s += sim;
-    if (!r->o->quiet) {
+    if (!r->o->quiet && r->o->full) {
         printf("== frame %d\n", frame);
         stats_print_table(st, stdout);
         printf("\n");
-    }
+    } else if (!r->o->quiet) print_compact(st, frame);
     cJSON *j = stats_to_json(st);
     cJSON_AddNumberToObject(j, "frame", frame);
     cJSON_AddItemToArray(r->frames, cJSON_Duplicate(j, 1));
@@ -216,7 +259,12 @@ static int out_close(run_out *r, vx_backend *be, const stats *last_stats, double
     int rc = 0;
     r->wall_s = wall_s;
     if (r->o->quiet && last_stats) {
-        stats_print_table(last_stats, stdout);
+        if (r->o->full) stats_print_table(last_stats, stdout);
+        else {
+            double f = 0;
+            stats_get_f64(last_stats, "summary.frame", &f);
+            print_compact(last_stats, (int)f);
+        }
     }
     printf("run: %d frame%s, %.6f s simulated, %.3f s wall, %.3fx real time\n", r->nframes,
            r->nframes == 1 ? "" : "s", r->sim_s, r->wall_s, r->wall_s > 0 ? r->sim_s / r->wall_s : 0);
@@ -231,7 +279,7 @@ static int out_close(run_out *r, vx_backend *be, const stats *last_stats, double
         cJSON_AddNumberToObject(run, "sim_time_s", r->sim_s);
         cJSON_AddNumberToObject(run, "wall_s", r->wall_s);
         cJSON_AddNumberToObject(run, "real_time_factor", r->wall_s > 0 ? r->sim_s / r->wall_s : 0);
-        cJSON_AddItemToObject(root, "run", run);
+        cJSON_AddItemToObject(root, "vxsim", run);
         const cfg *c = be ? drv_config(be) : NULL;
         if (c) cJSON_AddItemToObject(root, "config", cfg_to_json(c));
         cJSON_AddItemToObject(root, "frames", r->frames);
