@@ -349,7 +349,10 @@ VXcontext *vxCreateContext(const char *machine, VXsizei width, VXsizei height,
     } else {
         char err[256] = "";
         vx_backend *b;
-        if (!machine || strcmp(machine, "reference") == 0)
+        if (machine && !machine[0]) {
+            snprintf(err, sizeof err, "empty machine name (NULL or \"reference\", \"vis48xp\", or an INI path)");
+            b = NULL;
+        } else if (!machine || strcmp(machine, "reference") == 0)
             b = vxref_backend_create(width, height, settings, err, sizeof err);
         else
             b = drv_backend_create(machine, width, height, settings, err, sizeof err);
@@ -719,6 +722,15 @@ void vxDrawVolume(VXsizei nblocks, const void *const *blocks, const VXenum *acti
     vx_block_geom g;
     if (!vx_block_geom_init(&g, s->nx, s->ny, s->nz, s->block)) {
         vx_error(c, VX_INVALID_OPERATION, fn, "no volume defined (size %dx%dx%d)", s->nx, s->ny, s->nz);
+        return;
+    }
+    /* A ray crosses at most the box diagonal: cap the samples per ray so an absurd
+    ** sample distance is an error, not an endless draw. */
+    double dx = (s->nx - 1) * s->spacing[0], dy = (s->ny - 1) * s->spacing[1], dz = (s->nz - 1) * s->spacing[2];
+    double per_ray = sqrt(dx * dx + dy * dy + dz * dz) / s->sample_distance + 1;
+    if (per_ray > VX_MAX_SAMPLES_PER_RAY) {
+        vx_error(c, VX_INVALID_VALUE, fn, "sample distance %g gives up to %.3g samples per ray (at most %d)",
+                 s->sample_distance, per_ray, VX_MAX_SAMPLES_PER_RAY);
         return;
     }
     if (s->field[VX_FIELD_INDEX].width > 0 && !s->has_index) {

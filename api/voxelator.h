@@ -202,7 +202,10 @@ void vxViewport(VXint x, VXint y, VXsizei w, VXsizei h);
 void vxDepthRange(VXdouble n, VXdouble f);
 
 /* ======== 9. sampling ======== */
-/* Distance between consecutive samples on a ray, in object-space units; default 1.0. */
+/* Distance between consecutive samples on a ray, in object-space units; default 1.0.
+** vxDrawVolume raises VX_INVALID_VALUE when the volume's diagonal / d + 1 exceeds
+** VX_MAX_SAMPLES_PER_RAY. */
+#define VX_MAX_SAMPLES_PER_RAY      (1 << 20)
 void vxSampleDistance(VXdouble d);
 
 /* ======== 10. interpolation ======== */

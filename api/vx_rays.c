@@ -51,57 +51,129 @@ static double ray_coord(const vx_ray_setup *rs, const vx_ray *r, long k, int c)
     return r->a[c] + t * r->dir[c];
 }
 
-/* Unproject window point (wx, wy) at normalised depth zn (-1 near, +1 far). */
-static bool unproject(const vx_ray_setup *rs, double wx, double wy, double zn, double out[3])
+/* Row r of inv_mvp applied to (n0, n1, zn, 1), in vx_mat_apply's order of
+** operations; s01 = m[r]*n0 + m[4+r]*n1 is shared by the near and far points. */
+static inline double unproj_row(const double *m, int r, double s01, double zn)
 {
-    double ndc[4], obj[4];
-    ndc[0] = 2.0 * (wx - rs->vp[0]) / rs->vp[2] - 1.0;
-    ndc[1] = 2.0 * (wy - rs->vp[1]) / rs->vp[3] - 1.0;
-    ndc[2] = zn;
-    ndc[3] = 1.0;
-    vx_mat_apply(rs->inv_mvp, ndc, obj);
-    if (obj[3] == 0 || !isfinite(obj[3]))
+    return s01 + m[8 + r] * zn + m[12 + r] * 1.0;
+}
+
+/* Unproject window point (wx, wy) at normalised depth -1 (near, A) and +1 (far, F). */
+static bool unproject2(const vx_ray_setup *rs, double wx, double wy, double a[3], double f[3])
+{
+    const double *m = rs->inv_mvp;
+    double n0 = 2.0 * (wx - rs->vp[0]) / rs->vp[2] - 1.0;
+    double n1 = 2.0 * (wy - rs->vp[1]) / rs->vp[3] - 1.0;
+    double s[4], na[4], nf[4];
+    for (int r = 0; r < 4; r++) {
+        s[r] = m[r] * n0 + m[4 + r] * n1;
+        na[r] = unproj_row(m, r, s[r], -1.0);
+        nf[r] = unproj_row(m, r, s[r], 1.0);
+    }
+    /* x / 1.0 == x exactly: orthographic views skip the divisions. */
+    if (na[3] == 0 || !isfinite(na[3]))
         return false;
     for (int c = 0; c < 3; c++) {
-        out[c] = obj[c] / obj[3];
-        if (!isfinite(out[c]))
+        a[c] = na[3] == 1.0 ? na[c] : na[c] / na[3];
+        if (!isfinite(a[c]))
+            return false;
+    }
+    if (nf[3] == 0 || !isfinite(nf[3]))
+        return false;
+    for (int c = 0; c < 3; c++) {
+        f[c] = nf[3] == 1.0 ? nf[c] : nf[c] / nf[3];
+        if (!isfinite(f[c]))
             return false;
     }
     return true;
 }
 
-/* Smallest k in [lo, hi] with pred(k) true, for pred false...false true...true
-** on that interval; hi + 1 when it is false everywhere. */
-typedef struct ray_pred {
-    const vx_ray_setup *rs;
-    const vx_ray       *r;
-    int                 kind;   /* 0: k*d > len; 1: coord c >= 0; 2: coord c > hi; 3: coord c <= hi; 4: coord c < 0 */
-    int                 c;
-    double              len;
-} ray_pred;
+/* The predicates of the k range; each is monotone in k, false...false true...true. */
+enum { RP_PAST_LEN, RP_GE0, RP_GTHI, RP_LEHI, RP_LT0 };
 
-static bool pred_eval(const ray_pred *p, long k)
+static inline __attribute__((always_inline))
+bool pred_eval(const vx_ray_setup *rs, const vx_ray *r, int kind, int c, double len, long k)
 {
-    switch (p->kind) {
-    case 0: return (double)k * p->rs->d > p->len;
-    case 1: return ray_coord(p->rs, p->r, k, p->c) >= 0.0;
-    case 2: return ray_coord(p->rs, p->r, k, p->c) > p->rs->box_hi[p->c];
-    case 3: return ray_coord(p->rs, p->r, k, p->c) <= p->rs->box_hi[p->c];
-    default: return ray_coord(p->rs, p->r, k, p->c) < 0.0;
+    switch (kind) {
+    case RP_PAST_LEN: return (double)k * rs->d > len;
+    case RP_GE0:      return ray_coord(rs, r, k, c) >= 0.0;
+    case RP_GTHI:     return ray_coord(rs, r, k, c) > rs->box_hi[c];
+    case RP_LEHI:     return ray_coord(rs, r, k, c) <= rs->box_hi[c];
+    default:          return ray_coord(rs, r, k, c) < 0.0;
     }
 }
 
-static long first_true(const ray_pred *p, long lo, long hi)
+/* Smallest k in [lo, hi] with the predicate true, hi + 1 when it is false
+** everywhere: exactly what a bisection of [lo, hi] returns for a monotone
+** predicate, found from the estimate e by galloping outward and bisecting. */
+static long first_true_slow(const vx_ray_setup *rs, const vx_ray *r, int kind, int c, double len,
+                            long lo, long hi, double g)
 {
-    long a = lo, b = hi + 1;        /* answer in [a, b] */
+    long e;
+    if (!(g >= (double)lo))
+        e = lo;
+    else if (g >= (double)hi + 1.0)
+        e = hi + 1;
+    else
+        e = (long)g;
+    long a, b;                          /* answer in [a, b] */
+    if (e <= hi && pred_eval(rs, r, kind, c, len, e)) {
+        b = e;                          /* gallop down to a false point or below lo */
+        long stepd = 1;
+        for (;;) {
+            long m = e - stepd;
+            if (m < lo) {
+                a = lo;
+                break;
+            }
+            if (!pred_eval(rs, r, kind, c, len, m)) {
+                a = m + 1;
+                break;
+            }
+            b = m;
+            stepd *= 2;
+        }
+    } else {
+        a = e + 1;                      /* gallop up to a true point or past hi */
+        long stepu = 1;
+        for (;;) {
+            long m = e + stepu;
+            if (m > hi) {
+                b = hi + 1;
+                break;
+            }
+            if (pred_eval(rs, r, kind, c, len, m)) {
+                b = m;
+                break;
+            }
+            a = m + 1;
+            stepu *= 2;
+        }
+    }
     while (a < b) {
         long m = a + (b - a) / 2;
-        if (pred_eval(p, m))
+        if (pred_eval(rs, r, kind, c, len, m))
             b = m;
         else
             a = m + 1;
     }
     return a;
+}
+
+/* first_true_slow's answer; g (any value, NaN included) estimates it. The common
+** case costs two evaluations: the estimate is the answer when the predicate is
+** true there and false just before. */
+static inline __attribute__((always_inline))
+long first_true(const vx_ray_setup *rs, const vx_ray *r, int kind, int c, double len,
+                long lo, long hi, double g)
+{
+    if (g >= (double)lo + 1.0 && g < (double)hi + 1.0) {
+        long e = (long)g;
+        bool now = pred_eval(rs, r, kind, c, len, e), before = pred_eval(rs, r, kind, c, len, e - 1);
+        if (now && !before)
+            return e;
+    }
+    return first_true_slow(rs, r, kind, c, len, lo, hi, g);
 }
 
 void vx_ray_for_pixel(const vx_ray_setup *rs, int px, int py, vx_ray *out)
@@ -113,10 +185,10 @@ void vx_ray_for_pixel(const vx_ray_setup *rs, int px, int py, vx_ray *out)
     if (!rs->ok)
         return;
     double wx = px + 0.5, wy = py + 0.5;
-    if (!unproject(rs, wx, wy, -1.0, out->a) || !unproject(rs, wx, wy, 1.0, f))
+    if (!unproject2(rs, wx, wy, out->a, f))
         return;
     double dv[3] = { f[0] - out->a[0], f[1] - out->a[1], f[2] - out->a[2] };
-    double len = vx_len3(dv);
+    double len = sqrt(dv[0] * dv[0] + dv[1] * dv[1] + dv[2] * dv[2]);     /* vx_len3 */
     if (!(len > 0) || !isfinite(len))
         return;
     for (int c = 0; c < 3; c++)
@@ -124,31 +196,35 @@ void vx_ray_for_pixel(const vx_ray_setup *rs, int px, int py, vx_ray *out)
     if (len / rs->d > VX_RAYS_MAX_SAMPLES)
         return;
 
-    /* kmax: the last k with k*d <= |F-A|. */
-    ray_pred p = { rs, out, 0, 0, len };
-    long hi = (long)floor(len / rs->d) + 2;
-    long kmax = first_true(&p, 0, hi) - 1;
-    long k0 = 0, k1 = kmax;
+    /* kmax: the last k with k*d <= |F-A|. The box searches run over [0, hi] with
+    ** hi >= kmax; restricted to [0, kmax] a first-true index L becomes
+    ** min(L, kmax + 1), so kmax is needed only when it limits k1. */
+    double kl = len / rs->d;            /* > 0: truncation is floor */
+    long hi = (long)kl + 2;
+    long k0 = 0, k1 = hi;
     for (int c = 0; c < 3 && k0 <= k1; c++) {
-        p.c = c;
-        if (out->dir[c] > 0) {          /* coordinate rises with k */
-            p.kind = 1;
-            long lo = first_true(&p, 0, kmax);
-            p.kind = 2;
-            long up = first_true(&p, 0, kmax) - 1;
-            if (lo > k0) k0 = lo;
-            if (up < k1) k1 = up;
-        } else if (out->dir[c] < 0) {   /* coordinate falls with k */
-            p.kind = 3;
-            long lo = first_true(&p, 0, kmax);
-            p.kind = 4;
-            long up = first_true(&p, 0, kmax) - 1;
-            if (lo > k0) k0 = lo;
-            if (up < k1) k1 = up;
-        } else if (!(out->a[c] >= 0.0 && out->a[c] <= rs->box_hi[c])) {
-            k1 = k0 - 1;
+        double dc = out->dir[c], ac = out->a[c], bh = rs->box_hi[c];
+        /* estimates of the crossings x (the first k at or past x, truncated x + 1);
+        ** only their accuracy, not their value, matters */
+        double inv = 1.0 / (rs->d * dc);
+        double x0 = -ac * inv + 1.0, xh = (bh - ac) * inv + 1.0;
+        long lo, up;
+        if (dc > 0) {                   /* coordinate rises with k */
+            lo = first_true(rs, out, RP_GE0, c, len, 0, hi, x0);
+            up = first_true(rs, out, RP_GTHI, c, len, 0, hi, xh) - 1;
+        } else if (dc < 0) {            /* coordinate falls with k */
+            lo = first_true(rs, out, RP_LEHI, c, len, 0, hi, xh);
+            up = first_true(rs, out, RP_LT0, c, len, 0, hi, x0) - 1;
+        } else {
+            if (!(ac >= 0.0 && ac <= bh))
+                k1 = k0 - 1;
+            continue;
         }
+        if (lo > k0) k0 = lo;
+        if (up < k1) k1 = up;
     }
+    if (k1 >= k0 && (double)k1 * rs->d > len)
+        k1 = first_true(rs, out, RP_PAST_LEN, 0, len, 0, hi, kl + 1.0) - 1;
     if (k1 < k0) {
         out->k0 = 0;
         out->k1 = -1;

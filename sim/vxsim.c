@@ -109,10 +109,20 @@ static int parse_args(int argc, char **argv, opts *o)
             takes = 0;
         }
         if (!takes) continue;
+        static const char *const valued[] = {"--scene", "--config", "--image", "--stats", "--csv",
+                                             "--set", "--scale", "--frames", NULL};
+        int known = 0;
+        for (int k = 0; valued[k]; k++) known |= strcmp(a, valued[k]) == 0;
+        if (!known) return fail("unknown option %s (try `vxsim help`)", a, "");
         if (!v) return fail("option %s needs a value", a, "");
         if (strcmp(a, "--scene") == 0) o->scene = v;
         else if (strcmp(a, "--config") == 0) o->config = v;
-        else if (strcmp(a, "--image") == 0) o->image = v;
+        else if (strcmp(a, "--image") == 0) {
+            size_t n = strlen(v);
+            if (n < 5 || strcmp(v + n - 4, ".png") != 0)
+                return fail("--image %s: only .png images are supported", v, "");
+            o->image = v;
+        }
         else if (strcmp(a, "--stats") == 0) o->stats_path = v;
         else if (strcmp(a, "--csv") == 0) o->csv_path = v;
         else if (strcmp(a, "--set") == 0) {
@@ -155,9 +165,9 @@ typedef struct run_out {
     const opts *o;
     cJSON      *frames;         /* array of per-frame reports */
     cJSON      *last;           /* last frame's report (owned copy) */
-    FILE       *csv;
+    FILE       *csv, *json;     /* opened before the run, so a bad path fails first */
     int         nframes;
-    double      sim_s, wall_s;
+    double      sim_s, wall_s, voxels;
 } run_out;
 
 static int out_open(run_out *r, const opts *o)
@@ -169,6 +179,10 @@ static int out_open(run_out *r, const opts *o)
         r->csv = fopen(o->csv_path, "w");
         if (!r->csv) return fail("cannot write %s: %s", o->csv_path, strerror(errno));
         fprintf(r->csv, "frame,name,value,unit\n");
+    }
+    if (o->stats_path) {
+        r->json = fopen(o->stats_path, "w");
+        if (!r->json) return fail("cannot write %s: %s", o->stats_path, strerror(errno));
     }
     return 0;
 }
@@ -221,11 +235,12 @@ static void out_frame(void *arg, uint64_t frame_no, const stats *st)
 {
     run_out *r = arg;
     int frame = (int)frame_no;
-    double sim = 0, wall = 0;
+    double sim = 0, vox = 0;
     r->nframes++;
     stats_get_f64(st, "summary.sim_time_s", &sim);
-    stats_get_f64(st, "host.wall_s", &wall);
+    stats_get_f64(st, "summary.voxels_processed", &vox);
     r->sim_s += sim;
+    r->voxels += vox;
     if (!r->o->quiet && r->o->full) {
         printf("== frame %d\n", frame);
         stats_print_table(st, stdout);
@@ -266,8 +281,12 @@ static int out_close(run_out *r, vx_backend *be, const stats *last_stats, double
             print_compact(last_stats, (int)f);
         }
     }
-    printf("run: %d frame%s, %.6f s simulated, %.3f s wall, %.3fx real time\n", r->nframes,
-           r->nframes == 1 ? "" : "s", r->sim_s, r->wall_s, r->wall_s > 0 ? r->sim_s / r->wall_s : 0);
+    /* Frames are pipelined (a frame's window starts when the previous one closed),
+    ** so single frames fluctuate around the steady state; the run's average is
+    ** total voxels over total simulated time. */
+    printf("run: %d frame%s, %.6f s simulated, %.1f M voxels/s over the run, %.3f s wall, %.3fx real time\n",
+           r->nframes, r->nframes == 1 ? "" : "s", r->sim_s, r->sim_s > 0 ? r->voxels / r->sim_s / 1e6 : 0,
+           r->wall_s, r->wall_s > 0 ? r->sim_s / r->wall_s : 0);
     if (r->o->stats_path) {
         cJSON *root = r->last ? r->last : cJSON_CreateObject();
         r->last = NULL;
@@ -277,6 +296,8 @@ static int out_close(run_out *r, vx_backend *be, const stats *last_stats, double
         else cJSON_AddStringToObject(run, "scene", r->o->scene);
         cJSON_AddNumberToObject(run, "frames", r->nframes);
         cJSON_AddNumberToObject(run, "sim_time_s", r->sim_s);
+        cJSON_AddNumberToObject(run, "voxels_processed", r->voxels);
+        cJSON_AddNumberToObject(run, "voxels_per_s", r->sim_s > 0 ? r->voxels / r->sim_s : 0);
         cJSON_AddNumberToObject(run, "wall_s", r->wall_s);
         cJSON_AddNumberToObject(run, "real_time_factor", r->wall_s > 0 ? r->sim_s / r->wall_s : 0);
         cJSON_AddItemToObject(root, "vxsim", run);
@@ -285,7 +306,8 @@ static int out_close(run_out *r, vx_backend *be, const stats *last_stats, double
         cJSON_AddItemToObject(root, "frames", r->frames);
         r->frames = NULL;
         char *text = cJSON_Print(root);
-        FILE *f = fopen(r->o->stats_path, "w");
+        FILE *f = r->json;
+        r->json = NULL;
         if (!f || !text || fputs(text, f) < 0 || fputc('\n', f) < 0) {
             fprintf(stderr, "vxsim: cannot write %s: %s\n", r->o->stats_path, strerror(errno));
             rc = 1;
@@ -298,9 +320,19 @@ static int out_close(run_out *r, vx_backend *be, const stats *last_stats, double
         fprintf(stderr, "vxsim: error writing %s\n", r->o->csv_path);
         rc = 1;
     }
+    if (r->json) fclose(r->json);
     cJSON_Delete(r->frames);
     cJSON_Delete(r->last);
     return rc;
+}
+
+/* Release the outputs of a run that never started. */
+static void out_discard(run_out *r)
+{
+    if (r->csv) fclose(r->csv);
+    if (r->json) fclose(r->json);
+    cJSON_Delete(r->frames);
+    memset(r, 0, sizeof *r);
 }
 
 static int write_image(const char *path, int w, int h)
@@ -325,17 +357,18 @@ static int cmd_run(const opts *o)
     const vxs_scene_info *info = vxs_scene_find(o->scene);
     if (!info) return fail("unknown scene \"%s\" (see `vxsim scenes`)", o->scene, "");
     int nframes = o->frames > 0 ? o->frames : info->frames;
+    run_out r;
+    if (out_open(&r, o)) { out_discard(&r); return 2; }
     VXcontext *ctx = vxCreateContext(machine_of(o), info->width, info->height, o->sets);
-    if (!ctx) return fail("%s", vxCreateError(), "");
+    if (!ctx) { out_discard(&r); return fail("%s", vxCreateError(), ""); }
     vxMakeCurrent(ctx);
     VXcontext *ref = NULL;
     char err[512];
     vxs_scene *sc = vxs_scene_create(o->scene, o->scale, err, sizeof err);
-    if (!sc) { vxDestroyContext(ctx); return fail("%s", err, ""); }
+    if (!sc) { vxDestroyContext(ctx); out_discard(&r); return fail("%s", err, ""); }
     printf("vxsim: scene %s (%s), %d frame%s, machine %s, %.1f MiB of blocks\n", info->name, info->doc,
            nframes, nframes == 1 ? "" : "s", machine_of(o), vxs_scene_bytes(sc) / 1048576.0);
-    run_out r;
-    int rc = out_open(&r, o);
+    int rc = 0;
     vx_backend *be = vx_context_backend(ctx);
     drv_set_frame_callback(be, out_frame, &r);
     double t0 = wall_now();
@@ -416,7 +449,7 @@ static int cmd_replay(const opts *o)
     memset(&rc, 0, sizeof rc);
     rc.o = o;
     int r = out_open(&rc.out, o);
-    if (r) { trace_replay_close(tr); return r; }
+    if (r) { out_discard(&rc.out); trace_replay_close(tr); return r; }
     printf("vxsim: replay %s, machine %s\n", o->trace, machine_of(o));
     double t0 = wall_now();
     trace_replay_callbacks cb = {replay_create, replay_frame, &rc};

@@ -296,6 +296,14 @@ static void test_slab_opacity_correction(void **st)
                         nmax = n > nmax ? n : nmax;
                     }
                 }
+            if (view == 0) {
+                /* Sample count by hand, not from the code under test: the closed box
+                ** [0, NZ-1] holds the samples k = 0 .. (NZ-1)/d, both faces included. */
+                long expect = lround((NZ - 1) / dist[t]) + 1;
+                printf("  slab samples per ray: %ld..%ld (expected %ld = (NZ-1)/d + 1)\n", nmin, nmax, expect);
+                assert_int_equal(nmin, expect);
+                assert_int_equal(nmax, expect);
+            }
             if (view == 0)
                 printf("  slab 16 thick, d = %-5g: %ld samples, L = n*d = %g, alpha %.12f,"
                        " max |err| %.3g (bound 1e-9)\n", dist[t], nmax, nmax * dist[t],

@@ -56,6 +56,7 @@ static void draw_set(void)
 /* ---- setups ---- */
 static void su_volume(void) { setup_volume(); copy_set(&g_raw); }
 static void su_volume_comp(void) { setup_volume(); copy_set(&g_comp); }
+static void su_tiny_distance(void) { su_volume(); vxSampleDistance(1e-9); }
 static void su_push31(void) { for (int i = 0; i < 31; i++) vxPushMatrix(); }
 static void su_projection(void) { vxMatrixMode(VX_PROJECTION); }
 static void su_push31_proj(void) { vxMatrixMode(VX_PROJECTION); su_push31(); }
@@ -85,6 +86,7 @@ static void m_format_bad(void) { vxVolumeFormat(0x1234); }
 
 static void m_draw_novolume(void) { copy_set(&g_raw); draw_set(); }
 static void m_draw_neg(void) { vxDrawVolume(-1, g_ptrs, g_acts, g_sizes); }
+static void m_draw_too_many_samples(void) { draw_set(); }
 static void m_draw_count(void) { vxDrawVolume(g_raw.count - 1, g_ptrs, g_acts, g_sizes); }
 static void m_draw_nullblocks(void) { vxDrawVolume(g_raw.count, NULL, g_acts, g_sizes); }
 static void m_draw_nullactions(void) { vxDrawVolume(g_raw.count, g_ptrs, NULL, g_sizes); }
@@ -280,6 +282,7 @@ static const misuse_case k_cases[] = {
     { "volume format unknown",         NULL, m_format_bad, VX_INVALID_ENUM },
     { "draw without a volume",         NULL, m_draw_novolume, VX_INVALID_OPERATION },
     { "draw negative nblocks",         su_volume, m_draw_neg, VX_INVALID_VALUE },
+    { "draw with absurd sample count", su_tiny_distance, m_draw_too_many_samples, VX_INVALID_VALUE },
     { "draw wrong block count",        su_volume, m_draw_count, VX_INVALID_OPERATION },
     { "draw NULL blocks array",        su_volume, m_draw_nullblocks, VX_INVALID_VALUE },
     { "draw NULL actions array",       su_volume, m_draw_nullactions, VX_INVALID_VALUE },
