@@ -188,6 +188,8 @@ void vx_ray_for_pixel(const vx_ray_setup *rs, int px, int py, vx_ray *out)
     if (!unproject2(rs, wx, wy, out->a, f))
         return;
     double dv[3] = { f[0] - out->a[0], f[1] - out->a[1], f[2] - out->a[2] };
+    /* for the estimates below: 1 / (d * dir) = len * rdv, off the sqrt's path */
+    double rdv[3] = { 1.0 / (rs->d * dv[0]), 1.0 / (rs->d * dv[1]), 1.0 / (rs->d * dv[2]) };
     double len = sqrt(dv[0] * dv[0] + dv[1] * dv[1] + dv[2] * dv[2]);     /* vx_len3 */
     if (!(len > 0) || !isfinite(len))
         return;
@@ -202,11 +204,11 @@ void vx_ray_for_pixel(const vx_ray_setup *rs, int px, int py, vx_ray *out)
     double kl = len / rs->d;            /* > 0: truncation is floor */
     long hi = (long)kl + 2;
     long k0 = 0, k1 = hi;
-    for (int c = 0; c < 3 && k0 <= k1; c++) {
+    for (int c = 0; c < 3; c++) {       /* no early exit: the axes run in parallel */
         double dc = out->dir[c], ac = out->a[c], bh = rs->box_hi[c];
         /* estimates of the crossings x (the first k at or past x, truncated x + 1);
         ** only their accuracy, not their value, matters */
-        double inv = 1.0 / (rs->d * dc);
+        double inv = len * rdv[c];
         double x0 = -ac * inv + 1.0, xh = (bh - ac) * inv + 1.0;
         long lo, up;
         if (dc > 0) {                   /* coordinate rises with k */

@@ -6,6 +6,7 @@
 ** then stalled on texture RAM, known in advance, without a second event.
 */
 #include "chips/volchip.h"
+#include "chips/lutmem.h"
 
 #include <stdarg.h>
 #include <stdio.h>
@@ -67,6 +68,8 @@ struct volchip {
     raster_array  *r;
     volchip_hooks  h;
     sim_clock      clk;
+    bool           has_lut;
+    lutmem_params  lut;             /* each chipset's LUT memory */
     vc_set        *set;
     size_t         rr;
     size_t         grant;           /* first chipset served by the next kick */
@@ -224,7 +227,9 @@ bool volchip_assign(volchip *v, const volchip_job *j)
     if (c->head == c->tail)
         c->head = c->tail = 0;
     if (c->tail == c->cap) {
-        if (c->head > 0) {
+        /* Compact only when at least half the queue is consumed: each job is then
+        ** moved O(1) times on average (moving on every append was quadratic). */
+        if (c->head > 0 && c->head >= c->cap / 2) {
             memmove(c->q, c->q + c->head, sizeof *c->q * (c->tail - c->head));
             c->tail -= c->head;
             c->head = 0;
@@ -308,6 +313,17 @@ static void start_job(volchip *v, size_t ci)
         if (ac > cyc)
             cyc = ac;
     }
+    /* Classification waits for the LUT memory when it is slower than the voxel pipes. */
+    bool lut_bound = false;
+    if (v->has_lut) {
+        sim_time lut_ps = lutmem_lookup_ps(&v->lut, j->voxels);
+        if (sim_clock_after(&v->clk, now, cyc) - now < lut_ps) {
+            cyc = sim_clock_cycle_at(&v->clk, now + lut_ps - 1) + 1 - sim_clock_cycle_at(&v->clk, now);
+            lut_bound = true;
+        }
+    }
+    v->n.lut_bound_jobs += lut_bound;
+    v->n.jobs_started++;
     bool back_to_back = c->has_run && c->last_end == now;
     if (!(v->p.setup_overlap && back_to_back))
         cyc += v->p.setup_cycles;
@@ -326,6 +342,13 @@ static void start_job(volchip *v, size_t ci)
     if (v->h.started)
         v->h.started(v->h.ctx, &c->cur);
     sim_schedule_at(v->k, end, 0, on_block_end, v, ci);
+}
+
+void volchip_set_lutmem(volchip *v, const lutmem_params *lp)
+{
+    v->has_lut = lp != NULL;
+    if (lp)
+        v->lut = *lp;
 }
 
 void volchip_kick(volchip *v)
@@ -455,6 +478,8 @@ void volchip_report(const volchip *v, stats *s, sim_time end)
                   "chipset time stalled on rasterizer back-pressure, mean over chipsets");
     stats_set_f64(s, "volchip.stall_texram_frac", (double)n->stall_texram_ps / per, "fraction",
                   "chipset time stalled on texture RAM read bandwidth, mean over chipsets");
+    stats_set_f64(s, "volchip.lut_bound_frac", n->jobs_started ? (double)n->lut_bound_jobs / (double)n->jobs_started : 0,
+                  "fraction", "blocks whose classification waited for the LUT memory (slower than the voxel pipes)");
 }
 
 void volchip_reset(volchip *v, sim_time now)

@@ -90,6 +90,11 @@ typedef struct volchip volchip;
 
 /* Chipsets named "volchip0".. ; tex (RAM reads, may be NULL: no RAM cost) and r
 ** (fragments, may be NULL: fragments dropped) are borrowed. */
+/* Each chipset's classification-LUT memory (chips/lutmem.h): one lookup per voxel
+** classified; a block takes at least its lookup time. NULL: lookups are free. */
+struct lutmem_params;
+void volchip_set_lutmem(volchip *v, const struct lutmem_params *lp);
+
 volchip *volchip_create(sim_kernel *k, const volchip_params *p, texchip *tex,
                         raster_array *r, const volchip_hooks *hooks, char *err, size_t errlen);
 void     volchip_destroy(volchip *v);
@@ -109,6 +114,7 @@ size_t volchip_pending(const volchip *v);
 typedef struct volchip_counts {
     uint64_t blocks, voxels, samples, fragments;
     uint64_t busy_cycles;
+    uint64_t jobs_started, lut_bound_jobs;  /* blocks started; of which LUT-memory bound */
     sim_time stall_data_ps, stall_raster_ps, stall_texram_ps;  /* summed over chipsets */
 } volchip_counts;
 volchip_counts volchip_get_counts(const volchip *v);

@@ -1994,15 +1994,221 @@ static void phase_setup(dp_ctx *x, int tid)
         }
 }
 
-/* Counting mode: every ray walked whole, no colours. */
+/* ---- counting mode: each ray walked whole, on its own, no colours ---- */
+
+/* Counts do not depend on the walk direction: a block's samples are the k of
+** the ray whose cells lie in it, and the segments are the maximal runs of k
+** with one block, so the ray is always walked with k rising. Along axis c the
+** cell index is i(k) = min(v(k) >= 0 ? (int)v(k) : 0, cmax) with v = u
+** (trilinear) or u + 0.5 (nearest), exactly as cell_index computes it; i is
+** monotone in k, so the ray leaves a block along c at the first k where
+** v >= T (index rising) or v < T (falling), T the block's bound. */
+typedef struct dp_cax {
+    double a, dir;                  /* as the ray's */
+    double sc;                      /* 1/spacing (exact: a power of two) or the spacing */
+    double kb, ka;                  /* estimate of the k where v = T: T * kb + ka */
+    double T;                       /* the bound of the current block */
+    double vx;                      /* v at the exit */
+    int    s;                       /* +1 index rising with k, -1 falling, 0 constant */
+    int    cmax;
+} dp_cax;
+
+static inline __attribute__((always_inline))
+double count_v(const dp_cax *ax, double d, long k, const int tri, const int umul)
+{
+    double t = (double)k * d;
+    double p = ax->a + t * ax->dir;
+    double u = umul ? p * ax->sc : p / ax->sc;      /* p * 2^-e == p / 2^e exactly */
+    return tri ? u : u + 0.5;
+}
+
+static inline int count_index(const dp_cax *ax, double v)
+{
+    int i = v >= 0 ? (int)v : 0;
+    return i > ax->cmax ? ax->cmax : i;
+}
+
+static inline __attribute__((always_inline))
+bool count_out(const dp_cax *ax, double v)
+{
+    return ax->s > 0 ? v >= ax->T : v < ax->T;
+}
+
+/* Smallest k in [lo, hi] with out(k), hi + 1 if none, out false at lo - 1 and
+** monotone: galloping from the estimate e, then bisection. */
+static long count_search(const dp_cax *ax, double d, long lo, long hi, long e, const int tri,
+                         const int umul)
+{
+    e = e < lo ? lo : e > hi ? hi : e;
+    long a, b;                      /* answer in [a, b] */
+    if (count_out(ax, count_v(ax, d, e, tri, umul))) {
+        b = e;
+        a = lo;
+        for (long st = 1; e - st >= lo; st *= 2) {
+            if (!count_out(ax, count_v(ax, d, e - st, tri, umul))) {
+                a = e - st + 1;
+                break;
+            }
+            b = e - st;
+        }
+    } else {
+        a = e + 1;
+        b = hi + 1;
+        for (long st = 1; e + st <= hi; st *= 2) {
+            if (count_out(ax, count_v(ax, d, e + st, tri, umul))) {
+                b = e + st;
+                break;
+            }
+            a = e + st + 1;
+        }
+    }
+    while (a < b) {
+        long m = a + (b - a) / 2;
+        if (count_out(ax, count_v(ax, d, m, tri, umul)))
+            b = m;
+        else
+            a = m + 1;
+    }
+    return a;
+}
+
+/* The first k in (kc, k1] where the ray leaves block coordinate bc along the
+** axis, k1 + 1 if it does not; ax->vx gets v there. The estimate is proven by
+** out at it and not just before it; else the search decides. */
+static inline __attribute__((always_inline))
+long count_exit(dp_cax *ax, double d, int B, long kc, long k1, int bc, const int tri,
+                const int umul)
+{
+    if (ax->s == 0)
+        return k1 + 1;
+    if (ax->s > 0) {
+        ax->T = (double)(bc + 1) * B;
+        if (ax->T > ax->cmax)
+            return k1 + 1;
+    } else {
+        ax->T = (double)bc * B;
+        if (ax->T <= 0)
+            return k1 + 1;
+    }
+    double est = ax->T * ax->kb + ax->ka + 1.0;
+    long e = !(est >= (double)kc + 1.0) ? kc + 1 : est >= (double)k1 + 1.0 ? k1 + 1 : (long)est;
+    bool ok = true;
+    double ve = 0;
+    if (e <= k1) {
+        ve = count_v(ax, d, e, tri, umul);
+        ok = count_out(ax, ve);
+    }
+    if (ok && e - 1 > kc)
+        ok = !count_out(ax, count_v(ax, d, e - 1, tri, umul));
+    if (!ok) {
+        e = count_search(ax, d, kc + 1, k1, e, tri, umul);
+        if (e <= k1)
+            ve = count_v(ax, d, e, tri, umul);
+    }
+    ax->vx = ve;
+    return e;
+}
+
+/* Every segment of one ray: samples (and rasterizer fragments) per block, and
+** on the accumulation path one fragment at the block of the last sample. */
+static inline __attribute__((always_inline))
+void count_ray_t(const dp_ctx *x, dp_thread *t, const dp_ray *r, int chip, const int tri,
+                 const int umul)
+{
+    const int B = x->g.B;
+    /* block of a cell: a shift for the usual power-of-two edge (idiv is slow) */
+    const int bsh = (B & (B - 1)) == 0 ? __builtin_ctz((unsigned)B) : -1;
+    const long k1 = r->k1;
+    const double d = x->rs.d;
+    const size_t nch = (size_t)x->nchips;
+    long kc = r->k0;
+    dp_cax ax[3];
+    int bc[3];
+    long xk[3];
+    for (int c = 0; c < 3; c++) {
+        dp_cax *q = &ax[c];
+        q->a = r->a[c];
+        q->dir = r->dir[c];
+        q->sc = umul ? x->sprec[c] : x->sp[c];
+        q->cmax = x->cmaxi[c];
+        q->s = r->dir[c] > 0 ? 1 : r->dir[c] < 0 ? -1 : 0;
+        /* v = T at k = ((T - h) * sp - a) / (d * dir); only an estimate */
+        double inv = q->s ? 1.0 / (d * r->dir[c]) : 0.0;
+        q->kb = x->sp[c] * inv;
+        q->ka = -(r->a[c] + (tri ? 0.0 : 0.5 * x->sp[c])) * inv;
+        int i0 = count_index(q, count_v(q, d, kc, tri, umul));
+        bc[c] = bsh >= 0 ? i0 >> bsh : i0 / B;
+        xk[c] = count_exit(q, d, B, kc, k1, bc[c], tri, umul);
+    }
+    size_t blast = 0;
+    for (;;) {
+        long e = xk[0] < xk[1] ? xk[0] : xk[1];
+        e = xk[2] < e ? xk[2] : e;
+        size_t b = (size_t)block_of(x, bc);
+        uint64_t n = (uint64_t)(e - kc);
+        t->bsamples[b] += n;
+        if (x->opt.path == DP_PATH_RASTERIZER)
+            t->bfrags[b * nch + (size_t)chip] += (uint32_t)n;
+        if (kc == r->k0)
+            blast = x->step < 0 ? b : blast;
+        if (e > k1) {
+            if (x->opt.path == DP_PATH_ACCUMULATION)
+                t->bfrags[(x->step > 0 ? b : blast) * nch + (size_t)chip]++;
+            return;
+        }
+        for (int c = 0; c < 3; c++)
+            if (xk[c] == e) {
+                int ie = count_index(&ax[c], ax[c].vx);
+                bc[c] = bsh >= 0 ? ie >> bsh : ie / B;
+                xk[c] = count_exit(&ax[c], d, B, e, k1, bc[c], tri, umul);
+            }
+        kc = e;
+    }
+}
+
+static void count_ray(const dp_ctx *x, dp_thread *t, const dp_ray *r, int chip)
+{
+    switch ((x->trilinear ? 2 : 0) + (x->umul ? 1 : 0)) {
+    case 0: count_ray_t(x, t, r, chip, 0, 0); break;
+    case 1: count_ray_t(x, t, r, chip, 0, 1); break;
+    case 2: count_ray_t(x, t, r, chip, 1, 0); break;
+    default: count_ray_t(x, t, r, chip, 1, 1); break;
+    }
+}
+
+/* Counting mode: rows of the tile handed out a few at a time; the counts are
+** integer sums, so they do not depend on which thread took which row. */
+#define DP_COUNT_ROWS 4
+
 static void phase_count(dp_ctx *x, int tid)
 {
-    phase_setup(x, tid);
     dp_thread *t = &x->thr[tid];
-    int y0 = x->th * tid / x->nt, y1 = x->th * (tid + 1) / x->nt;
-    for (size_t pix = (size_t)y0 * (size_t)x->tw; pix < (size_t)y1 * (size_t)x->tw; pix++)
-        while (!(x->flags[pix] & DP_F_DONE))
-            ray_block(x, t, pix, NULL);
+    const rfb_interleave *il = x->opt.interleave;
+    for (;;) {
+        int y0 = atomic_fetch_add_explicit(&x->chunk, DP_COUNT_ROWS, memory_order_relaxed);
+        if (y0 >= x->th)
+            break;
+        int y1 = y0 + DP_COUNT_ROWS < x->th ? y0 + DP_COUNT_ROWS : x->th;
+        for (int ty = y0; ty < y1; ty++)
+            for (int tx = 0; tx < x->tw; tx++) {
+                vx_ray vr;
+                vx_ray_for_pixel(&x->rs, x->tx0 + tx, x->ty0 + ty, &vr);
+                if (vr.k1 < vr.k0)
+                    continue;
+                t->rays_hit++;
+                dp_ray r;
+                memcpy(r.a, vr.a, sizeof r.a);
+                memcpy(r.dir, vr.dir, sizeof r.dir);
+                r.k0 = vr.k0;
+                r.k1 = vr.k1;
+                int chip = 0;       /* as tile_chipmap */
+                if (il && il->chip_of) {
+                    chip = il->chip_of(il->ctx, x->tx0 + tx, x->ty0 + ty);
+                    chip = chip < 0 ? 0 : chip >= il->nchips ? il->nchips - 1 : chip;
+                }
+                count_ray(x, t, &r, chip);
+            }
+    }
 }
 
 static void enqueue(dp_ctx *x, int b, int32_t pix)
@@ -2521,25 +2727,19 @@ VXenum dp_count_work(const vx_state *s, const vx_block_list *bl, const dp_option
         int rect[4];
         draw_rect(s, rect);
         if (x->rs.ok && rect[0] < rect[2] && rect[1] < rect[3]) {
-            int tw = rect[2] - rect[0] < DP_TILE ? rect[2] - rect[0] : DP_TILE;
-            int th = rect[3] - rect[1] < DP_TILE ? rect[3] - rect[1] : DP_TILE;
-            if (!tile_arrays(x, tw, th)) {
-                e = VX_OUT_OF_MEMORY;
-                set_err(err, errlen, "volchip: out of memory for the rays");
-            } else {
-                pool_start(x);
-                for (int y = rect[1]; y < rect[3]; y += DP_TILE)
-                    for (int xx = rect[0]; xx < rect[2]; xx += DP_TILE) {
-                        x->tx0 = xx;
-                        x->ty0 = y;
-                        x->tw = rect[2] - xx < DP_TILE ? rect[2] - xx : DP_TILE;
-                        x->th = rect[3] - y < DP_TILE ? rect[3] - y : DP_TILE;
-                        x->np = (size_t)x->tw * (size_t)x->th;
-                        tile_chipmap(x);
-                        run_phase(x, phase_count);
-                    }
-                pool_stop(x);
-            }
+            /* rays are walked as they are set up: no per-pixel arrays */
+            pool_start(x);
+            for (int y = rect[1]; y < rect[3]; y += DP_TILE)
+                for (int xx = rect[0]; xx < rect[2]; xx += DP_TILE) {
+                    x->tx0 = xx;
+                    x->ty0 = y;
+                    x->tw = rect[2] - xx < DP_TILE ? rect[2] - xx : DP_TILE;
+                    x->th = rect[3] - y < DP_TILE ? rect[3] - y : DP_TILE;
+                    x->np = (size_t)x->tw * (size_t)x->th;
+                    atomic_store_explicit(&x->chunk, 0, memory_order_relaxed);
+                    run_phase(x, phase_count);
+                }
+            pool_stop(x);
         }
         if (e == VX_NO_ERROR)
             collect_work(x, work);

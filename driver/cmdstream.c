@@ -55,6 +55,7 @@ struct drv_stream {
     size_t           irq_cap, irq_head, irq_n;
     sim_time         irq_deliver;       /* when the head's handler may run */
     bool             irq_wake;
+    size_t           irq_batch;         /* interrupts the running handler services */
     uint64_t         lut_version, lut_loaded;
     dma_rec         *dma;
     int              dma_cap, dma_free;
@@ -408,6 +409,7 @@ static void on_host_event(sim_kernel *k, void *ctx, uint64_t arg)
         break;
     case ACT_IRQ: {
         end_act(s);
+        for (size_t done = 0; done < s->irq_batch; done++) {
         irq_entry e = s->irq[s->irq_head];
         s->irq_head = (s->irq_head + 1) % s->irq_cap;
         s->irq_n--;
@@ -424,6 +426,8 @@ static void on_host_event(sim_kernel *k, void *ctx, uint64_t arg)
             s->n.dma_bytes += bytes;
             submit(s, GSC_DMA, c->draw->host_addr[tg.block], bytes, on_dma_done, (uint64_t)r);
         }
+        }
+        s->irq_batch = 0;
         /* The next interrupt is delivered only after this one returned. */
         if (s->irq_n) {
             sim_time r = s->irq[s->irq_head].raised, now = sim_now(s->k);
@@ -444,12 +448,23 @@ static void host_step(drv_stream *s)
     sim_time now = sim_now(s->k);
     const drv_host_params *hp = &s->m->host;
     if (s->irq_n && now >= s->irq_deliver) {
-        const irq_entry *e = &s->irq[s->irq_head];
-        sim_time wait = now - e->raised;
-        s->n.irq_wait_ps += wait;
-        if (wait > s->n.irq_wait_max_ps)
-            s->n.irq_wait_max_ps = wait;
-        uint64_t nb = (uint64_t)e->cmd->nmiss;
+        /* One handler run services every miss raised by now (the texture chips'
+        ** miss FIFO), so a transfer batches the missing blocks of all those
+        ** neighbourhoods: the paper's "at least 27 blocks at once". */
+        uint64_t nb = 0;
+        s->irq_batch = 0;
+        for (size_t i = 0; i < s->irq_n; i++) {
+            const irq_entry *e = &s->irq[(s->irq_head + i) % s->irq_cap];
+            if (e->raised > now)
+                break;
+            sim_time wait = now - e->raised;
+            s->n.irq_wait_ps += wait;
+            if (wait > s->n.irq_wait_max_ps)
+                s->n.irq_wait_max_ps = wait;
+            nb += (uint64_t)e->cmd->nmiss;
+            s->irq_batch++;
+        }
+        s->n.irq_handlers++;
         begin_act(s, ACT_IRQ);
         sim_schedule(s->k, hp->irq_service_ps + nb * hp->irq_block_ps, 0, on_host_event, s, ACT_IRQ);
         return;
@@ -640,6 +655,10 @@ void drv_stream_report(const drv_stream *s, stats *st, sim_time end)
     stats_set_u64(st, "host.draws", n->draws, "count", "volume draws issued");
     stats_set_u64(st, "host.commands", n->commands, "count", "block commands written by PIO");
     stats_set_u64(st, "host.interrupts", n->interrupts, "count", "cache-miss interrupts raised");
+    stats_set_u64(st, "host.irq_handlers", n->irq_handlers, "count",
+                  "interrupt handler runs (each programs DMA for every miss raised by then)");
+    stats_set_f64(st, "host.blocks_per_handler", n->irq_handlers ? (double)n->dma_blocks / (double)n->irq_handlers : 0,
+                  "blocks", "blocks transferred per handler run (the paper's transfer of at least 27 blocks at once)");
     stats_set_u64(st, "host.dma_blocks", n->dma_blocks, "blocks", "blocks programmed for DMA");
     stats_set_u64(st, "host.dma_bytes", n->dma_bytes, "B", "block bytes programmed for DMA");
     stats_set_u64(st, "host.pio_bytes", n->pio_bytes, "B", "bytes written by PIO (state and commands)");

@@ -103,6 +103,7 @@ bool drv_stream_check_idle(const drv_stream *s, char *err, size_t errlen);
 /* Counters since the last reset. */
 typedef struct drv_stream_counts {
     uint64_t draws, commands, interrupts, dma_blocks, dma_bytes, pio_bytes, lut_downloads;
+    uint64_t irq_handlers;          /* handler runs: each services every miss raised by then */
     sim_time host_irq_ps, host_cmd_ps, host_setup_ps, host_scan_ps, host_wait_ps;
     sim_time irq_wait_ps, irq_wait_max_ps;  /* raised -> handler start */
 } drv_stream_counts;

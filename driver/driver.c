@@ -58,7 +58,11 @@ typedef struct drv_backend {
     void            *cb_ctx;
     /* what the board holds */
     bool             lut_valid;
-    uint64_t         lut_hash;
+    float           *lut_copy;      /* the LUT the board holds, and what it was made for */
+    size_t           lut_cap;
+    int              lut_size;
+    double           lut_sd, lut_ref;
+    bool             lut_null;
     /* per-draw scratch */
     int             *order;
     size_t           order_cap;
@@ -80,33 +84,39 @@ static int chip_of(const void *ctx, int x, int y)
 
 /* ---- small helpers ---- */
 
-static uint64_t mix(uint64_t h, uint64_t v)
+/* What the board's LUT memory holds: the table, opacity-corrected for the
+** sample distance, so either change means a download. Compared bit for bit
+** against a copy: exact, and far cheaper than hashing 2^16 entries a frame. */
+static bool lut_held(const drv_backend *b, const vx_state *s)
 {
-    h ^= v + 0x9e3779b97f4a7c15ull + (h << 6) + (h >> 2);
-    h ^= h >> 31;
-    h *= 0xbf58476d1ce4e5b9ull;
-    h ^= h >> 29;
-    return h;
+    size_t n = (size_t)(s->lut_size > 0 ? s->lut_size : 0) * 4;
+    if (!b->lut_valid || b->lut_size != s->lut_size ||
+        memcmp(&b->lut_sd, &s->sample_distance, sizeof b->lut_sd) != 0 ||
+        memcmp(&b->lut_ref, &s->lut_ref_distance, sizeof b->lut_ref) != 0)
+        return false;
+    if (!s->lut || b->lut_null)
+        return !s->lut && b->lut_null;
+    return n == 0 || memcmp(b->lut_copy, s->lut, n * sizeof *s->lut) == 0;
 }
 
-/* What the board's LUT memory holds: the table, opacity-corrected for the
-** sample distance, so either change means a download. */
-static uint64_t lut_hash(const vx_state *s)
+/* Remember the LUT sent down; false (send it again next time) without memory. */
+static bool lut_keep(drv_backend *b, const vx_state *s)
 {
-    uint64_t h = mix(0x243f6a8885a308d3ull, (uint64_t)s->lut_size);
-    uint64_t d;
-    memcpy(&d, &s->sample_distance, sizeof d);
-    h = mix(h, d);
-    memcpy(&d, &s->lut_ref_distance, sizeof d);
-    h = mix(h, d);
-    size_t n = (size_t)s->lut_size * 4;
-    for (size_t i = 0; s->lut && i + 1 < n; i += 2) {
-        uint32_t a, b;
-        memcpy(&a, &s->lut[i], 4);
-        memcpy(&b, &s->lut[i + 1], 4);
-        h = mix(h, ((uint64_t)a << 32) | b);
+    size_t n = (size_t)(s->lut_size > 0 ? s->lut_size : 0) * 4;
+    if (n > b->lut_cap) {
+        float *p = realloc(b->lut_copy, n * sizeof *p);
+        if (!p)
+            return false;
+        b->lut_copy = p;
+        b->lut_cap = n;
     }
-    return h;
+    if (n && s->lut)
+        memcpy(b->lut_copy, s->lut, n * sizeof *s->lut);
+    b->lut_null = !s->lut;
+    b->lut_size = s->lut_size;
+    b->lut_sd = s->sample_distance;
+    b->lut_ref = s->lut_ref_distance;
+    return true;
 }
 
 static bool grow_order(drv_backend *b, size_t n)
@@ -256,6 +266,7 @@ static void drv_destroy(vx_backend *vb)
     drv_stream_destroy(b->st);
     drv_machine_destroy(b->m);
     free(b->order);
+    free(b->lut_copy);
     free(b);
 }
 
@@ -265,7 +276,7 @@ static void drv_caps(vx_backend *vb, vx_caps *out)
     memset(out, 0, sizeof *out);
     out->renderer = "HP VISUALIZE-48XP with the volume board (simulated)";
     out->block = (int)b->m->drv.block;
-    out->lut_size = (int)b->m->drv.lut_entries;
+    out->lut_size = (int)b->m->lut_p.entries;
     out->max_volume_dim = 4096;
     out->max_volume_voxels = (int64_t)1 << 34;     /* host memory: blocks stream through the cache */
     out->max_viewport[0] = RFB_MAX_DIM;
@@ -464,11 +475,9 @@ static VXenum drv_draw_volume(vx_backend *vb, const vx_state *s, const vx_block_
     }
     d->ncmds = nc;
     /* The LUT goes down only when what the board holds is stale. */
-    uint64_t lh = lut_hash(s);
-    if (!b->lut_valid || lh != b->lut_hash) {
-        d->lut_bytes = (uint64_t)s->lut_size * m->drv.lut_entry_bytes;
-        b->lut_valid = true;
-        b->lut_hash = lh;
+    if (!lut_held(b, s)) {
+        d->lut_bytes = lutmem_download_bytes((uint64_t)s->lut_size, m->prec.lut_bits);
+        b->lut_valid = lut_keep(b, s);
     }
     d->state_bytes = m->drv.state_bytes;
     d->host_scan_ps = scan_ps;

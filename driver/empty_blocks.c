@@ -64,14 +64,12 @@ uint64_t drv_empty_class_hash(const vx_state *s)
         h = mix(h, ((uint64_t)(uint32_t)s->field[f].width << 32) | (uint32_t)s->field[f].shift);
     h = mix(h, (uint64_t)s->lut_size);
     /* Only transparency matters: 64 entries per word of alpha==0 bits. */
-    uint64_t word = 0;
-    for (int i = 0; i < s->lut_size; i++) {
-        if (s->lut && s->lut[4 * (size_t)i + 3] > 0)
-            word |= 1ull << (i & 63);
-        if ((i & 63) == 63 || i == s->lut_size - 1) {
-            h = mix(h, word);
-            word = 0;
-        }
+    for (int base = 0; base < s->lut_size; base += 64) {
+        int end = s->lut_size - base < 64 ? s->lut_size : base + 64;
+        uint64_t word = 0;
+        for (int i = base; s->lut && i < end; i++)
+            word |= (uint64_t)(s->lut[4 * (size_t)i + 3] > 0) << (i - base);
+        h = mix(h, word);
     }
     return h;
 }
@@ -99,6 +97,20 @@ static uint32_t field_bits(uint32_t v, int from_bits, const vx_field *f)
         return 0;
     uint32_t q = f->width <= from_bits ? v >> (from_bits - f->width) : v << (f->width - from_bits);
     return q << f->shift;
+}
+
+/* Has any of the 8 bytes at p a value >= t (1 <= t <= 255)? Per byte b, with
+** no carry between bytes: t <= 128: b >= 128 or (b & 127) + (128 - t) >= 128;
+** t > 128: b >= 128 and (b & 127) + (256 - t) >= 128. */
+static bool any_at_least(const uint8_t *p, uint32_t t)
+{
+    const uint64_t lo7 = 0x7f7f7f7f7f7f7f7full, hi = 0x8080808080808080ull;
+    const uint64_t ones = 0x0101010101010101ull;
+    uint64_t w;
+    memcpy(&w, p, 8);
+    if (t <= 128)
+        return ((w | ((w & lo7) + (128 - t) * ones)) & hi) != 0;
+    return ((w & ((w & lo7) + (256 - t) * ones)) & hi) != 0;
 }
 
 /* Scan every block into l->empty. */
@@ -143,6 +155,18 @@ static bool scan(drv_empty_list *l, const vx_state *s, const vx_block_list *bl,
     }
     for (uint32_t r = 0; r < nraw; r++)
         visr[r] = vis[(qi[r] | qx[0]) & lmask];
+    /* 8-bit raw values visible exactly from thr up (the usual transfer function):
+    ** eight at a time by word arithmetic. 0: not of that form. */
+    uint32_t thr = 0;
+    if (nraw == 256) {
+        while (thr < 256 && !visr[thr])
+            thr++;
+        for (uint32_t r = thr; r < 256 && thr > 0; r++)
+            if (!visr[r])
+                thr = 0;
+        if (thr >= 256)
+            thr = 0;
+    }
     bool ok = true;
     vx_voxel_reader *rd = vx_reader_create(s, bl, 1, err, errlen);
     if (!rd)
@@ -168,6 +192,15 @@ static bool scan(drv_empty_list *l, const vx_state *s, const vx_block_list *bl,
         size_t v = 0;
         bool visible = false;
         if (!ix && vb == 1) {
+            /* eight voxels a step while all are invisible, then the exact first */
+            if (thr > 0)
+                while (v + 8 <= n && !any_at_least(p + v, thr))
+                    v += 8;
+            else
+                while (v + 8 <= n && !(visr[p[v]] | visr[p[v + 1]] | visr[p[v + 2]] |
+                                       visr[p[v + 3]] | visr[p[v + 4]] | visr[p[v + 5]] |
+                                       visr[p[v + 6]] | visr[p[v + 7]]))
+                    v += 8;
             while (v < n && !visr[p[v]])
                 v++;
             visible = v < n;

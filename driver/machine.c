@@ -49,10 +49,6 @@ static const cfg_param driver_table[] = {
       " frame's misses keep the bus busy (reproduces the ~250 M voxels/s bus bound, paper s5)" },
     { "cmd_batch", CFG_U64, CFG_UNIT_NONE, DOFF(cmd_batch), 8, 1, 4096, NULL,
       "block commands per PIO write burst; assumption" },
-    { "lut_entry_bytes", CFG_U64, CFG_UNIT_BYTES, DOFF(lut_entry_bytes), 4, 1, 64, NULL,
-      "bytes per classification-LUT entry downloaded (RGBA8); assumption" },
-    { "lut_entries", CFG_U64, CFG_UNIT_NONE, DOFF(lut_entries), 65536, 65536, 16777216, NULL,
-      "classification LUT entries (a power of two); paper s5: external LUT of at least 2^16 entries" },
     { "traversal", CFG_ENUM, CFG_UNIT_NONE, DOFF(traversal), DRV_TRAV_AUTO, 0, 2, DRV_TRAV_CHOICES,
       "slowest block axis: view (most view-parallel), cache (thinnest slab), auto (view unless its"
       " working set exceeds the cache); assumption, docs/driver.md" },
@@ -101,6 +97,7 @@ const cfg_section *const *drv_machine_sections(size_t *n)
         machine_sections[k++] = &raster_section;
         machine_sections[k++] = &texchip_section;
         machine_sections[k++] = &volchip_section;
+        machine_sections[k++] = &lutmem_section;
         machine_sections[k++] = &dp_precision_section;
         machine_sections[k++] = &drv_host_section;
         machine_sections[k++] = &drv_driver_section;
@@ -154,15 +151,6 @@ cfg *drv_machine_config(const char *machine, const char *const *settings,
     return c;
 }
 
-static bool check_driver(const drv_driver_params *d, char *err, size_t errlen)
-{
-    if (d->lut_entries & (d->lut_entries - 1)) {
-        put_err(err, errlen, "driver.lut_entries = %llu is not a power of two",
-                (unsigned long long)d->lut_entries);
-        return false;
-    }
-    return true;
-}
 
 drv_machine *drv_machine_create(cfg *c, char *err, size_t errlen)
 {
@@ -181,13 +169,14 @@ drv_machine *drv_machine_create(cfg *c, char *err, size_t errlen)
     cfg_fill(c, raster_section.name, &m->raster_p);
     cfg_fill(c, texchip_section.name, &m->tex_p);
     cfg_fill(c, volchip_section.name, &m->vol_p);
+    cfg_fill(c, lutmem_section.name, &m->lut_p);
     cfg_fill(c, drv_host_section.name, &m->host);
     cfg_fill(c, drv_driver_section.name, &m->drv);
     cfg_fill(c, drv_run_section.name, &m->run);
     cfg_fill(c, dp_precision_section.name, &m->prec);
     if (!gsc_params_check(&m->bus_p, err, errlen) || !raster_params_check(&m->raster_p, err, errlen) ||
         !texchip_params_check(&m->tex_p, err, errlen) || !volchip_params_check(&m->vol_p, err, errlen) ||
-        !dp_precision_check(&m->prec, err, errlen) || !check_driver(&m->drv, err, errlen))
+        !dp_precision_check(&m->prec, err, errlen) || !lutmem_params_check(&m->lut_p, err, errlen))
         goto fail;
     m->k = sim_create();
     if (!m->k) {
@@ -206,6 +195,7 @@ drv_machine *drv_machine_create(cfg *c, char *err, size_t errlen)
     m->vol = volchip_create(m->k, &m->vol_p, NULL, m->raster, NULL, err, errlen);
     if (!m->vol)
         goto fail;
+    volchip_set_lutmem(m->vol, &m->lut_p);
     return m;
 fail:
     drv_machine_destroy(m);

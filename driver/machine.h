@@ -20,6 +20,7 @@
 #include "api/vx_backend.h"
 #include "bus/gsc.h"
 #include "chips/geometry.h"
+#include "chips/lutmem.h"
 #include "chips/rasterizer.h"
 #include "chips/texchip.h"
 #include "chips/volchip_datapath.h"
@@ -46,8 +47,6 @@ typedef struct drv_driver_params {
     uint64_t state_bytes;           /* PIO bytes of state per volume draw */
     uint64_t fifo_commands;         /* board command queue: the residency lookahead */
     uint64_t cmd_batch;             /* commands per PIO burst */
-    uint64_t lut_entry_bytes;       /* bytes per LUT entry downloaded by DMA */
-    uint64_t lut_entries;           /* classification LUT size (a power of two) */
     int      traversal;             /* drv_trav_policy */
     bool     empty_skip;            /* use the empty-block list */
     uint64_t empty_lists;           /* empty-block lists cached */
@@ -87,6 +86,7 @@ typedef struct drv_machine {
     raster_params      raster_p;
     texchip_params     tex_p;
     volchip_params     vol_p;
+    lutmem_params      lut_p;
     dp_precision       prec;
     drv_host_params    host;
     drv_driver_params  drv;

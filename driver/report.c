@@ -51,6 +51,7 @@ const char *drv_report_bottleneck(const stats *s, const drv_machine *m, char *bu
         double vox = get(s, "volchip.voxels") / (double)m->vol_p.voxels_per_clock;
         double smp = get(s, "volchip.samples") / (double)m->vol_p.samples_per_clock;
         snprintf(name, sizeof name, "volume chips (%s)",
+                 get(s, "volchip.lut_bound_frac") > 0.5 ? "classification-LUT memory lookups" :
                  smp > vox ? "sample interpolation" : "voxel classification and shading");
         best = vol;
     }

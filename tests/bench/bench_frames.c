@@ -13,6 +13,7 @@
 
 #include "api/voxelator.h"
 #include "api/vx_backend.h"
+#include "chips/volchip_datapath.h"
 #include "driver/machine.h"
 #include "sim/stats.h"
 
@@ -142,6 +143,39 @@ static int run(const char *mode, const VXUblocks *b, result *out)
     return 0;
 }
 
+/* Breakdown of the timing-only frame: the datapath's counting pass alone
+** (dp_count_work on each frame's state), in ms per frame; < 0 on an error. */
+static double count_alone_ms(const VXUblocks *b)
+{
+    const char *set[] = { "run.image=false", NULL };
+    VXcontext *c = vxCreateContext("vis48xp", N, N, set);
+    if (!c)
+        return -1;
+    vxMakeCurrent(c);
+    setup_state();
+    vx_block_list bl = { b->count, (const void *const *)b->blocks, b->actions, b->sizes };
+    double t = 0;
+    bool ok = true;
+    for (int f = 0; f < FRAMES && ok; f++) {
+        vxMatrixMode(VX_MODELVIEW);
+        vxLoadIdentity();
+        vxRotated(-70, 1, 0, 0);
+        vxRotated(f * 15.0, 0, 0, 1);
+        vxTranslated(-127.5, -127.5, -127.5);
+        vx_state st = *vx_context_state(c);
+        st.block = 32;                  /* the blocks' edge, as the driver draws them */
+        dp_work w;
+        memset(&w, 0, sizeof w);
+        double t0 = now_s();
+        ok = dp_count_work(&st, &bl, NULL, &w, NULL, 0) == VX_NO_ERROR;
+        t += now_s() - t0;
+        dp_work_free(&w);
+    }
+    vxMakeCurrent(NULL);
+    vxDestroyContext(c);
+    return ok ? t / FRAMES * 1e3 : -1;
+}
+
 int main(void)
 {
     double tb = now_s();
@@ -167,6 +201,9 @@ int main(void)
            img.wall / tim.wall, img.sim == tim.sim ? "yes" : "NO");
     printf("  last frame's bottleneck: %s; image checksum %016llx\n", img.bottleneck,
            (unsigned long long)img.checksum);
+    double cms = count_alone_ms(&b);
+    printf("  timing-only frame %.2f ms wall: datapath counting alone %.2f ms, the rest %.2f ms\n",
+           tim.wall / FRAMES * 1e3, cms, tim.wall / FRAMES * 1e3 - cms);
     vxuFreeBlocks(&b);
     return 0;
 }
