@@ -160,62 +160,21 @@ static void cle_free(cle_app *a)
 }
 
 #ifndef TRACE_APP_NO_MAIN
-static uint32_t cle_checksum(const uint8_t *p, size_t n)
+#include "traces/apps/app_main.h"
+
+static VXenum cle_setup_main(void *a) { return cle_setup(a); }
+static void cle_free_main(void *a) { cle_free(a); }
+static VXenum cle_frame_main(void *a, int n, int nframes, uint8_t *rgba, char *note, size_t len)
 {
-    uint32_t h = 2166136261u;
-    for (size_t k = 0; k < n; k++)
-        h = (h ^ p[k]) * 16777619u;
-    return h;
+    (void)note; (void)len;
+    return cle_frame(a, n, nframes, rgba);
 }
 
 int main(int argc, char **argv)
 {
-    const char *machine = "reference", *capture = NULL, *sets[33];
-    int nsets = 0, frames = CLE_FRAMES;
-    for (int k = 1; k < argc; k++) {
-        if (strcmp(argv[k], "--machine") == 0 && k + 1 < argc)
-            machine = argv[++k];
-        else if (strcmp(argv[k], "--set") == 0 && k + 1 < argc && nsets < 32)
-            sets[nsets++] = argv[++k];
-        else if (strcmp(argv[k], "--frames") == 0 && k + 1 < argc && atoi(argv[k + 1]) > 0)
-            frames = atoi(argv[++k]);
-        else if (strcmp(argv[k], "--capture") == 0 && k + 1 < argc)
-            capture = argv[++k];
-        else {
-            fprintf(stderr, "usage: classify_edit [--machine M] [--set k=v]... [--frames N] [--capture FILE]\n");
-            return 2;
-        }
-    }
-    sets[nsets] = NULL;
-    if (capture && vxBeginCapture(capture) != VX_NO_ERROR) {
-        fprintf(stderr, "classify_edit: %s\n", vxuErrorDetail());
-        return 1;
-    }
-    VXcontext *ctx = vxCreateContext(machine, CLE_W, CLE_H, nsets ? sets : NULL);
-    if (!ctx) {
-        fprintf(stderr, "classify_edit: %s\n", vxCreateError());
-        return 1;
-    }
-    cle_app app;
-    VXenum e = cle_setup(&app);
-    if (e != VX_NO_ERROR) {
-        fprintf(stderr, "classify_edit: setup: %s (%s)\n", vxErrorString(e), vxuErrorDetail());
-        return 1;
-    }
-    static uint8_t rgba[CLE_W * CLE_H * 4];
-    int rc = 0;
-    for (int f = 0; f < frames; f++) {
-        e = cle_frame(&app, f, frames, rgba);
-        printf("frame %d: %08x%s%s\n", f, cle_checksum(rgba, sizeof rgba), e ? " error " : "",
-               e ? vxErrorString(e) : "");
-        rc |= e != VX_NO_ERROR;
-    }
-    cle_free(&app);
-    vxDestroyContext(ctx);
-    if (capture && vxEndCapture() != VX_NO_ERROR) {
-        fprintf(stderr, "classify_edit: %s\n", vxuErrorDetail());
-        return 1;
-    }
-    return rc;
+    static cle_app app;
+    const app_def d = {"classify_edit", CLE_W, CLE_H, CLE_FRAMES, &app,
+                       cle_setup_main, cle_frame_main, cle_free_main, NULL};
+    return app_main(argc, argv, &d);
 }
 #endif

@@ -176,62 +176,21 @@ static void ctv_free(ctv_app *a)
 }
 
 #ifndef TRACE_APP_NO_MAIN
-static uint32_t ctv_checksum(const uint8_t *p, size_t n)
+#include "traces/apps/app_main.h"
+
+static VXenum ctv_setup_main(void *a) { return ctv_setup(a); }
+static void ctv_free_main(void *a) { ctv_free(a); }
+static VXenum ctv_frame_main(void *a, int n, int nframes, uint8_t *rgba, char *note, size_t len)
 {
-    uint32_t h = 2166136261u;
-    for (size_t k = 0; k < n; k++)
-        h = (h ^ p[k]) * 16777619u;
-    return h;
+    (void)note; (void)len;
+    return ctv_frame(a, n, nframes, rgba);
 }
 
 int main(int argc, char **argv)
 {
-    const char *machine = "reference", *capture = NULL, *sets[33];
-    int nsets = 0, frames = CTV_FRAMES;
-    for (int k = 1; k < argc; k++) {
-        if (strcmp(argv[k], "--machine") == 0 && k + 1 < argc)
-            machine = argv[++k];
-        else if (strcmp(argv[k], "--set") == 0 && k + 1 < argc && nsets < 32)
-            sets[nsets++] = argv[++k];
-        else if (strcmp(argv[k], "--frames") == 0 && k + 1 < argc && atoi(argv[k + 1]) > 0)
-            frames = atoi(argv[++k]);
-        else if (strcmp(argv[k], "--capture") == 0 && k + 1 < argc)
-            capture = argv[++k];
-        else {
-            fprintf(stderr, "usage: ct_viewer [--machine M] [--set k=v]... [--frames N] [--capture FILE]\n");
-            return 2;
-        }
-    }
-    sets[nsets] = NULL;
-    if (capture && vxBeginCapture(capture) != VX_NO_ERROR) {
-        fprintf(stderr, "ct_viewer: %s\n", vxuErrorDetail());
-        return 1;
-    }
-    VXcontext *ctx = vxCreateContext(machine, CTV_W, CTV_H, nsets ? sets : NULL);
-    if (!ctx) {
-        fprintf(stderr, "ct_viewer: %s\n", vxCreateError());
-        return 1;
-    }
-    ctv_app app;
-    VXenum e = ctv_setup(&app);
-    if (e != VX_NO_ERROR) {
-        fprintf(stderr, "ct_viewer: setup: %s (%s)\n", vxErrorString(e), vxuErrorDetail());
-        return 1;
-    }
-    static uint8_t rgba[CTV_W * CTV_H * 4];
-    int rc = 0;
-    for (int f = 0; f < frames; f++) {
-        e = ctv_frame(&app, f, frames, rgba);
-        printf("frame %d: %08x%s%s\n", f, ctv_checksum(rgba, sizeof rgba),
-               e ? " error " : "", e ? vxErrorString(e) : "");
-        rc |= e != VX_NO_ERROR;
-    }
-    ctv_free(&app);
-    vxDestroyContext(ctx);
-    if (capture && vxEndCapture() != VX_NO_ERROR) {
-        fprintf(stderr, "ct_viewer: %s\n", vxuErrorDetail());
-        return 1;
-    }
-    return rc;
+    static ctv_app app;
+    const app_def d = {"ct_viewer", CTV_W, CTV_H, CTV_FRAMES, &app,
+                       ctv_setup_main, ctv_frame_main, ctv_free_main, NULL};
+    return app_main(argc, argv, &d);
 }
 #endif

@@ -177,62 +177,21 @@ static void mip_free(mip_app *a)
 }
 
 #ifndef TRACE_APP_NO_MAIN
-static uint32_t mip_checksum(const uint8_t *p, size_t n)
+#include "traces/apps/app_main.h"
+
+static VXenum mip_setup_main(void *a) { return mip_setup(a); }
+static void mip_free_main(void *a) { mip_free(a); }
+static VXenum mip_frame_main(void *a, int n, int nframes, uint8_t *rgba, char *note, size_t len)
 {
-    uint32_t h = 2166136261u;
-    for (size_t k = 0; k < n; k++)
-        h = (h ^ p[k]) * 16777619u;
-    return h;
+    (void)note; (void)len;
+    return mip_frame(a, n, nframes, rgba);
 }
 
 int main(int argc, char **argv)
 {
-    const char *machine = "reference", *capture = NULL, *sets[33];
-    int nsets = 0, frames = MIP_FRAMES;
-    for (int k = 1; k < argc; k++) {
-        if (strcmp(argv[k], "--machine") == 0 && k + 1 < argc)
-            machine = argv[++k];
-        else if (strcmp(argv[k], "--set") == 0 && k + 1 < argc && nsets < 32)
-            sets[nsets++] = argv[++k];
-        else if (strcmp(argv[k], "--frames") == 0 && k + 1 < argc && atoi(argv[k + 1]) > 0)
-            frames = atoi(argv[++k]);
-        else if (strcmp(argv[k], "--capture") == 0 && k + 1 < argc)
-            capture = argv[++k];
-        else {
-            fprintf(stderr, "usage: mip_angio [--machine M] [--set k=v]... [--frames N] [--capture FILE]\n");
-            return 2;
-        }
-    }
-    sets[nsets] = NULL;
-    if (capture && vxBeginCapture(capture) != VX_NO_ERROR) {
-        fprintf(stderr, "mip_angio: %s\n", vxuErrorDetail());
-        return 1;
-    }
-    VXcontext *ctx = vxCreateContext(machine, MIP_W, MIP_H, nsets ? sets : NULL);
-    if (!ctx) {
-        fprintf(stderr, "mip_angio: %s\n", vxCreateError());
-        return 1;
-    }
-    mip_app app;
-    VXenum e = mip_setup(&app);
-    if (e != VX_NO_ERROR) {
-        fprintf(stderr, "mip_angio: setup: %s (%s)\n", vxErrorString(e), vxuErrorDetail());
-        return 1;
-    }
-    static uint8_t rgba[MIP_W * MIP_H * 4];
-    int rc = 0;
-    for (int f = 0; f < frames; f++) {
-        e = mip_frame(&app, f, frames, rgba);
-        printf("frame %d: %08x%s%s\n", f, mip_checksum(rgba, sizeof rgba), e ? " error " : "",
-               e ? vxErrorString(e) : "");
-        rc |= e != VX_NO_ERROR;
-    }
-    mip_free(&app);
-    vxDestroyContext(ctx);
-    if (capture && vxEndCapture() != VX_NO_ERROR) {
-        fprintf(stderr, "mip_angio: %s\n", vxuErrorDetail());
-        return 1;
-    }
-    return rc;
+    static mip_app app;
+    const app_def d = {"mip_angio", MIP_W, MIP_H, MIP_FRAMES, &app,
+                       mip_setup_main, mip_frame_main, mip_free_main, NULL};
+    return app_main(argc, argv, &d);
 }
 #endif

@@ -193,62 +193,21 @@ static void mxg_free(mxg_app *a)
 }
 
 #ifndef TRACE_APP_NO_MAIN
-static uint32_t mxg_checksum(const uint8_t *p, size_t n)
+#include "traces/apps/app_main.h"
+
+static VXenum mxg_setup_main(void *a) { return mxg_setup(a); }
+static void mxg_free_main(void *a) { mxg_free(a); }
+static VXenum mxg_frame_main(void *a, int n, int nframes, uint8_t *rgba, char *note, size_t len)
 {
-    uint32_t h = 2166136261u;
-    for (size_t k = 0; k < n; k++)
-        h = (h ^ p[k]) * 16777619u;
-    return h;
+    (void)note; (void)len;
+    return mxg_frame(a, n, nframes, rgba);
 }
 
 int main(int argc, char **argv)
 {
-    const char *machine = "reference", *capture = NULL, *sets[33];
-    int nsets = 0, frames = MXG_FRAMES;
-    for (int k = 1; k < argc; k++) {
-        if (strcmp(argv[k], "--machine") == 0 && k + 1 < argc)
-            machine = argv[++k];
-        else if (strcmp(argv[k], "--set") == 0 && k + 1 < argc && nsets < 32)
-            sets[nsets++] = argv[++k];
-        else if (strcmp(argv[k], "--frames") == 0 && k + 1 < argc && atoi(argv[k + 1]) > 0)
-            frames = atoi(argv[++k]);
-        else if (strcmp(argv[k], "--capture") == 0 && k + 1 < argc)
-            capture = argv[++k];
-        else {
-            fprintf(stderr, "usage: mixed_geometry [--machine M] [--set k=v]... [--frames N] [--capture FILE]\n");
-            return 2;
-        }
-    }
-    sets[nsets] = NULL;
-    if (capture && vxBeginCapture(capture) != VX_NO_ERROR) {
-        fprintf(stderr, "mixed_geometry: %s\n", vxuErrorDetail());
-        return 1;
-    }
-    VXcontext *ctx = vxCreateContext(machine, MXG_W, MXG_H, nsets ? sets : NULL);
-    if (!ctx) {
-        fprintf(stderr, "mixed_geometry: %s\n", vxCreateError());
-        return 1;
-    }
-    mxg_app app;
-    VXenum e = mxg_setup(&app);
-    if (e != VX_NO_ERROR) {
-        fprintf(stderr, "mixed_geometry: setup: %s (%s)\n", vxErrorString(e), vxuErrorDetail());
-        return 1;
-    }
-    static uint8_t rgba[MXG_W * MXG_H * 4];
-    int rc = 0;
-    for (int f = 0; f < frames; f++) {
-        e = mxg_frame(&app, f, frames, rgba);
-        printf("frame %d: %08x%s%s\n", f, mxg_checksum(rgba, sizeof rgba), e ? " error " : "",
-               e ? vxErrorString(e) : "");
-        rc |= e != VX_NO_ERROR;
-    }
-    mxg_free(&app);
-    vxDestroyContext(ctx);
-    if (capture && vxEndCapture() != VX_NO_ERROR) {
-        fprintf(stderr, "mixed_geometry: %s\n", vxuErrorDetail());
-        return 1;
-    }
-    return rc;
+    static mxg_app app;
+    const app_def d = {"mixed_geometry", MXG_W, MXG_H, MXG_FRAMES, &app,
+                       mxg_setup_main, mxg_frame_main, mxg_free_main, NULL};
+    return app_main(argc, argv, &d);
 }
 #endif

@@ -184,64 +184,29 @@ static void psk_free(psk_app *a)
 }
 
 #ifndef TRACE_APP_NO_MAIN
-static uint32_t psk_checksum(const uint8_t *p, size_t n)
+#include "traces/apps/app_main.h"
+
+static VXenum psk_setup_main(void *a) { return psk_setup(a); }
+static void psk_free_main(void *a) { psk_free(a); }
+static VXenum psk_frame_main(void *a, int n, int nframes, uint8_t *rgba, char *note, size_t len)
 {
-    uint32_t h = 2166136261u;
-    for (size_t k = 0; k < n; k++)
-        h = (h ^ p[k]) * 16777619u;
-    return h;
+    int skipped = 0;
+    VXenum e = psk_frame(a, n, nframes, rgba, &skipped);
+    snprintf(note, len, ", %d blocks skipped", skipped);
+    return e;
+}
+
+static void psk_describe(void *v)
+{
+    psk_app *a = v;
+    printf("%d blocks of edge %d, %d empty\n", a->blocks.count, a->block, a->empty);
 }
 
 int main(int argc, char **argv)
 {
-    const char *machine = "reference", *capture = NULL, *sets[33];
-    int nsets = 0, frames = PSK_FRAMES;
-    for (int k = 1; k < argc; k++) {
-        if (strcmp(argv[k], "--machine") == 0 && k + 1 < argc)
-            machine = argv[++k];
-        else if (strcmp(argv[k], "--set") == 0 && k + 1 < argc && nsets < 32)
-            sets[nsets++] = argv[++k];
-        else if (strcmp(argv[k], "--frames") == 0 && k + 1 < argc && atoi(argv[k + 1]) > 0)
-            frames = atoi(argv[++k]);
-        else if (strcmp(argv[k], "--capture") == 0 && k + 1 < argc)
-            capture = argv[++k];
-        else {
-            fprintf(stderr, "usage: partial_skip [--machine M] [--set k=v]... [--frames N] [--capture FILE]\n");
-            return 2;
-        }
-    }
-    sets[nsets] = NULL;
-    if (capture && vxBeginCapture(capture) != VX_NO_ERROR) {
-        fprintf(stderr, "partial_skip: %s\n", vxuErrorDetail());
-        return 1;
-    }
-    VXcontext *ctx = vxCreateContext(machine, PSK_W, PSK_H, nsets ? sets : NULL);
-    if (!ctx) {
-        fprintf(stderr, "partial_skip: %s\n", vxCreateError());
-        return 1;
-    }
-    psk_app app;
-    VXenum e = psk_setup(&app);
-    if (e != VX_NO_ERROR) {
-        fprintf(stderr, "partial_skip: setup: %s (%s)\n", vxErrorString(e), vxuErrorDetail());
-        return 1;
-    }
-    printf("%d blocks of edge %d, %d empty\n", app.blocks.count, app.block, app.empty);
-    static uint8_t rgba[PSK_W * PSK_H * 4];
-    int rc = 0;
-    for (int f = 0; f < frames; f++) {
-        int skipped = 0;
-        e = psk_frame(&app, f, frames, rgba, &skipped);
-        printf("frame %d: %08x, %d blocks skipped%s%s\n", f, psk_checksum(rgba, sizeof rgba), skipped,
-               e ? " error " : "", e ? vxErrorString(e) : "");
-        rc |= e != VX_NO_ERROR;
-    }
-    psk_free(&app);
-    vxDestroyContext(ctx);
-    if (capture && vxEndCapture() != VX_NO_ERROR) {
-        fprintf(stderr, "partial_skip: %s\n", vxuErrorDetail());
-        return 1;
-    }
-    return rc;
+    static psk_app app;
+    const app_def d = {"partial_skip", PSK_W, PSK_H, PSK_FRAMES, &app,
+                       psk_setup_main, psk_frame_main, psk_free_main, psk_describe};
+    return app_main(argc, argv, &d);
 }
 #endif
