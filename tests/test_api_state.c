@@ -810,10 +810,33 @@ static void test_capture_hooks(void **state)
     assert_true(g_frame_ctx == id);
 }
 
+/* Context creation refuses what it cannot build, and says why. */
+static void test_create_errors(void **state)
+{
+    (void)state;
+    static const struct { const char *machine; int w, h; const char *needle; } bad[] = {
+        {"", 8, 8, "empty machine name"},
+        {"no/such/machine.ini", 8, 8, "no/such/machine.ini"},
+        {"reference", 0, 8, "drawable"},
+        {"reference", 8, 5000, "drawable"},
+        {"vis48xp", -1, 8, "drawable"},
+    };
+    for (size_t i = 0; i < sizeof bad / sizeof bad[0]; i++) {
+        VXcontext *c = vxCreateContext(bad[i].machine, bad[i].w, bad[i].h, NULL);
+        printf("vxCreateContext(\"%s\", %d, %d): %s\n", bad[i].machine, bad[i].w, bad[i].h, vxCreateError());
+        assert_null(c);
+        assert_non_null(strstr(vxCreateError(), bad[i].needle));
+    }
+    const char *sets[] = {"reference.nosuch=1", NULL};
+    assert_null(vxCreateContext("reference", 8, 8, sets));
+    printf("reference with a bad setting: %s\n", vxCreateError());
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_defaults),
+        cmocka_unit_test(test_create_errors),
         cmocka_unit_test(test_setters),
         cmocka_unit_test(test_clamps_and_conversions),
         cmocka_unit_test(test_matrix_stack),
