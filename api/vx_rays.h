@@ -32,6 +32,9 @@ typedef struct vx_ray {
 void vx_rays_init(vx_ray_setup *rs, const vx_state *s);
 /* Ray of pixel (px,py) of the drawable. */
 void vx_ray_for_pixel(const vx_ray_setup *rs, int px, int py, vx_ray *out);
+/* Rays of the npx pixels (px0 + i, py), i = 0 .. npx-1, into out[i]: each
+** bit-identical to vx_ray_for_pixel's, set up two at a time where it can. */
+void vx_rays_for_row(const vx_ray_setup *rs, int px0, int npx, int py, vx_ray *out);
 /* Sample k's object position and window depth. */
 void vx_ray_sample(const vx_ray_setup *rs, const vx_ray *r, long k, double p[3], double *zwin);
 

@@ -2184,15 +2184,16 @@ static void phase_count(dp_ctx *x, int tid)
 {
     dp_thread *t = &x->thr[tid];
     const rfb_interleave *il = x->opt.interleave;
+    vx_ray row[DP_TILE];            /* one tile row's rays, set up together */
     for (;;) {
         int y0 = atomic_fetch_add_explicit(&x->chunk, DP_COUNT_ROWS, memory_order_relaxed);
         if (y0 >= x->th)
             break;
         int y1 = y0 + DP_COUNT_ROWS < x->th ? y0 + DP_COUNT_ROWS : x->th;
-        for (int ty = y0; ty < y1; ty++)
+        for (int ty = y0; ty < y1; ty++) {
+            vx_rays_for_row(&x->rs, x->tx0, x->tw, x->ty0 + ty, row);
             for (int tx = 0; tx < x->tw; tx++) {
-                vx_ray vr;
-                vx_ray_for_pixel(&x->rs, x->tx0 + tx, x->ty0 + ty, &vr);
+                const vx_ray vr = row[tx];
                 if (vr.k1 < vr.k0)
                     continue;
                 t->rays_hit++;
@@ -2208,6 +2209,7 @@ static void phase_count(dp_ctx *x, int tid)
                 }
                 count_ray(x, t, &r, chip);
             }
+        }
     }
 }
 

@@ -344,6 +344,81 @@ static void test_block_size_independence(void **st)
     free(vol);
 }
 
+
+/* The row-at-a-time setup the counting path uses gives, byte for byte, the rays of
+** vx_ray_for_pixel: random ortho and perspective views, right angles (rays parallel
+** to faces), odd spacings and sample distances, rows running past the viewport. */
+static unsigned long long row_rng = 88172645463325252ull;
+static double row_urand(void) { row_rng ^= row_rng << 13; row_rng ^= row_rng >> 7; row_rng ^= row_rng << 17; return (row_rng >> 11) * (1.0 / 9007199254740992.0); }
+
+static void row_rot(double *m, double ang, int axis)
+{
+    double r[16]; vx_mat_identity(r);
+    double c = cos(ang), s = sin(ang);
+    int i = (axis + 1) % 3, j = (axis + 2) % 3;
+    r[i * 4 + i] = c; r[j * 4 + j] = c; r[i * 4 + j] = s; r[j * 4 + i] = -s;
+    double t[16]; vx_mat_mul(t, m, r); memcpy(m, t, sizeof t);
+}
+
+
+static void test_rows_equal_pixels(void **state)
+{
+    (void)state;
+    long total = 0, bad = 0, hits = 0;
+    for (int tr = 0; tr < 150; tr++) {
+        vx_state s; memset(&s, 0, sizeof s);
+        s.nx = 1 + (int)(row_urand() * 300); s.ny = 1 + (int)(row_urand() * 300); s.nz = 1 + (int)(row_urand() * 300);
+        int kind = tr % 4;
+        for (int c = 0; c < 3; c++) s.spacing[c] = kind == 0 ? 1.0 : kind == 1 ? 0.5 + row_urand() * 2 : 1 << (int)(row_urand() * 3);
+        s.sample_distance = kind == 3 ? 1.0 : 0.2 + row_urand() * 2;
+        int W = 16 + (int)(row_urand() * 200), H = 16 + (int)(row_urand() * 200);
+        s.viewport[0] = (int)(row_urand() * 10) - 5; s.viewport[1] = (int)(row_urand() * 10) - 5; s.viewport[2] = W; s.viewport[3] = H;
+        s.depth_range[0] = 0; s.depth_range[1] = 1;
+        vx_mat_identity(s.modelview);
+        int snap = (tr / 4) % 3;   /* 0 random angles, 1 right angles, 2 mixed */
+        for (int q = 0; q < 3; q++) {
+            double ang = snap == 1 ? (int)(row_urand() * 4) * 3.14159265358979323846 / 2 : snap == 2 && q ? 0 : row_urand() * 6.28;
+            row_rot(s.modelview, ang, (int)(row_urand() * 3));
+        }
+        double tmat[16]; vx_mat_identity(tmat);
+        tmat[12] = -s.nx * s.spacing[0] / 2 + (row_urand() - 0.5) * 40;
+        tmat[13] = -s.ny * s.spacing[1] / 2 + (row_urand() - 0.5) * 40;
+        tmat[14] = -s.nz * s.spacing[2] / 2 + (row_urand() - 0.5) * 40;
+        double t2[16]; vx_mat_mul(t2, s.modelview, tmat); memcpy(s.modelview, t2, sizeof t2);
+        vx_mat_identity(s.projection);
+        double R = 300 * (0.5 + row_urand());
+        if (tr % 3 == 2) {   /* perspective: frustum */
+            double n = 100 + row_urand() * 500, f = n + 1000, l = -R * n / 700, r = R * n / 700;
+            double *p = s.projection; memset(p, 0, 16 * sizeof *p);
+            p[0] = 2 * n / (r - l); p[5] = 2 * n / (r - l); p[10] = -(f + n) / (f - n); p[11] = -1; p[14] = -2 * f * n / (f - n);
+            double mv2[16]; vx_mat_identity(mv2); mv2[14] = -(n + 500 + row_urand() * 200);
+            vx_mat_mul(t2, mv2, s.modelview); memcpy(s.modelview, t2, sizeof t2);
+        } else {
+            double *p = s.projection; p[0] = 1 / R; p[5] = 1 / R; p[10] = -1 / 600.0;
+        }
+        vx_ray_setup rs; vx_rays_init(&rs, &s);
+        vx_ray *row = malloc(sizeof *row * (size_t)(W + 20));
+        for (int y = s.viewport[1] - 2; y < s.viewport[1] + H + 2; y++) {
+            int x0 = s.viewport[0] - 3 + (int)(row_urand() * 3), n = W + 6 - (int)(row_urand() * 3);
+            vx_rays_for_row(&rs, x0, n, y, row);
+            for (int i = 0; i < n; i++) {
+                vx_ray r; vx_ray_for_pixel(&rs, x0 + i, y, &r);
+                total++;
+                if (r.k1 >= r.k0) hits++;
+                if (memcmp(&r, &row[i], sizeof r)) {
+                    if (bad < 5) printf("MISMATCH trial %d px %d py %d: k %ld..%ld vs %ld..%ld\n", tr, x0 + i, y, r.k0, r.k1, row[i].k0, row[i].k1);
+                    bad++;
+                }
+            }
+        }
+        free(row);
+    }
+    printf("vx_rays_for_row: %ld rays (%ld hit the volume), %ld differ from vx_ray_for_pixel (expected 0)\n",
+           total, hits, bad);
+    assert_int_equal(bad, 0);
+    assert_true(hits > 1000);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -352,6 +427,7 @@ int main(void)
         cmocka_unit_test(test_thin_volume),
         cmocka_unit_test(test_degenerate_setups),
         cmocka_unit_test(test_block_size_independence),
+        cmocka_unit_test(test_rows_equal_pixels),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
