@@ -397,38 +397,7 @@ static bool state_valid(const vx_state *s, char *err, size_t errlen)
 static bool blocks_valid(const vx_state *s, const vx_block_geom *g, const vx_block_list *bl,
                          char *err, size_t errlen)
 {
-    if (!bl || bl->count != g->count || (g->count > 0 && (!bl->ptr || !bl->action))) {
-        set_err(err, errlen, "reference: block list has %d blocks (or missing arrays), the"
-                " volume has %d", bl ? bl->count : -1, g->count);
-        return false;
-    }
-    for (int b = 0; b < g->count; b++) {
-        VXenum act = bl->action[b];
-        if (act == VX_SKIP)
-            continue;
-        if (act != VX_RENDER_UNCOMPRESSED && act != VX_RENDER_COMPRESSED) {
-            set_err(err, errlen, "reference: block %d has an unknown action 0x%x", b, act);
-            return false;
-        }
-        if (!bl->ptr[b]) {
-            set_err(err, errlen, "reference: block %d has a NULL pointer", b);
-            return false;
-        }
-        if (act == VX_RENDER_COMPRESSED && !bl->size) {
-            set_err(err, errlen, "reference: block %d is compressed but no sizes were given", b);
-            return false;
-        }
-        if (act == VX_RENDER_UNCOMPRESSED && bl->size) {
-            int lo[3], dim[3];
-            vx_block_extent(g, b, lo, dim);
-            size_t need = vx_format_raw_bytes(s->format, (size_t)dim[0] * dim[1] * dim[2]);
-            if (bl->size[b] < 0 || (size_t)bl->size[b] < need) {
-                set_err(err, errlen, "reference: block %d is %d bytes, shorter than its %zu bytes of voxels", b, (int)bl->size[b], need);
-                return false;
-            }
-        }
-    }
-    return true;
+    return vx_block_list_check(g, s->format, bl, "reference", err, errlen);
 }
 
 /* As vxref_volume_open, also saying which error a failure is. */

@@ -564,3 +564,44 @@ bool vx_reader_block(vx_voxel_reader *r, int b, void *out, char *err, size_t err
     }
     return true;
 }
+
+bool vx_block_list_check(const vx_block_geom *g, VXenum format, const vx_block_list *bl,
+                         const char *who, char *err, size_t errlen)
+{
+    char dummy[1];
+    if (!err || errlen == 0) { err = dummy; errlen = sizeof dummy; }
+    if (!bl || bl->count != g->count || (g->count > 0 && (!bl->ptr || !bl->action))) {
+        snprintf(err, errlen, "%s: block list has %d blocks (or missing arrays), the volume has %d",
+                 who, bl ? bl->count : -1, g->count);
+        return false;
+    }
+    for (int b = 0; b < g->count; b++) {
+        VXenum act = bl->action[b];
+        if (act == VX_SKIP)
+            continue;
+        if (act != VX_RENDER_UNCOMPRESSED && act != VX_RENDER_COMPRESSED) {
+            snprintf(err, errlen, "%s: block %d has an unknown action 0x%x", who, b, act);
+            return false;
+        }
+        if (!bl->ptr[b]) {
+            snprintf(err, errlen, "%s: block %d has a NULL pointer", who, b);
+            return false;
+        }
+        if (act == VX_RENDER_COMPRESSED && (!bl->size || bl->size[b] < 0)) {
+            snprintf(err, errlen, "%s: block %d is compressed but has no size", who, b);
+            return false;
+        }
+        if (act == VX_RENDER_UNCOMPRESSED && bl->size) {
+            int lo[3], dim[3];
+            vx_block_extent(g, b, lo, dim);
+            size_t need = vx_format_raw_bytes(format, (size_t)dim[0] * dim[1] * dim[2]);
+            if (bl->size[b] < 0 || (size_t)bl->size[b] < need) {
+                snprintf(err, errlen, "%s: block %d is %d bytes, shorter than its %zu bytes of voxels",
+                         who, b, (int)bl->size[b], need);
+                return false;
+            }
+        }
+    }
+    return true;
+}
+

@@ -35,6 +35,14 @@ bool   vx_format_has_index(VXenum format);
 int    vx_format_bits(VXenum format);               /* 8, 12, 16; 0 if unknown */
 size_t vx_format_raw_bytes(VXenum format, size_t nvoxels); /* 0: unknown or overflow */
 
+/* The rules every backend relies on for a block list, checked once more where it
+** is consumed (a backend may be called without the API layer, by tests and tools):
+** count and arrays present, actions valid, a pointer for every drawn block, sizes
+** for compressed blocks, uncompressed blocks at least as long as their voxels.
+** `who` prefixes the message ("reference", "volchip"). */
+bool   vx_block_list_check(const vx_block_geom *g, VXenum format, const vx_block_list *bl,
+                           const char *who, char *err, size_t errlen);
+
 /* The codec (see vxuCompressBlock). Decoding never reads past in_bytes and fails
 ** unless it produces exactly the block's bytes; *why says what was wrong. */
 size_t vx_codec_bound(size_t raw_bytes);
