@@ -66,18 +66,7 @@ const char *gsc_master_name(gsc_master m)
 
 void gsc_params_default(gsc_params *p)
 {
-    memset(p, 0, sizeof *p);
-    for (size_t i = 0; i < gsc_section.nparams; i++) {
-        const cfg_param *q = &gsc_param_table[i];
-        char *f = (char *)p + q->offset;
-        if (q->type == CFG_ENUM) {
-            int v = (int)q->def;
-            memcpy(f, &v, sizeof v);
-        } else {
-            uint64_t v = (uint64_t)q->def;
-            memcpy(f, &v, sizeof v);
-        }
-    }
+    cfg_section_defaults(&gsc_section, p);
 }
 
 static bool fail(char *err, size_t errlen, const char *fmt, ...)

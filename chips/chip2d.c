@@ -29,29 +29,12 @@ const cfg_section chip2d_section = {
 
 void chip2d_params_default(chip2d_params *p)
 {
-    memset(p, 0, sizeof *p);
-    for (size_t i = 0; i < chip2d_section.nparams; i++) {
-        const cfg_param *q = &chip2d_table[i];
-        *(uint64_t *)((char *)p + q->offset) = (uint64_t)q->def;
-    }
+    cfg_section_defaults(&chip2d_section, p);
 }
 
 bool chip2d_params_check(const chip2d_params *p, char *err, size_t errlen)
 {
-    if (!p) {
-        snprintf(err, errlen, "chip2d: no parameters");
-        return false;
-    }
-    for (size_t i = 0; i < chip2d_section.nparams; i++) {
-        const cfg_param *q = &chip2d_table[i];
-        uint64_t v = *(const uint64_t *)((const char *)p + q->offset);
-        if ((double)v < q->min || (double)v > q->max) {
-            snprintf(err, errlen, "chip2d.%s = %llu is out of range [%.0f, %.0f]",
-                     q->key, (unsigned long long)v, q->min, q->max);
-            return false;
-        }
-    }
-    return true;
+    return cfg_section_check(&chip2d_section, p, err, errlen);
 }
 
 void chip2d_init(chip2d *c, const chip2d_params *p, const char *name)

@@ -28,29 +28,12 @@ const cfg_section concentrator_section = {
 
 void concentrator_params_default(concentrator_params *p)
 {
-    memset(p, 0, sizeof *p);
-    for (size_t i = 0; i < concentrator_section.nparams; i++) {
-        const cfg_param *q = &concentrator_table[i];
-        *(uint64_t *)((char *)p + q->offset) = (uint64_t)q->def;
-    }
+    cfg_section_defaults(&concentrator_section, p);
 }
 
 bool concentrator_params_check(const concentrator_params *p, char *err, size_t errlen)
 {
-    if (!p) {
-        snprintf(err, errlen, "concentrator: no parameters");
-        return false;
-    }
-    for (size_t i = 0; i < concentrator_section.nparams; i++) {
-        const cfg_param *q = &concentrator_table[i];
-        uint64_t v = *(const uint64_t *)((const char *)p + q->offset);
-        if ((double)v < q->min || (double)v > q->max) {
-            snprintf(err, errlen, "concentrator.%s = %llu is out of range [%.0f, %.0f]",
-                     q->key, (unsigned long long)v, q->min, q->max);
-            return false;
-        }
-    }
-    return true;
+    return cfg_section_check(&concentrator_section, p, err, errlen);
 }
 
 void concentrator_init(concentrator *c, const concentrator_params *p, const char *name)

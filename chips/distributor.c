@@ -37,29 +37,12 @@ const cfg_section distributor_section = {
 
 void distributor_params_default(distributor_params *p)
 {
-    memset(p, 0, sizeof *p);
-    for (size_t i = 0; i < distributor_section.nparams; i++) {
-        const cfg_param *q = &distributor_table[i];
-        *(uint64_t *)((char *)p + q->offset) = (uint64_t)q->def;
-    }
+    cfg_section_defaults(&distributor_section, p);
 }
 
 bool distributor_params_check(const distributor_params *p, char *err, size_t errlen)
 {
-    if (!p) {
-        snprintf(err, errlen, "distributor: no parameters");
-        return false;
-    }
-    for (size_t i = 0; i < distributor_section.nparams; i++) {
-        const cfg_param *q = &distributor_table[i];
-        uint64_t v = *(const uint64_t *)((const char *)p + q->offset);
-        if ((double)v < q->min || (double)v > q->max) {
-            snprintf(err, errlen, "distributor.%s = %llu is out of range [%.0f, %.0f]",
-                     q->key, (unsigned long long)v, q->min, q->max);
-            return false;
-        }
-    }
-    return true;
+    return cfg_section_check(&distributor_section, p, err, errlen);
 }
 
 void distributor_init(distributor *d, const distributor_params *p, const char *name)

@@ -32,29 +32,12 @@ const cfg_section lightchip_section = {
 
 void lightchip_params_default(lightchip_params *p)
 {
-    memset(p, 0, sizeof *p);
-    for (size_t i = 0; i < lightchip_section.nparams; i++) {
-        const cfg_param *q = &lightchip_table[i];
-        *(uint64_t *)((char *)p + q->offset) = (uint64_t)q->def;
-    }
+    cfg_section_defaults(&lightchip_section, p);
 }
 
 bool lightchip_params_check(const lightchip_params *p, char *err, size_t errlen)
 {
-    if (!p) {
-        snprintf(err, errlen, "lightchip: no parameters");
-        return false;
-    }
-    for (size_t i = 0; i < lightchip_section.nparams; i++) {
-        const cfg_param *q = &lightchip_table[i];
-        uint64_t v = *(const uint64_t *)((const char *)p + q->offset);
-        if ((double)v < q->min || (double)v > q->max) {
-            snprintf(err, errlen, "lightchip.%s = %llu is out of range [%.0f, %.0f]",
-                     q->key, (unsigned long long)v, q->min, q->max);
-            return false;
-        }
-    }
-    return true;
+    return cfg_section_check(&lightchip_section, p, err, errlen);
 }
 
 void lightchip_init(lightchip *l, const lightchip_params *p, const char *name)

@@ -24,9 +24,7 @@ const cfg_section lutmem_section = {
 
 void lutmem_params_default(lutmem_params *p)
 {
-    p->entries = 65536;
-    p->clock_hz = 100000000;
-    p->lookups_per_clock = 2;
+    cfg_section_defaults(&lutmem_section, p);
 }
 
 bool lutmem_params_check(const lutmem_params *p, char *err, size_t errlen)

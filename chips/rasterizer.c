@@ -93,30 +93,12 @@ static void set_err(char *err, size_t errlen, const char *msg)
 
 void raster_params_default(raster_params *p)
 {
-    memset(p, 0, sizeof *p);
-    for (size_t i = 0; i < raster_section.nparams; i++) {
-        const cfg_param *q = &raster_table[i];
-        *(uint64_t *)((char *)p + q->offset) = (uint64_t)q->def;
-    }
+    cfg_section_defaults(&raster_section, p);
 }
 
 bool raster_params_check(const raster_params *p, char *err, size_t errlen)
 {
-    if (!p) {
-        set_err(err, errlen, "raster: no parameters");
-        return false;
-    }
-    for (size_t i = 0; i < raster_section.nparams; i++) {
-        const cfg_param *q = &raster_table[i];
-        uint64_t v = *(const uint64_t *)((const char *)p + q->offset);
-        if ((double)v < q->min || (double)v > q->max) {
-            if (err && errlen)
-                snprintf(err, errlen, "raster.%s = %llu is out of range [%.0f, %.0f]",
-                         q->key, (unsigned long long)v, q->min, q->max);
-            return false;
-        }
-    }
-    return true;
+    return cfg_section_check(&raster_section, p, err, errlen);
 }
 
 raster_array *raster_create(sim_kernel *k, const raster_params *p, char *err, size_t errlen)

@@ -75,18 +75,7 @@ static bool fail(char *err, size_t errlen, const char *fmt, ...)
 
 void texchip_params_default(texchip_params *p)
 {
-    memset(p, 0, sizeof *p);
-    for (size_t i = 0; i < texchip_section.nparams; i++) {
-        const cfg_param *q = &texchip_param_table[i];
-        char *f = (char *)p + q->offset;
-        if (q->type == CFG_ENUM) {
-            int v = (int)q->def;
-            memcpy(f, &v, sizeof v);
-        } else {
-            uint64_t v = (uint64_t)q->def;
-            memcpy(f, &v, sizeof v);
-        }
-    }
+    cfg_section_defaults(&texchip_section, p);
 }
 
 bool texchip_params_check(const texchip_params *p, char *err, size_t errlen)

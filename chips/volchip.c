@@ -92,21 +92,7 @@ static bool fail(char *err, size_t errlen, const char *fmt, ...)
 
 void volchip_params_default(volchip_params *p)
 {
-    memset(p, 0, sizeof *p);
-    for (size_t i = 0; i < volchip_section.nparams; i++) {
-        const cfg_param *q = &volchip_param_table[i];
-        char *f = (char *)p + q->offset;
-        if (q->type == CFG_ENUM) {
-            int v = (int)q->def;
-            memcpy(f, &v, sizeof v);
-        } else if (q->type == CFG_BOOL) {
-            bool v = q->def != 0;
-            memcpy(f, &v, sizeof v);
-        } else {
-            uint64_t v = (uint64_t)q->def;
-            memcpy(f, &v, sizeof v);
-        }
-    }
+    cfg_section_defaults(&volchip_section, p);
 }
 
 bool volchip_params_check(const volchip_params *p, char *err, size_t errlen)

@@ -152,11 +152,18 @@ uint32_t dp_lerp(uint32_t a, uint32_t b, uint32_t w, int weight_bits)
     return (a * (one - w) + b * w + (one >> 1)) >> weight_bits;
 }
 
-uint64_t dp_rdiv_pow2m1(uint64_t x, int F)
+/* The hot loops call this static copy: the exported one may be interposed (-fPIC),
+** so the compiler would never inline it. */
+static inline uint64_t rdiv_pow2m1(uint64_t x, int F)
 {
     /* floor(y / (2^F-1)) = (y + (y >> F) + 1) >> F for y <= M(M+1)-1, with y = x + (M-1)/2 */
     uint64_t y = x + ((1ull << (F - 1)) - 1);
     return (y + (y >> F) + 1) >> F;
+}
+
+uint64_t dp_rdiv_pow2m1(uint64_t x, int F)
+{
+    return rdiv_pow2m1(x, F);
 }
 
 /* floor(x / m + 1/2) for any int64 x (|x| < 2^61) and m > 0: a float64 estimate,
@@ -1080,36 +1087,89 @@ static inline void normal_q(const dp_ctx *x, const double g[3], double gmag, int
     }
 }
 
-static inline void light_fast(const dp_ctx *x, const int64_t N[3], const int64_t crgb[3], int64_t out[3])
+/* The per-draw constants of light_fast, copied to the stack once per row: stores of
+** Q (uint64_t) could otherwise alias the context's int64_t fields, forcing reloads. */
+typedef struct dp_lfast {
+    bool            two_side;
+    int             nlights, shd, lb, ssh;
+    int64_t         SL, SC, lim, kad0[3], emSL[3];
+    int64_t         L[VX_NUM_LIGHTS][3], H[VX_NUM_LIGHTS][3];
+    int64_t         dif[VX_NUM_LIGHTS][3], spc[VX_NUM_LIGHTS][3];
+    const uint32_t *spec;
+} dp_lfast;
+
+static void lfast_init(const dp_ctx *x, dp_lfast *k)
+{
+    k->two_side = x->s->two_side;
+    k->nlights = x->nlights;
+    k->shd = 2 * x->nb2 - x->lb;
+    k->lb = x->lb;
+    k->ssh = 2 * x->nb2 - (DP_SPEC_BITS + DP_SPEC_FRAC);
+    k->SL = x->SL;
+    k->SC = x->SC;
+    k->lim = (int64_t)(DP_KSAT * (double)x->SL);
+    k->spec = x->spec;
+    for (int ch = 0; ch < 3; ch++) {
+        k->kad0[ch] = x->kad0[ch];
+        k->emSL[ch] = x->em[ch] * x->SL;
+    }
+    for (int l = 0; l < x->nlights; l++)
+        for (int ch = 0; ch < 3; ch++) {
+            k->L[l][ch] = x->lt[l].L[ch];
+            k->H[l][ch] = x->lt[l].H[ch];
+            k->dif[l][ch] = x->lt[l].dif[ch];
+            k->spc[l][ch] = x->lt[l].spc[ch];
+        }
+}
+
+/* spec_lookup with the constants of k */
+static inline uint32_t spec_lookup_k(const dp_lfast *k, int64_t nh)
+{
+    int64_t lim = (int64_t)1 << (DP_SPEC_BITS + DP_SPEC_FRAC);
+    int64_t t = rescale(nh, k->ssh);
+    t = t < 0 ? 0 : t > lim ? lim : t;
+    int64_t i = t >> DP_SPEC_FRAC, f = t & ((1 << DP_SPEC_FRAC) - 1);
+    return (uint32_t)(((int64_t)k->spec[i] * ((1 << DP_SPEC_FRAC) - f) + (int64_t)k->spec[i + 1] * f +
+                       (1 << (DP_SPEC_FRAC - 1))) >> DP_SPEC_FRAC);
+}
+
+static inline __attribute__((always_inline))
+void light_fast_k(const dp_lfast *k, const int64_t N[3], const int64_t crgb[3], int64_t out[3])
 {
     int64_t N0 = N[0], N1 = N[1], N2 = N[2];
-    if (x->s->two_side && N2 < 0) {
+    if (k->two_side && N2 < 0) {
         N0 = -N0; N1 = -N1; N2 = -N2;
     }
-    const int64_t SL = x->SL;
-    const int shd = 2 * x->nb2 - x->lb;
-    int64_t k0 = x->kad0[0], k1 = x->kad0[1], k2 = x->kad0[2], s0 = 0, s1 = 0, s2 = 0;
-    for (int l = 0; l < x->nlights; l++) {
-        const dp_light_fx *f = &x->lt[l];
-        int64_t nl = N0 * f->L[0] + N1 * f->L[1] + N2 * f->L[2];
-        int64_t nh = N0 * f->H[0] + N1 * f->H[1] + N2 * f->H[2];
+    const int64_t SL = k->SL;
+    const int shd = k->shd;
+    int64_t k0 = k->kad0[0], k1 = k->kad0[1], k2 = k->kad0[2], s0 = 0, s1 = 0, s2 = 0;
+    for (int l = 0; l < k->nlights; l++) {
+        int64_t nl = N0 * k->L[l][0] + N1 * k->L[l][1] + N2 * k->L[l][2];
+        if (nl <= 0)
+            continue;                   /* back-facing: no diffuse, no specular */
+        int64_t nh = N0 * k->H[l][0] + N1 * k->H[l][1] + N2 * k->H[l][2];
         int64_t dq = rescale(nl, shd);
         dq = dq > SL ? SL : dq;
-        int64_t sq = spec_lookup(x, nh);
-        dq = nl > 0 ? dq : 0;
-        sq = nl > 0 ? sq : 0;
-        k0 += dq * f->dif[0]; k1 += dq * f->dif[1]; k2 += dq * f->dif[2];
-        s0 += sq * f->spc[0]; s1 += sq * f->spc[1]; s2 += sq * f->spc[2];
+        int64_t sq = spec_lookup_k(k, nh);
+        k0 += dq * k->dif[l][0]; k1 += dq * k->dif[l][1]; k2 += dq * k->dif[l][2];
+        s0 += sq * k->spc[l][0]; s1 += sq * k->spc[l][1]; s2 += sq * k->spc[l][2];
     }
-    const int64_t lim = (int64_t)(DP_KSAT * (double)SL);
-    const int lb = x->lb;
+    const int64_t lim = k->lim;
+    const int lb = k->lb;
     int64_t kk[3] = { k0, k1, k2 }, ss[3] = { s0, s1, s2 };
     for (int ch = 0; ch < 3; ch++) {
         int64_t kad = sat_i64(rshift_round(kk[ch], lb), lim);
         int64_t ks = sat_i64(rshift_round(ss[ch], lb), lim);
-        int64_t c = rshift_round(x->em[ch] * SL + crgb[ch] * kad + ks * x->SC, lb);
-        out[ch] = c < 0 ? 0 : c > x->SC ? x->SC : c;
+        int64_t c = rshift_round(k->emSL[ch] + crgb[ch] * kad + ks * k->SC, lb);
+        out[ch] = c < 0 ? 0 : c > k->SC ? k->SC : c;
     }
+}
+
+static void light_fast(const dp_ctx *x, const int64_t N[3], const int64_t crgb[3], int64_t out[3])
+{
+    dp_lfast k;
+    lfast_init(x, &k);
+    light_fast_k(&k, N, crgb, out);
 }
 
 /* Step 4 in fixed point: colour c (lut_bits) of a voxel with straight colour crgb,
@@ -1360,8 +1420,8 @@ uint64_t assoc(const dp_ctx *x, const int64_t c[3], int64_t a, const int same)
 {
     if (same) {                         /* c*a*SF/SC^2 = c*a/SC, by shifts */
         int F = (int)x->p.color_bits;
-        return pack4(dp_rdiv_pow2m1((uint64_t)(c[0] * a), F), dp_rdiv_pow2m1((uint64_t)(c[1] * a), F),
-                     dp_rdiv_pow2m1((uint64_t)(c[2] * a), F), (uint64_t)a);
+        return pack4(rdiv_pow2m1((uint64_t)(c[0] * a), F), rdiv_pow2m1((uint64_t)(c[1] * a), F),
+                     rdiv_pow2m1((uint64_t)(c[2] * a), F), (uint64_t)a);
     }
     uint64_t q[4];
     for (int ch = 0; ch < 3; ch++)
@@ -1444,6 +1504,9 @@ store:
         rc->out[ii] = qv;
     }
     const dp_thread *t = rc->t;
+    dp_lfast lk;
+    if (lmode == DP_L_FAST && nlit > 0)
+        lfast_init(x, &lk);
     if (lmode == DP_L_FAST)             /* the normals first: independent square roots pipeline */
         for (int n = 0; n < nlit; n++)
             normal_q(x, t->lit_g + 3 * n, t->lit_gm[n], t->lit_n + 3 * n);
@@ -1452,7 +1515,7 @@ store:
         int64_t c[3] = { (int64_t)(e & 0xffff), (int64_t)((e >> 16) & 0xffff),
                          (int64_t)((e >> 32) & 0xffff) }, lit[3];
         if (lmode == DP_L_FAST)
-            light_fast(x, t->lit_n + 3 * n, c, lit);
+            light_fast_k(&lk, t->lit_n + 3 * n, c, lit);
         else
             shade_voxel(x, t->lit_g + 3 * n, t->lit_gm[n], rc->i0 + t->lit_i[n], rc->j, rc->k, c, lit);
         rc->out[t->lit_i[n]] = assoc(x, lit, (int64_t)(e >> 48), same);
@@ -1760,8 +1823,8 @@ void segment_t(const dp_segctx *sc, long ka, long kb, const int interp, const in
                 if (zmode == DP_Z_TEST && !((int64_t)z < (int64_t)zd + zle))
                     goto next;
                 uint64_t f = M - da;
-                uint64_t nr = dr + dp_rdiv_pow2m1(sr * f, F), ng = dg + dp_rdiv_pow2m1(sg * f, F);
-                uint64_t nb = db + dp_rdiv_pow2m1(sb * f, F), na = da + dp_rdiv_pow2m1(sa * f, F);
+                uint64_t nr = dr + rdiv_pow2m1(sr * f, F), ng = dg + rdiv_pow2m1(sg * f, F);
+                uint64_t nb = db + rdiv_pow2m1(sb * f, F), na = da + rdiv_pow2m1(sa * f, F);
                 dr = (uint32_t)(nr > M ? M : nr);
                 dg = (uint32_t)(ng > M ? M : ng);
                 db = (uint32_t)(nb > M ? M : nb);
@@ -1779,8 +1842,8 @@ void segment_t(const dp_segctx *sc, long ka, long kb, const int interp, const in
                 if (zmode == DP_Z_TEST && !((int64_t)z < (int64_t)zd + zle))
                     goto next;
                 uint64_t f = M - sa;
-                uint64_t nr = sr + dp_rdiv_pow2m1(dr * f, F), ng = sg + dp_rdiv_pow2m1(dg * f, F);
-                uint64_t nb = sb + dp_rdiv_pow2m1(db * f, F), na = sa + dp_rdiv_pow2m1(da * f, F);
+                uint64_t nr = sr + rdiv_pow2m1(dr * f, F), ng = sg + rdiv_pow2m1(dg * f, F);
+                uint64_t nb = sb + rdiv_pow2m1(db * f, F), na = sa + rdiv_pow2m1(da * f, F);
                 dr = (uint32_t)(nr > M ? M : nr);
                 dg = (uint32_t)(ng > M ? M : ng);
                 db = (uint32_t)(nb > M ? M : nb);

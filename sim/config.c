@@ -1355,3 +1355,63 @@ struct cJSON *cfg_to_json(const cfg *c)
     }
     return root;
 }
+
+void cfg_section_defaults(const cfg_section *sec, void *out)
+{
+    memset(out, 0, sec->struct_size);
+    for (size_t i = 0; i < sec->nparams; i++) {
+        const cfg_param *q = &sec->params[i];
+        char *f = (char *)out + q->offset;
+        if (q->type == CFG_U64) { uint64_t v = (uint64_t)q->def; memcpy(f, &v, sizeof v); }
+        else if (q->type == CFG_F64) { double v = q->def; memcpy(f, &v, sizeof v); }
+        else if (q->type == CFG_BOOL) { bool v = q->def != 0; memcpy(f, &v, sizeof v); }
+        else { int v = (int)q->def; memcpy(f, &v, sizeof v); }
+    }
+}
+
+static size_t count_choices(const char *choices)
+{
+    size_t n = choices && *choices ? 1 : 0;
+    for (const char *p = choices; p && *p; p++)
+        n += *p == '|';
+    return n;
+}
+
+bool cfg_section_check(const cfg_section *sec, const void *in, char *err, size_t errlen)
+{
+    char dummy[1];
+    if (!err || errlen == 0) { err = dummy; errlen = sizeof dummy; }
+    if (!in) {
+        snprintf(err, errlen, "%s: no parameters", sec->name);
+        return false;
+    }
+    for (size_t i = 0; i < sec->nparams; i++) {
+        const cfg_param *q = &sec->params[i];
+        const char *f = (const char *)in + q->offset;
+        double v;
+        if (q->type == CFG_U64) { uint64_t u; memcpy(&u, f, sizeof u); v = (double)u; }
+        else if (q->type == CFG_F64) {
+            memcpy(&v, f, sizeof v);
+            if (!isfinite(v)) {
+                snprintf(err, errlen, "%s.%s is not finite", sec->name, q->key);
+                return false;
+            }
+        } else if (q->type == CFG_BOOL) continue;
+        else {
+            int e;
+            memcpy(&e, f, sizeof e);
+            if (e < 0 || (size_t)e >= count_choices(q->choices)) {
+                snprintf(err, errlen, "%s.%s = %d is not one of %s", sec->name, q->key, e, q->choices);
+                return false;
+            }
+            continue;
+        }
+        if (v < q->min || v > q->max) {
+            snprintf(err, errlen, "%s.%s = %.17g is out of range [%.17g, %.17g]", sec->name, q->key,
+                     v, q->min, q->max);
+            return false;
+        }
+    }
+    return true;
+}
+

@@ -63,6 +63,12 @@ bool  cfg_load_string(cfg *c, const char *text, const char *origin, char *err, s
 /* "section.key=value", as given to --set. origin names it in errors, e.g. "--set". */
 bool  cfg_set(cfg *c, const char *assignment, const char *origin, char *err, size_t errlen);
 
+/* A section's defaults into its params struct (no registry needed), and the range
+** check of a filled struct against its table (U64/F64 min..max, F64 finite, enum
+** index valid). The check's message names "section.key". */
+void  cfg_section_defaults(const cfg_section *sec, void *out);
+bool  cfg_section_check(const cfg_section *sec, const void *in, char *err, size_t errlen);
+
 /* Copy a section's values into its params struct (struct_size bytes at out); only
 ** the declared fields are written. False for an unknown section. */
 bool  cfg_fill(const cfg *c, const char *section, void *out);
