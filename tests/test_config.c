@@ -777,10 +777,50 @@ static void test_mutations(void **state)
     cfg_destroy(base);
 }
 
+/* Defaults and range checks straight from a table, as the models use them. */
+static void test_section_defaults_and_check(void **state)
+{
+    (void)state;
+    bus_params b, viafill;
+    cfg_section_defaults(&bus_sec, &b);
+    cfg *c = make();
+    assert_true(cfg_fill(c, "bus", &viafill));
+    assert_int_equal(b.clock_hz, 40000000);
+    assert_true(b.timeout_s == 1e-3 && b.bandwidth == 240e6 && b.ratio == 0.5);
+    assert_true(b.dma);
+    assert_int_equal(b.policy, 1);
+    assert_int_equal(b.latency_ps, viafill.latency_ps);
+    assert_true(b.timeout_s == viafill.timeout_s);
+    char err[160];
+    assert_true(cfg_section_check(&bus_sec, &b, err, sizeof err));
+    bus_params bad = b;
+    bad.ratio = 1.5;
+    assert_false(cfg_section_check(&bus_sec, &bad, err, sizeof err));
+    printf("%s\n", err);
+    assert_non_null(strstr(err, "bus.ratio"));
+    bad = b;
+    bad.timeout_s = NAN;
+    assert_false(cfg_section_check(&bus_sec, &bad, err, sizeof err));
+    printf("%s\n", err);
+    bad = b;
+    bad.policy = 3;
+    assert_false(cfg_section_check(&bus_sec, &bad, err, sizeof err));
+    printf("%s\n", err);
+    bad = b;
+    bad.width_bits = 0;
+    assert_false(cfg_section_check(&bus_sec, &bad, err, sizeof err));
+    assert_false(cfg_section_check(&bus_sec, NULL, err, sizeof err));
+    chip_params ch;
+    cfg_section_defaults(&chip_sec, &ch);
+    assert_true(ch.gain == -1.5 && ch.count == 4);
+    cfg_destroy(c);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_parse_table),
+        cmocka_unit_test(test_section_defaults_and_check),
         cmocka_unit_test(test_parse_exact),
         cmocka_unit_test(test_defaults_and_fill),
         cmocka_unit_test(test_bad_tables),
