@@ -30,6 +30,9 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#ifdef __SSE2__
+#include <emmintrin.h>
+#endif
 #include "chips/volchip_datapath.h"
 #include "api/vx_blocks.h"
 #include "api/vx_math.h"
@@ -255,6 +258,7 @@ typedef struct dp_thread {
     uint32_t *bfrags;               /* per block per chip */
     uint64_t  terminated;
     uint64_t  rays_hit;
+    uint64_t  qany;                 /* OR of the Q this thread classified for the block */
 } dp_thread;
 
 typedef struct dp_decoded {
@@ -362,7 +366,9 @@ struct dp_ctx {
 
 /* ======================= the two-thread pool ======================= */
 
-#define DP_SPINS 4000
+/* Spins before sleeping: the serial work between two phases (decode, queueing) outlasts
+** a few thousand, and a futex wake-up costs far more than spinning through it. */
+#define DP_SPINS 200000
 
 /* Wait until *v != old (worker) or *v == want (main); false if told to quit. */
 static bool pool_wait_change(dp_pool *p, atomic_uint *v, unsigned old)
@@ -531,39 +537,7 @@ static bool state_valid(const vx_state *s, char *err, size_t errlen)
 static bool blocks_valid(const vx_state *s, const vx_block_geom *g, const vx_block_list *bl,
                          char *err, size_t errlen)
 {
-    if (!bl || bl->count != g->count || (g->count > 0 && (!bl->ptr || !bl->action))) {
-        set_err(err, errlen, "volchip: block list has %d blocks (or missing arrays), the"
-                " volume has %d", bl ? bl->count : -1, g->count);
-        return false;
-    }
-    for (int b = 0; b < g->count; b++) {
-        VXenum act = bl->action[b];
-        if (act == VX_SKIP)
-            continue;
-        if (act != VX_RENDER_UNCOMPRESSED && act != VX_RENDER_COMPRESSED) {
-            set_err(err, errlen, "volchip: block %d has an unknown action 0x%x", b, act);
-            return false;
-        }
-        if (!bl->ptr[b]) {
-            set_err(err, errlen, "volchip: block %d has a NULL pointer", b);
-            return false;
-        }
-        if (act == VX_RENDER_COMPRESSED && (!bl->size || bl->size[b] < 0)) {
-            set_err(err, errlen, "volchip: block %d is compressed but has no size", b);
-            return false;
-        }
-        if (act == VX_RENDER_UNCOMPRESSED && bl->size) {
-            int lo[3], dim[3];
-            vx_block_extent(g, b, lo, dim);
-            size_t need = vx_format_raw_bytes(s->format, (size_t)dim[0] * dim[1] * dim[2]);
-            if (bl->size[b] < 0 || (size_t)bl->size[b] < need) {
-                set_err(err, errlen, "volchip: block %d is %d bytes, shorter than its %zu bytes"
-                        " of voxels", b, (int)bl->size[b], need);
-                return false;
-            }
-        }
-    }
-    return true;
+    return vx_block_list_check(g, s->format, bl, "volchip", err, errlen);
 }
 
 static bool options_valid(const dp_options *o, char *err, size_t errlen)
@@ -1319,6 +1293,24 @@ static bool decode_neighbours(dp_ctx *x, int b)
     return true;
 }
 
+/* dr[i] = sr[i] >> sh for n 8-bit voxels: sixteen at a time where SSE2 exists. */
+static void widen_u8(uint16_t *dr, const uint8_t *sr, int n, int sh)
+{
+    int i = 0;
+#ifdef __SSE2__
+    const __m128i zero = _mm_setzero_si128(), cnt = _mm_cvtsi32_si128(sh);
+    for (; i + 16 <= n; i += 16) {
+        __m128i v = _mm_loadu_si128((const __m128i *)(const void *)(sr + i));
+        __m128i lo = _mm_srl_epi16(_mm_unpacklo_epi8(v, zero), cnt);
+        __m128i hi = _mm_srl_epi16(_mm_unpackhi_epi8(v, zero), cnt);
+        _mm_storeu_si128((__m128i *)(void *)(dr + i), lo);
+        _mm_storeu_si128((__m128i *)(void *)(dr + i + 8), hi);
+    }
+#endif
+    for (; i < n; i++)
+        dr[i] = (uint16_t)(sr[i] >> sh);
+}
+
 /* Copy raw intensities (masked, >> in_shift) and labels of the box [r0, r1) from
 ** every block it touches into the thread's gather buffer (dims rd). */
 static void gather(dp_ctx *x, dp_thread *t, const int r0[3], const int r1[3], const int rd[3])
@@ -1355,9 +1347,7 @@ static void gather(dp_ctx *x, dp_thread *t, const int r0[3], const int r1[3], co
                         size_t so = (size_t)(o0[0] - lo[0]) + (size_t)dim[0] *
                                     ((size_t)(y - lo[1]) + (size_t)dim[1] * (size_t)(z - lo[2]));
                         if (vbytes == 1) {
-                            const uint8_t *sr = src + so;
-                            for (int i = 0; i < len; i++)
-                                dr[i] = (uint16_t)(sr[i] >> x->in_shift);
+                            widen_u8(dr, src + so, len, x->in_shift);
                         } else {
                             const uint8_t *sr = src + 2 * so;
                             for (int i = 0; i < len; i++) {
@@ -1374,10 +1364,10 @@ static void gather(dp_ctx *x, dp_thread *t, const int r0[3], const int r1[3], co
 
 /* One axis's gradient (step 2) at row offset i: central difference inside, one-sided
 ** at the faces; hi/lo are the rows (or the row itself) and div the divisor. */
-static inline double grad_comp(const dp_ctx *x, const uint16_t *hi, const uint16_t *lo, size_t i,
+static inline double grad_comp(const double *ftab, const uint16_t *hi, const uint16_t *lo, size_t i,
                                double div, double mul)
 {
-    double dfv = x->ftab[hi[i]] - x->ftab[lo[i]];
+    double dfv = ftab[hi[i]] - ftab[lo[i]];
     /* a division by a power of two is exactly a multiplication by its reciprocal */
     return mul != 0.0 ? dfv * mul : dfv / div;
 }
@@ -1437,51 +1427,64 @@ void classify_row_t(dp_ctx *x, const dp_rowctx *rc, const int gmode, const int l
     int nx = x->n[0];
     double dx2 = 2.0 * s->spacing[0], dx1 = s->spacing[0];
     double mx2 = pow2_recip(dx2), mx1 = pow2_recip(dx1);
+    /* the context's fields in locals: the stores of Q could alias them, forcing reloads */
+    const double *ftab = x->ftab;
+    const uint64_t *lutq = x->lutq;
+    const uint8_t *int_zero = x->int_zero;
+    const uint32_t int_zero_mask = x->int_zero_mask;
+    const int fi_rs = x->fi_rs, fi_ls = x->fi_ls, fi_sh = x->fi_sh, fg_sh = x->fg_sh;
+    const int fx_rs = x->fx_rs, fx_ls = x->fx_ls, fx_sh = x->fx_sh;
+    const double gscale = x->gscale, gtop = x->gtop;
+    const uint16_t *xr = rc->xr, *yp = rc->yp, *ym = rc->ym, *zp = rc->zp, *zm = rc->zm;
+    const uint8_t *ir = rc->ir, *m = rc->m;
+    uint64_t *out = rc->out;
+    const int i0 = rc->i0, len = rc->len, xoff = rc->xoff;
+    const double ydiv = rc->ydiv, ymul = rc->ymul, zdiv = rc->zdiv, zmul = rc->zmul;
     int nlit = 0;
-    for (int ii = 0; ii < rc->len; ii++) {
-        int i = rc->i0 + ii;
-        size_t o = (size_t)(rc->xoff + ii);
+    for (int ii = 0; ii < len; ii++) {
+        int i = i0 + ii;
+        size_t o = (size_t)(xoff + ii);
         uint64_t qv = 0;
-        if (!rc->m[ii])
+        if (!m[ii])
             goto store;
-        uint32_t r = rc->xr[o];
-        uint32_t qi = (r >> x->fi_rs) << x->fi_ls;
-        if (x->int_zero[qi & x->int_zero_mask])
+        uint32_t r = xr[o];
+        uint32_t qi = (r >> fi_rs) << fi_ls;
+        if (int_zero[qi & int_zero_mask])
             goto store;
-        uint32_t idx = qi << x->fi_sh;
+        uint32_t idx = qi << fi_sh;
         double g[3] = { 0, 0, 0 }, gmag = 0;
         if (gmode != DP_G_NONE) {
             if (gmode == DP_G_EXACT) {
                 if (nx == 1)
                     g[0] = 0.0;
                 else if (i == 0)
-                    g[0] = grad_comp(x, rc->xr + 1, rc->xr, o, dx1, mx1);
+                    g[0] = grad_comp(ftab, xr + 1, xr, o, dx1, mx1);
                 else if (i == nx - 1)
-                    g[0] = grad_comp(x, rc->xr, rc->xr - 1, o, dx1, mx1);
+                    g[0] = grad_comp(ftab, xr, xr - 1, o, dx1, mx1);
                 else
-                    g[0] = grad_comp(x, rc->xr + 1, rc->xr - 1, o, dx2, mx2);
-                g[1] = grad_comp(x, rc->yp, rc->ym, o, rc->ydiv, rc->ymul);
-                g[2] = grad_comp(x, rc->zp, rc->zm, o, rc->zdiv, rc->zmul);
+                    g[0] = grad_comp(ftab, xr + 1, xr - 1, o, dx2, mx2);
+                g[1] = grad_comp(ftab, yp, ym, o, ydiv, ymul);
+                g[2] = grad_comp(ftab, zp, zm, o, zdiv, zmul);
             } else {
                 if (nx == 1)
                     g[0] = 0.0;
                 else if (i == 0)
-                    g[0] = grad_comp_q(x, rc->xr + 1, rc->xr, o, true, dx1);
+                    g[0] = grad_comp_q(x, xr + 1, xr, o, true, dx1);
                 else if (i == nx - 1)
-                    g[0] = grad_comp_q(x, rc->xr, rc->xr - 1, o, true, dx1);
+                    g[0] = grad_comp_q(x, xr, xr - 1, o, true, dx1);
                 else
-                    g[0] = grad_comp_q(x, rc->xr + 1, rc->xr - 1, o, false, dx1);
-                g[1] = grad_comp_q(x, rc->yp, rc->ym, o, rc->y1s, s->spacing[1]);
-                g[2] = grad_comp_q(x, rc->zp, rc->zm, o, rc->z1s, s->spacing[2]);
+                    g[0] = grad_comp_q(x, xr + 1, xr - 1, o, false, dx1);
+                g[1] = grad_comp_q(x, yp, ym, o, rc->y1s, s->spacing[1]);
+                g[2] = grad_comp_q(x, zp, zm, o, rc->z1s, s->spacing[2]);
             }
             gmag = sqrt(g[0] * g[0] + g[1] * g[1] + g[2] * g[2]);
-            double v = gmag * x->gscale;            /* gtop = 0 when the field is unused */
+            double v = gmag * gscale;            /* gtop = 0 when the field is unused */
             v = !(v < 1.0) ? 1.0 : !(v > 0.0) ? 0.0 : v;
-            idx |= (uint32_t)(v * x->gtop + 0.5) << x->fg_sh;
+            idx |= (uint32_t)(v * gtop + 0.5) << fg_sh;
         }
         /* labels (a zero row without an index plane; fx_rs = 31 when the field is unused) */
-        idx |= (((uint32_t)rc->ir[o] >> x->fx_rs) << x->fx_ls) << x->fx_sh;
-        uint64_t e = x->lutq[idx];
+        idx |= (((uint32_t)ir[o] >> fx_rs) << fx_ls) << fx_sh;
+        uint64_t e = lutq[idx];
         int64_t a = (int64_t)(e >> 48);
         if (a == 0)
             goto store;
@@ -1501,7 +1504,7 @@ void classify_row_t(dp_ctx *x, const dp_rowctx *rc, const int gmode, const int l
             qv = assoc(x, c, a, same);
         }
 store:
-        rc->out[ii] = qv;
+        out[ii] = qv;
     }
     const dp_thread *t = rc->t;
     dp_lfast lk;
@@ -1517,8 +1520,8 @@ store:
         if (lmode == DP_L_FAST)
             light_fast_k(&lk, t->lit_n + 3 * n, c, lit);
         else
-            shade_voxel(x, t->lit_g + 3 * n, t->lit_gm[n], rc->i0 + t->lit_i[n], rc->j, rc->k, c, lit);
-        rc->out[t->lit_i[n]] = assoc(x, lit, (int64_t)(e >> 48), same);
+            shade_voxel(x, t->lit_g + 3 * n, t->lit_gm[n], i0 + t->lit_i[n], rc->j, rc->k, c, lit);
+        out[t->lit_i[n]] = assoc(x, lit, (int64_t)(e >> 48), same);
     }
 }
 
@@ -1639,16 +1642,19 @@ static void classify_slices(dp_ctx *x, dp_thread *t, dp_qbuf *q, int z0, int z1)
             rc.t = t;
             rc.out = q->q + (size_t)jj * q->sy + (size_t)kk * q->sz;
             classify_row(x, &rc);
+            uint64_t any = 0;           /* the row is still in cache: no serial scan later */
+            for (int ii = 0; ii < rc.len; ii++)
+                any |= rc.out[ii];
+            t->qany |= any;
         }
     }
 }
 
-static void finish_qbuf(dp_qbuf *q)
+static void finish_qbuf(dp_ctx *x, dp_qbuf *q)
 {
-    size_t n = (size_t)q->qd[0] * q->qd[1] * q->qd[2];
     uint64_t any = 0;
-    for (size_t i = 0; i < n; i++)
-        any |= q->q[i];
+    for (int i = 0; i < DP_MAX_THREADS; i++)
+        any |= x->thr[i].qany;
     q->zero = any == 0;
 }
 
@@ -1672,6 +1678,8 @@ static void classify_block(dp_ctx *x, int b, dp_qbuf *q, bool parallel)
     qbuf_geometry(x, b, q);
     decode_neighbours(x, b);
     x->classified++;
+    for (int i = 0; i < DP_MAX_THREADS; i++)
+        x->thr[i].qany = 0;
     if (parallel) {
         x->phase_q = q;
         atomic_store_explicit(&x->chunk, 0, memory_order_relaxed);
@@ -1679,7 +1687,7 @@ static void classify_block(dp_ctx *x, int b, dp_qbuf *q, bool parallel)
     } else {
         classify_slices(x, &x->thr[0], q, 0, q->qd[2]);
     }
-    finish_qbuf(q);
+    finish_qbuf(x, q);
 }
 
 /* ======================= sampling kernel ======================= */
