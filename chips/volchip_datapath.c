@@ -2073,14 +2073,22 @@ static void phase_setup(dp_ctx *x, int tid)
 ** cell index is i(k) = min(v(k) >= 0 ? (int)v(k) : 0, cmax) with v = u
 ** (trilinear) or u + 0.5 (nearest), exactly as cell_index computes it; i is
 ** monotone in k, so the ray leaves a block along c at the first k where
-** v >= T (index rising) or v < T (falling), T the block's bound. */
+** v >= T (index rising) or v < T (falling), T the block's bound.
+** The walk is branch-light: the ray's signs are folded into per-axis constants
+** (bound offset, last block, out test as (v >= T) != neg), the next axis is an
+** argmin by conditional moves and the block index is kept running. */
 typedef struct dp_cax {
     double a, dir;                  /* as the ray's */
     double sc;                      /* 1/spacing (exact: a power of two) or the spacing */
     double kb, ka;                  /* estimate of the k where v = T: T * kb + ka */
-    double T;                       /* the bound of the current block */
-    double vx;                      /* v at the exit */
-    int    s;                       /* +1 index rising with k, -1 falling, 0 constant */
+    double vx, vn;                  /* v at the exit xk, at the next exit xn */
+    long   xk;                      /* the exit from block bc */
+    long   xn;                      /* the exit from block bc + bstep, entered at xk */
+    int    neg;                     /* 1: index falling with k, so out is v < T */
+    int    toff;                    /* T = bc * B + toff: B rising, 0 falling */
+    int    bend;                    /* block coordinate with no exit along the axis */
+    int    bstep;                   /* +1 rising, -1 falling */
+    int    bc;                      /* the current block coordinate */
     int    cmax;
 } dp_cax;
 
@@ -2100,23 +2108,25 @@ static inline int count_index(const dp_cax *ax, double v)
 }
 
 static inline __attribute__((always_inline))
-bool count_out(const dp_cax *ax, double v)
+bool count_out(const dp_cax *ax, double T, double v)
 {
-    return ax->s > 0 ? v >= ax->T : v < ax->T;
+    return (v >= T) != ax->neg;
 }
 
-/* Smallest k in [lo, hi] with out(k), hi + 1 if none, out false at lo - 1 and
-** monotone: galloping from the estimate e, then bisection. */
-static long count_search(const dp_cax *ax, double d, long lo, long hi, long e, const int tri,
-                         const int umul)
+/* Smallest k in [lo, hi] with out(k) against bound T, hi + 1 if none, out false
+** at lo - 1 and monotone: galloping from the estimate e, then bisection. Rarely
+** taken, so kept out of line to keep the walk small. */
+static __attribute__((noinline))
+long count_search(const dp_cax *ax, double T, double d, long lo, long hi, long e, const int tri,
+                  const int umul)
 {
     e = e < lo ? lo : e > hi ? hi : e;
     long a, b;                      /* answer in [a, b] */
-    if (count_out(ax, count_v(ax, d, e, tri, umul))) {
+    if (count_out(ax, T, count_v(ax, d, e, tri, umul))) {
         b = e;
         a = lo;
         for (long st = 1; e - st >= lo; st *= 2) {
-            if (!count_out(ax, count_v(ax, d, e - st, tri, umul))) {
+            if (!count_out(ax, T, count_v(ax, d, e - st, tri, umul))) {
                 a = e - st + 1;
                 break;
             }
@@ -2126,7 +2136,7 @@ static long count_search(const dp_cax *ax, double d, long lo, long hi, long e, c
         a = e + 1;
         b = hi + 1;
         for (long st = 1; e + st <= hi; st *= 2) {
-            if (count_out(ax, count_v(ax, d, e + st, tri, umul))) {
+            if (count_out(ax, T, count_v(ax, d, e + st, tri, umul))) {
                 b = e + st;
                 break;
             }
@@ -2135,7 +2145,7 @@ static long count_search(const dp_cax *ax, double d, long lo, long hi, long e, c
     }
     while (a < b) {
         long m = a + (b - a) / 2;
-        if (count_out(ax, count_v(ax, d, m, tri, umul)))
+        if (count_out(ax, T, count_v(ax, d, m, tri, umul)))
             b = m;
         else
             a = m + 1;
@@ -2143,45 +2153,43 @@ static long count_search(const dp_cax *ax, double d, long lo, long hi, long e, c
     return a;
 }
 
-/* The first k in (kc, k1] where the ray leaves block coordinate bc along the
-** axis, k1 + 1 if it does not; ax->vx gets v there. The estimate is proven by
-** out at it and not just before it; else the search decides. */
+/* The first k in (kc, k1] where the ray, in block coordinate bc along the axis
+** from kc on, leaves it, k1 + 1 if it does not; *vout gets v there. The
+** estimate is proven by out at it and not just before it; else the search
+** decides. Any kc from the block's entry on gives the same k (out is monotone). */
 static inline __attribute__((always_inline))
-long count_exit(dp_cax *ax, double d, int B, long kc, long k1, int bc, const int tri,
-                const int umul)
+long count_exit(const dp_cax *ax, double d, int B, long kc, long k1, int bc, double *vout,
+                const int tri, const int umul)
 {
-    if (ax->s == 0)
+    if (bc == ax->bend)
         return k1 + 1;
-    if (ax->s > 0) {
-        ax->T = (double)(bc + 1) * B;
-        if (ax->T > ax->cmax)
-            return k1 + 1;
-    } else {
-        ax->T = (double)bc * B;
-        if (ax->T <= 0)
-            return k1 + 1;
-    }
-    double est = ax->T * ax->kb + ax->ka + 1.0;
+    double T = (double)(bc * B + ax->toff);
+    double est = T * ax->kb + ax->ka + 1.0;
     long e = !(est >= (double)kc + 1.0) ? kc + 1 : est >= (double)k1 + 1.0 ? k1 + 1 : (long)est;
     bool ok = true;
     double ve = 0;
     if (e <= k1) {
         ve = count_v(ax, d, e, tri, umul);
-        ok = count_out(ax, ve);
+        ok = count_out(ax, T, ve);
     }
     if (ok && e - 1 > kc)
-        ok = !count_out(ax, count_v(ax, d, e - 1, tri, umul));
-    if (!ok) {
-        e = count_search(ax, d, kc + 1, k1, e, tri, umul);
+        ok = !count_out(ax, T, count_v(ax, d, e - 1, tri, umul));
+    if (__builtin_expect(!ok, 0)) {
+        e = count_search(ax, T, d, kc + 1, k1, e, tri, umul);
         if (e <= k1)
             ve = count_v(ax, d, e, tri, umul);
     }
-    ax->vx = ve;
+    *vout = ve;
     return e;
 }
 
 /* Every segment of one ray: samples (and rasterizer fragments) per block, and
-** on the accumulation path one fragment at the block of the last sample. */
+** on the accumulation path one fragment at the block of the last sample.
+** Each axis keeps its next exit too, computed for the neighbouring block as
+** soon as the current exit is known: a ray only skips a block when it moves
+** more than B cells in a sample, which is checked when the axis is taken. So
+** the next segment need not wait for the exit arithmetic (measured faster than
+** a branch-free pick of the axis, whose dependency chain costs more). */
 static inline __attribute__((always_inline))
 void count_ray_t(const dp_ctx *x, dp_thread *t, const dp_ray *r, int chip, const int tri,
                  const int umul)
@@ -2192,47 +2200,69 @@ void count_ray_t(const dp_ctx *x, dp_thread *t, const dp_ray *r, int chip, const
     const long k1 = r->k1;
     const double d = x->rs.d;
     const size_t nch = (size_t)x->nchips;
+    const int path = x->opt.path;
+    uint64_t *const bsamples = t->bsamples;
+    uint32_t *const bfrags = t->bfrags;
+    const long stride[3] = { 1, x->g.nbx, (long)x->g.nbx * x->g.nby };
     long kc = r->k0;
     dp_cax ax[3];
     int bc[3];
-    long xk[3];
     for (int c = 0; c < 3; c++) {
         dp_cax *q = &ax[c];
+        int s = r->dir[c] > 0 ? 1 : r->dir[c] < 0 ? -1 : 0;
         q->a = r->a[c];
         q->dir = r->dir[c];
         q->sc = umul ? x->sprec[c] : x->sp[c];
         q->cmax = x->cmaxi[c];
-        q->s = r->dir[c] > 0 ? 1 : r->dir[c] < 0 ? -1 : 0;
+        q->neg = s < 0;
+        q->toff = s > 0 ? B : 0;
+        q->bstep = s;
+        /* rising: (bc + 1) * B > cmax exactly at the block of cmax; falling: bc * B <= 0 */
+        q->bend = s > 0 ? (bsh >= 0 ? q->cmax >> bsh : q->cmax / B) : 0;
         /* v = T at k = ((T - h) * sp - a) / (d * dir); only an estimate */
-        double inv = q->s ? 1.0 / (d * r->dir[c]) : 0.0;
+        double inv = s ? 1.0 / (d * r->dir[c]) : 0.0;
         q->kb = x->sp[c] * inv;
         q->ka = -(r->a[c] + (tri ? 0.0 : 0.5 * x->sp[c])) * inv;
         int i0 = count_index(q, count_v(q, d, kc, tri, umul));
-        bc[c] = bsh >= 0 ? i0 >> bsh : i0 / B;
-        xk[c] = count_exit(q, d, B, kc, k1, bc[c], tri, umul);
+        bc[c] = q->bc = bsh >= 0 ? i0 >> bsh : i0 / B;
+        /* a constant axis is never left: it is only picked once e > k1 */
+        q->xk = s ? count_exit(q, d, B, kc, k1, q->bc, &q->vx, tri, umul) : k1 + 1;
+        q->xn = q->xk <= k1 ? count_exit(q, d, B, q->xk, k1, q->bc + s, &q->vn, tri, umul)
+                            : k1 + 1;
     }
-    size_t blast = 0;
+    size_t b = (size_t)block_of(x, bc);
+    /* the block of the first sample: the last one on a falling walk */
+    const size_t bfirst = b;
     for (;;) {
-        long e = xk[0] < xk[1] ? xk[0] : xk[1];
-        e = xk[2] < e ? xk[2] : e;
-        size_t b = (size_t)block_of(x, bc);
+        long e = ax[1].xk < ax[0].xk ? ax[1].xk : ax[0].xk;
+        e = ax[2].xk < e ? ax[2].xk : e;
         uint64_t n = (uint64_t)(e - kc);
-        t->bsamples[b] += n;
-        if (x->opt.path == DP_PATH_RASTERIZER)
-            t->bfrags[b * nch + (size_t)chip] += (uint32_t)n;
-        if (kc == r->k0)
-            blast = x->step < 0 ? b : blast;
+        bsamples[b] += n;
+        if (path == DP_PATH_RASTERIZER)
+            bfrags[b * nch + (size_t)chip] += (uint32_t)n;
         if (e > k1) {
-            if (x->opt.path == DP_PATH_ACCUMULATION)
-                t->bfrags[(x->step > 0 ? b : blast) * nch + (size_t)chip]++;
+            if (path == DP_PATH_ACCUMULATION)
+                bfrags[(x->step > 0 ? b : bfirst) * nch + (size_t)chip]++;
             return;
         }
-        for (int c = 0; c < 3; c++)
-            if (xk[c] == e) {
-                int ie = count_index(&ax[c], ax[c].vx);
-                bc[c] = bsh >= 0 ? ie >> bsh : ie / B;
-                xk[c] = count_exit(&ax[c], d, B, e, k1, bc[c], tri, umul);
+        for (int c = 0; c < 3; c++) {
+            if (ax[c].xk != e)
+                continue;
+            dp_cax *q = &ax[c];
+            int ie = count_index(q, q->vx);
+            int nb = bsh >= 0 ? ie >> bsh : ie / B;
+            int ob = q->bc;
+            q->bc = nb;
+            b = (size_t)((long)b + (long)(nb - ob) * stride[c]);
+            if (__builtin_expect(nb == ob + q->bstep, 1)) {
+                q->xk = q->xn;
+                q->vx = q->vn;
+            } else {
+                q->xk = count_exit(q, d, B, e, k1, nb, &q->vx, tri, umul);
             }
+            q->xn = q->xk <= k1 ? count_exit(q, d, B, q->xk, k1, nb + q->bstep, &q->vn, tri, umul)
+                                : k1 + 1;
+        }
         kc = e;
     }
 }
