@@ -351,47 +351,7 @@ struct vxref_volume {
 
 static bool state_valid(const vx_state *s, char *err, size_t errlen)
 {
-    if (s->nx < 1 || s->ny < 1 || s->nz < 1) {
-        set_err(err, errlen, "reference: no volume defined (size %dx%dx%d)", s->nx, s->ny, s->nz);
-        return false;
-    }
-    if (s->bits != 8 && s->bits != 12 && s->bits != 16) {
-        set_err(err, errlen, "reference: voxel format has %d bits (8, 12 or 16)", s->bits);
-        return false;
-    }
-    for (int a = 0; a < 3; a++) {
-        if (!(s->spacing[a] > 0) || !isfinite(s->spacing[a])) {
-            set_err(err, errlen, "reference: spacing of axis %d is not finite and > 0", a);
-            return false;
-        }
-    }
-    if (!s->lut || s->lut_size < 1) {
-        set_err(err, errlen, "reference: no classification LUT (%d entries)", s->lut_size);
-        return false;
-    }
-    static const char *names[3] = { "intensity", "gradient", "index" };
-    for (int f = 0; f < 3; f++) {
-        const vx_field *fd = &s->field[f];
-        if (fd->width == 0)
-            continue;               /* an absent field's shift does not matter */
-        if (fd->width < 0 || fd->width > 31 || fd->shift < 0 || fd->shift + fd->width > 31 ||
-            ((int64_t)1 << (fd->shift + fd->width)) > s->lut_size) {
-            set_err(err, errlen, "reference: classification field %s (width %d, shift %d) does not fit"
-                    " the LUT of %d entries", names[f], fd->width, fd->shift, s->lut_size);
-            return false;
-        }
-    }
-    if (!(s->sample_distance > 0) || !isfinite(s->sample_distance) ||
-        !(s->lut_ref_distance > 0) || !isfinite(s->lut_ref_distance)) {
-        set_err(err, errlen, "reference: sample distance (%g) and LUT reference distance (%g)"
-                " must be finite and > 0", s->sample_distance, s->lut_ref_distance);
-        return false;
-    }
-    if (s->block < 1) {
-        set_err(err, errlen, "reference: block edge %d must be >= 1", s->block);
-        return false;
-    }
-    return true;
+    return vx_volume_state_check(s, "reference", err, errlen);
 }
 
 static bool blocks_valid(const vx_state *s, const vx_block_geom *g, const vx_block_list *bl,

@@ -10,6 +10,7 @@
 ** token of the last plane.
 */
 #include <limits.h>
+#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -601,6 +602,54 @@ bool vx_block_list_check(const vx_block_geom *g, VXenum format, const vx_block_l
                 return false;
             }
         }
+    }
+    return true;
+}
+
+bool vx_volume_state_check(const vx_state *s, const char *who, char *err, size_t errlen)
+{
+    char dummy[1];
+    if (!err || errlen == 0) { err = dummy; errlen = sizeof dummy; }
+    if (s->nx < 1 || s->ny < 1 || s->nz < 1) {
+        snprintf(err, errlen, "%s: no volume defined (size %dx%dx%d)", who, s->nx, s->ny, s->nz);
+        return false;
+    }
+    if (vx_format_bits(s->format) == 0 || s->bits != vx_format_bits(s->format)) {
+        snprintf(err, errlen, "%s: voxel format 0x%x with %d bits is not 8, 12 or 16-bit", who,
+                 s->format, s->bits);
+        return false;
+    }
+    for (int a = 0; a < 3; a++) {
+        if (!(s->spacing[a] > 0) || !isfinite(s->spacing[a])) {
+            snprintf(err, errlen, "%s: spacing of axis %d is not finite and > 0", who, a);
+            return false;
+        }
+    }
+    if (!s->lut || s->lut_size < 1) {
+        snprintf(err, errlen, "%s: no classification LUT (%d entries)", who, s->lut_size);
+        return false;
+    }
+    static const char *names[3] = { "intensity", "gradient", "index" };
+    for (int f = 0; f < 3; f++) {
+        const vx_field *fd = &s->field[f];
+        if (fd->width == 0)
+            continue;               /* an absent field's shift does not matter */
+        if (fd->width < 0 || fd->width > 31 || fd->shift < 0 || fd->shift + fd->width > 31 ||
+            ((int64_t)1 << (fd->shift + fd->width)) > s->lut_size) {
+            snprintf(err, errlen, "%s: classification field %s (width %d, shift %d) does not fit"
+                     " the LUT of %d entries", who, names[f], fd->width, fd->shift, s->lut_size);
+            return false;
+        }
+    }
+    if (!(s->sample_distance > 0) || !isfinite(s->sample_distance) ||
+        !(s->lut_ref_distance > 0) || !isfinite(s->lut_ref_distance)) {
+        snprintf(err, errlen, "%s: sample distance (%g) and LUT reference distance (%g)"
+                 " must be finite and > 0", who, s->sample_distance, s->lut_ref_distance);
+        return false;
+    }
+    if (s->block < 1) {
+        snprintf(err, errlen, "%s: block edge %d must be >= 1", who, s->block);
+        return false;
     }
     return true;
 }

@@ -35,6 +35,11 @@ bool   vx_format_has_index(VXenum format);
 int    vx_format_bits(VXenum format);               /* 8, 12, 16; 0 if unknown */
 size_t vx_format_raw_bytes(VXenum format, size_t nvoxels); /* 0: unknown or overflow */
 
+/* The rules every backend relies on for the volume state of a draw: a defined
+** volume, a known format, finite positive spacings and distances, a LUT, fields
+** that fit it, a block edge. `who` prefixes the message. */
+bool   vx_volume_state_check(const vx_state *s, const char *who, char *err, size_t errlen);
+
 /* The rules every backend relies on for a block list, checked once more where it
 ** is consumed (a backend may be called without the API layer, by tests and tools):
 ** count and arrays present, actions valid, a pointer for every drawn block, sizes

@@ -486,46 +486,8 @@ static void pool_stop(dp_ctx *x)
 
 static bool state_valid(const vx_state *s, char *err, size_t errlen)
 {
-    if (s->nx < 1 || s->ny < 1 || s->nz < 1) {
-        set_err(err, errlen, "volchip: no volume defined (size %dx%dx%d)", s->nx, s->ny, s->nz);
+    if (!vx_volume_state_check(s, "volchip", err, errlen))
         return false;
-    }
-    if (vx_format_bits(s->format) == 0 || s->bits != vx_format_bits(s->format)) {
-        set_err(err, errlen, "volchip: voxel format 0x%x with %d bits is not 8, 12 or 16-bit",
-                s->format, s->bits);
-        return false;
-    }
-    for (int a = 0; a < 3; a++) {
-        if (!(s->spacing[a] > 0) || !isfinite(s->spacing[a])) {
-            set_err(err, errlen, "volchip: spacing of axis %d is not finite and > 0", a);
-            return false;
-        }
-    }
-    if (!s->lut || s->lut_size < 1) {
-        set_err(err, errlen, "volchip: no classification LUT (%d entries)", s->lut_size);
-        return false;
-    }
-    static const char *names[3] = { "intensity", "gradient", "index" };
-    for (int f = 0; f < 3; f++) {
-        const vx_field *fd = &s->field[f];
-        if (fd->width < 0 || fd->width > 31 || fd->shift < 0 || fd->shift > 31 ||
-            (fd->width > 0 && fd->shift + fd->width > 31) ||
-            (fd->width > 0 && ((int64_t)1 << (fd->shift + fd->width)) > s->lut_size)) {
-            set_err(err, errlen, "volchip: classification field %s (width %d, shift %d) does not fit"
-                    " the LUT of %d entries", names[f], fd->width, fd->shift, s->lut_size);
-            return false;
-        }
-    }
-    if (!(s->sample_distance > 0) || !isfinite(s->sample_distance) ||
-        !(s->lut_ref_distance > 0) || !isfinite(s->lut_ref_distance)) {
-        set_err(err, errlen, "volchip: sample distance (%g) and LUT reference distance (%g)"
-                " must be finite and > 0", s->sample_distance, s->lut_ref_distance);
-        return false;
-    }
-    if (s->block < 1) {
-        set_err(err, errlen, "volchip: block edge %d must be >= 1", s->block);
-        return false;
-    }
     if (s->width < 1 || s->height < 1 || s->width > RFB_MAX_DIM || s->height > RFB_MAX_DIM) {
         set_err(err, errlen, "volchip: drawable %dx%d outside 1..%d", s->width, s->height,
                 RFB_MAX_DIM);
