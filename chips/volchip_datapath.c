@@ -1838,11 +1838,7 @@ void segment_t(const dp_segctx *sc, long ka, long kb, const int interp, const in
                     x->zfirst[sc->pix] = z;
                     *flag |= DP_F_ZSET;
                 }
-                if (da >= term_q) {
-                    *flag &= (uint8_t)~DP_F_LIVE;
-                    sc->t->terminated++;
-                    break;
-                }
+                /* no termination test: MAX never terminates (term_q is out of reach) */
             } else {
                 if (ops->terminate && dst[3] >= term_q) {
                     *flag &= (uint8_t)~DP_F_LIVE;
