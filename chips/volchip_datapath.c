@@ -301,6 +301,8 @@ struct dp_ctx {
     int                  umul;
     int                  cmaxi[3];      /* largest cell index per axis */
     bool                 trilinear;
+    bool                 count_fast;    /* counting may prove exits from estimates (count_bound) */
+    double               ccon[3];       /* count_bound's constant per axis */
     int                  step;          /* +1 front to back, -1 back to front */
     /* traversal */
     int                 *order, *opos;
@@ -2039,6 +2041,9 @@ typedef struct dp_cax {
     double a, dir;                  /* as the ray's */
     double sc;                      /* 1/spacing (exact: a power of two) or the spacing */
     double kb, ka;                  /* estimate of the k where v = T: T * kb + ka */
+    double ka1;                     /* ka + 1, for the estimate of the exit */
+    double del;                     /* bound on the estimate's and v's errors, in k */
+    double T, Tstep;                /* the proven walk: bound of the block after bc, its step */
     double vx, vn;                  /* v at the exit xk, at the next exit xn */
     long   xk;                      /* the exit from block bc */
     long   xn;                      /* the exit from block bc + bstep, entered at xk */
@@ -2141,54 +2146,82 @@ long count_exit(const dp_cax *ax, double d, int B, long kc, long k1, int bc, dou
     return e;
 }
 
-/* Every segment of one ray: samples (and rasterizer fragments) per block, and
-** on the accumulation path one fragment at the block of the last sample.
-** Each axis keeps its next exit too, computed for the neighbouring block as
-** soon as the current exit is known: a ray only skips a block when it moves
-** more than B cells in a sample, which is checked when the axis is taken. So
-** the next segment need not wait for the exit arithmetic (measured faster than
-** a branch-free pick of the axis, whose dependency chain costs more). */
+/* ---- the proven-estimate walk ----
+** The exit k of a block along an axis is the first integer past the crossing
+** k* of v(k) = T. The estimate est of k* + 1 and the computed v(k) both carry
+** rounding errors with known bounds (docs/datapath.md, "How dp_count_work finds
+** a ray's segments"): when est's fraction stays further than their sum, del,
+** from an integer, floor(est) is the exit and no v need be evaluated. Otherwise
+** count_exit decides. */
+#define DP_U 1.1102230246251565e-16     /* 2^-53, the unit roundoff of double */
+
+/* count_exit's answer, proven from the estimate where it can be; T is the
+** block's bound along the axis (bc * B + toff), k1p2 is k1 + 2. */
 static inline __attribute__((always_inline))
-void count_ray_t(const dp_ctx *x, dp_thread *t, const dp_ray *r, int chip, const int tri,
-                 const int umul)
+long count_exit_fast(const dp_cax *ax, double d, int B, long kc, long k1, double k1p2, int bc,
+                     double T, const int tri, const int umul)
+{
+    if (bc == ax->bend)
+        return k1 + 1;
+    double est = T * ax->kb + ax->ka1;
+    if (est < k1p2) {
+        if (est >= 1.0) {
+            long m = (long)est;                 /* est >= 1: truncation is floor */
+            double f = est - (double)m;         /* exact */
+            if (m > kc && f > ax->del && f < 1.0 - ax->del)
+                return m <= k1 ? m : k1 + 1;
+        }
+    } else if (est == est) {
+        return k1 + 1;                          /* the crossing is past k1 + 1 - del */
+    }
+    double v;
+    return count_exit(ax, d, B, kc, k1, bc, &v, tri, umul);
+}
+
+/* The bound del of axis q for a ray whose k stay below K, inv = 1 / (d dir);
+** false when it is too loose to prove anything (then the evaluating walk is
+** used). With u = 2^-53:
+**  - computed v(k) is within 7u (P/sp + 1) of the exact value, P = |a| + K d |dir|;
+**    in k units (v moves d |dir| / sp per sample) 7u (|a inv| + K + sp |inv|);
+**  - est = T kb + (ka + 1) is within 5.1u (|T kb| + |ka| + 1 + |est|) of k* + 1,
+**    with |T| <= cmax + 2B, |kb| <= sp |inv| (1 + 3u), |ka| <= (|a| + sp/2) |inv| (1 + 4u)
+**    and |est| <= K + 1 where it is used.
+** del = 16u (|inv| (2|a| + ccon) + 3K + 8), ccon = sp (cmax + 2B + 2), is more than
+** twice their sum. ctx_init's ranges of d and the spacing, with del < 2^-10, keep
+** every product of the walk clear of underflow and overflow, and no ray skips a
+** block in one sample (ctx_init). */
+static inline __attribute__((always_inline))
+bool count_bound(dp_cax *q, double inv, double ccon, double K)
+{
+    q->del = 16.0 * DP_U * (fabs(inv) * (2.0 * fabs(q->a) + ccon) + 3.0 * K + 8.0);
+    return q->bstep == 0 || q->del < 0x1p-10;   /* a constant axis has no exits to prove */
+}
+
+/* The exit from block bc of axis q, entered at kc: proven (T the block's bound)
+** or evaluated (*vout gets v there, for the block index after it). */
+static inline __attribute__((always_inline))
+long count_next(const dp_cax *q, double d, int B, long kc, long k1, double k1p2, int bc, double T,
+                double *vout, const int tri, const int umul, const int proven)
+{
+    return proven ? count_exit_fast(q, d, B, kc, k1, k1p2, bc, T, tri, umul)
+                  : count_exit(q, d, B, kc, k1, bc, vout, tri, umul);
+}
+
+/* The segments of a ray from its first block b (its axes' first two exits set). */
+static inline __attribute__((always_inline))
+void count_loop_t(const dp_ctx *x, dp_thread *t, dp_cax *ax, size_t b, long k0, long k1, int chip,
+                  const int tri, const int umul, const int proven)
 {
     const int B = x->g.B;
-    /* block of a cell: a shift for the usual power-of-two edge (idiv is slow) */
     const int bsh = (B & (B - 1)) == 0 ? __builtin_ctz((unsigned)B) : -1;
-    const long k1 = r->k1;
     const double d = x->rs.d;
+    const double k1p2 = (double)k1 + 2.0;
     const size_t nch = (size_t)x->nchips;
     const int path = x->opt.path;
     uint64_t *const bsamples = t->bsamples;
     uint32_t *const bfrags = t->bfrags;
     const long stride[3] = { 1, x->g.nbx, (long)x->g.nbx * x->g.nby };
-    long kc = r->k0;
-    dp_cax ax[3];
-    int bc[3];
-    for (int c = 0; c < 3; c++) {
-        dp_cax *q = &ax[c];
-        int s = r->dir[c] > 0 ? 1 : r->dir[c] < 0 ? -1 : 0;
-        q->a = r->a[c];
-        q->dir = r->dir[c];
-        q->sc = umul ? x->sprec[c] : x->sp[c];
-        q->cmax = x->cmaxi[c];
-        q->neg = s < 0;
-        q->toff = s > 0 ? B : 0;
-        q->bstep = s;
-        /* rising: (bc + 1) * B > cmax exactly at the block of cmax; falling: bc * B <= 0 */
-        q->bend = s > 0 ? (bsh >= 0 ? q->cmax >> bsh : q->cmax / B) : 0;
-        /* v = T at k = ((T - h) * sp - a) / (d * dir); only an estimate */
-        double inv = s ? 1.0 / (d * r->dir[c]) : 0.0;
-        q->kb = x->sp[c] * inv;
-        q->ka = -(r->a[c] + (tri ? 0.0 : 0.5 * x->sp[c])) * inv;
-        int i0 = count_index(q, count_v(q, d, kc, tri, umul));
-        bc[c] = q->bc = bsh >= 0 ? i0 >> bsh : i0 / B;
-        /* a constant axis is never left: it is only picked once e > k1 */
-        q->xk = s ? count_exit(q, d, B, kc, k1, q->bc, &q->vx, tri, umul) : k1 + 1;
-        q->xn = q->xk <= k1 ? count_exit(q, d, B, q->xk, k1, q->bc + s, &q->vn, tri, umul)
-                            : k1 + 1;
-    }
-    size_t b = (size_t)block_of(x, bc);
+    long kc = k0;
     /* the block of the first sample: the last one on a falling walk */
     const size_t bfirst = b;
     for (;;) {
@@ -2203,14 +2236,18 @@ void count_ray_t(const dp_ctx *x, dp_thread *t, const dp_ray *r, int chip, const
                 bfrags[(x->step > 0 ? b : bfirst) * nch + (size_t)chip]++;
             return;
         }
+#pragma GCC unroll 3
         for (int c = 0; c < 3; c++) {
-            if (ax[c].xk != e)
-                continue;
             dp_cax *q = &ax[c];
-            int ie = count_index(q, q->vx);
-            int nb = bsh >= 0 ? ie >> bsh : ie / B;
-            int ob = q->bc;
+            if (q->xk != e)
+                continue;
+            int ob = q->bc, nb = ob + q->bstep;
+            if (!proven) {
+                int ie = count_index(q, q->vx);
+                nb = bsh >= 0 ? ie >> bsh : ie / B;
+            }
             q->bc = nb;
+            q->T += q->Tstep;
             b = (size_t)((long)b + (long)(nb - ob) * stride[c]);
             if (__builtin_expect(nb == ob + q->bstep, 1)) {
                 q->xk = q->xn;
@@ -2218,11 +2255,96 @@ void count_ray_t(const dp_ctx *x, dp_thread *t, const dp_ray *r, int chip, const
             } else {
                 q->xk = count_exit(q, d, B, e, k1, nb, &q->vx, tri, umul);
             }
-            q->xn = q->xk <= k1 ? count_exit(q, d, B, q->xk, k1, nb + q->bstep, &q->vn, tri, umul)
+            q->xn = q->xk <= k1 ? count_next(q, d, B, q->xk, k1, k1p2, nb + q->bstep, q->T, &q->vn,
+                                             tri, umul, proven)
                                 : k1 + 1;
         }
         kc = e;
     }
+}
+
+/* Every segment of one ray: samples (and rasterizer fragments) per block, and
+** on the accumulation path one fragment at the block of the last sample.
+** Each axis keeps its next exit too, computed for the neighbouring block as
+** soon as the current exit is known: a ray only skips a block when it moves
+** more than B cells in a sample, which proven walks exclude (count_bound) and
+** the others check when the axis is taken. So the next segment need not wait
+** for the exit arithmetic (measured faster than a branch-free pick of the axis,
+** whose dependency chain costs more). */
+static inline __attribute__((always_inline))
+void count_walk_t(const dp_ctx *x, dp_thread *t, dp_cax *ax, const int bc0[3], long k0, long k1,
+                  int chip, const int tri, const int umul, const int proven)
+{
+    const int B = x->g.B;
+    const double d = x->rs.d;
+    const double k1p2 = (double)k1 + 2.0;
+    const long kc = k0;
+    for (int c = 0; c < 3; c++) {
+        dp_cax *q = &ax[c];
+        q->bc = bc0[c];
+        /* T: the bound of the block after the current one, for the next exit */
+        q->Tstep = (double)(q->bstep * B);
+        double T0 = (double)(q->bc * B + q->toff);
+        q->T = T0 + q->Tstep;
+        /* a constant axis is never left: it is only picked once e > k1 */
+        q->xk = q->bstep ? count_next(q, d, B, kc, k1, k1p2, q->bc, T0, &q->vx, tri, umul, proven)
+                         : k1 + 1;
+        q->xn = q->xk <= k1 ? count_next(q, d, B, q->xk, k1, k1p2, q->bc + q->bstep, q->T, &q->vn,
+                                         tri, umul, proven)
+                            : k1 + 1;
+    }
+    count_loop_t(x, t, ax, (size_t)block_of(x, bc0), k0, k1, chip, tri, umul, proven);
+}
+
+/* The constants of axis c of ray r (its sign folded in). */
+static inline __attribute__((always_inline))
+void count_axis(const dp_ctx *x, const dp_ray *r, int c, dp_cax *q, const int umul)
+{
+    const int B = x->g.B;
+    const int bsh = (B & (B - 1)) == 0 ? __builtin_ctz((unsigned)B) : -1;
+    int s = r->dir[c] > 0 ? 1 : r->dir[c] < 0 ? -1 : 0;
+    q->a = r->a[c];
+    q->dir = r->dir[c];
+    q->sc = umul ? x->sprec[c] : x->sp[c];
+    q->cmax = x->cmaxi[c];
+    q->neg = s < 0;
+    q->toff = s > 0 ? B : 0;
+    q->bstep = s;
+    /* rising: (bc + 1) * B > cmax exactly at the block of cmax; falling: bc * B <= 0 */
+    q->bend = s > 0 ? (bsh >= 0 ? q->cmax >> bsh : q->cmax / B) : 0;
+    q->Tstep = (double)(s * B);
+}
+
+/* One ray: its axes set up, then the proven walk when every bound holds, else
+** the evaluating one. */
+static inline __attribute__((always_inline))
+void count_ray_t(const dp_ctx *x, dp_thread *t, const dp_ray *r, int chip, const int tri,
+                 const int umul)
+{
+    const int B = x->g.B;
+    const int bsh = (B & (B - 1)) == 0 ? __builtin_ctz((unsigned)B) : -1;
+    const double d = x->rs.d;
+    const long k0 = r->k0, k1 = r->k1;
+    const double K = (double)k1 + 2.0;
+    dp_cax ax[3];
+    int bc[3];
+    bool proven = x->count_fast;
+    for (int c = 0; c < 3; c++) {
+        dp_cax *q = &ax[c];
+        count_axis(x, r, c, q, umul);
+        /* v = T at k = ((T - h) * sp - a) / (d * dir) */
+        double inv = q->bstep ? 1.0 / (d * r->dir[c]) : 0.0;
+        q->kb = x->sp[c] * inv;
+        q->ka = -(r->a[c] + (tri ? 0.0 : 0.5 * x->sp[c])) * inv;
+        q->ka1 = q->ka + 1.0;
+        int i0 = count_index(q, count_v(q, d, k0, tri, umul));
+        bc[c] = bsh >= 0 ? i0 >> bsh : i0 / B;
+        proven &= count_bound(q, inv, x->ccon[c], K);
+    }
+    if (proven)
+        count_walk_t(x, t, ax, bc, k0, k1, chip, tri, umul, 1);
+    else
+        count_walk_t(x, t, ax, bc, k0, k1, chip, tri, umul, 0);
 }
 
 static void count_ray(const dp_ctx *x, dp_thread *t, const dp_ray *r, int chip)
@@ -2439,6 +2561,15 @@ static VXenum ctx_init(dp_ctx *x, const vx_state *s, const vx_block_list *bl, co
     }
     x->step = s->ordering == VX_FRONT_TO_BACK ? 1 : -1;
     vx_rays_init(&x->rs, s);
+    /* the ranges count_bound's error model needs (no underflow, no overflow) */
+    x->count_fast = !o->exact_exits && x->rs.d >= 0x1p-100 && x->rs.d <= 0x1p30;
+    for (int c = 0; c < 3; c++) {
+        x->count_fast = x->count_fast && x->sp[c] >= 0x1p-100 && x->sp[c] <= 0x1p100;
+        x->ccon[c] = x->sp[c] * ((double)x->cmaxi[c] + 2.0 * x->g.B + 2.0);
+        /* no block skipped in one sample: v moves at most d |dir| / sp (1 + del) <= d / sp
+        ** (1 + 2^-9) a sample (|dir| <= 1 + 3u), under B (the walk steps block by block) */
+        x->count_fast = x->count_fast && x->rs.d * x->sprec[c] * (1.0 + 0x1p-9) + 0x1p-30 < (double)x->g.B;
+    }
     int nb = x->g.count;
     for (int t = 0; t < DP_MAX_THREADS; t++) {
         x->thr[t].tid = t;
@@ -2609,7 +2740,7 @@ oom:
     return VX_OUT_OF_MEMORY;
 }
 
-static const dp_options dp_default_options = { DP_PATH_RASTERIZER, 0, NULL, false, false };
+static const dp_options dp_default_options = { DP_PATH_RASTERIZER, 0, NULL, false, false, false };
 
 VXenum dp_render_volume(raster_fb *fb, const vx_state *s, const vx_block_list *bl,
                         const dp_precision *p, const dp_options *opt, dp_work *work,

@@ -58,6 +58,9 @@ typedef struct dp_options {
     bool                  generic_fragments;/* test hook: no specialised fragment paths */
     bool                  reverse_order;    /* test hook: visit blocks against the view, so every
                                                ray takes the out-of-order path (same image) */
+    bool                  exact_exits;      /* test hook: the counting walk evaluates every block
+                                               exit instead of proving it from its estimate
+                                               (same counts) */
 } dp_options;
 
 /* Per-block work, indexed by block number (blocks[b].block == b). Counts are a

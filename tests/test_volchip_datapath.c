@@ -299,7 +299,7 @@ static void test_samples_exactly_once(void **st)
         const vx_state *s = vx_context_state(c);
         dp_work w;
         memset(&w, 0, sizeof w);
-        dp_options o = { DP_PATH_RASTERIZER, 0, &il10, false, false };
+        dp_options o = { DP_PATH_RASTERIZER, 0, &il10, false, false, false };
         char err[256];
         assert_int_equal(dp_count_work(s, &v.bl, &o, &w, err, sizeof err), VX_NO_ERROR);
         uint64_t want = expected_samples(s);
@@ -329,7 +329,7 @@ static void test_render_counts_equal_count_only(void **st)
             vxInterpolation(VX_NEAREST);
         v.b.actions[13] = cfgi == 6 ? VX_SKIP : VX_RENDER_UNCOMPRESSED;
         const vx_state *s = vx_context_state(c);
-        dp_options o = { (cfgi & 4) ? DP_PATH_ACCUMULATION : DP_PATH_RASTERIZER, 0, &il10, false, false };
+        dp_options o = { (cfgi & 4) ? DP_PATH_ACCUMULATION : DP_PATH_RASTERIZER, 0, &il10, false, false, false };
         dp_work wr, wc;
         memset(&wr, 0, sizeof wr);
         memset(&wc, 0, sizeof wc);
@@ -356,6 +356,57 @@ static void test_render_counts_equal_count_only(void **st)
     vol_free(&v);
 }
 
+/* The counting walk proves most block exits from their estimates' error bounds
+** (datapath.md, "Counting"); the counts equal the walk that evaluates every exit,
+** over oblique, axis-aligned (exits exactly on integers), perspective, skewed-
+** spacing, nearest and block-skipping views, on both fragment paths. */
+static void test_proven_exits_equal_evaluated(void **st)
+{
+    (void)st;
+    vol v;
+    vol_build(&v, VX_INTENSITY8, 40, 16);
+    int views = 0;
+    uint64_t samples = 0;
+    for (int cfgi = 0; cfgi < 24; cfgi++) {
+        VXcontext *c = view_ctx(48, 40, 40, cfgi % 3 == 1, 7.0 + 31 * cfgi);
+        if (cfgi % 4 == 3) {                /* axis-aligned: crossings land on integers */
+            vxMatrixMode(VX_MODELVIEW);
+            vxLoadIdentity();
+            vxTranslated(0, 0, -200);
+            vxRotated(90.0 * (cfgi / 4), 0, 1, 0);
+            vxTranslated(-19.5, -19.5, -19.5);
+        }
+        if (cfgi & 1)
+            front_to_back();
+        if (cfgi % 5 == 2)
+            vxInterpolation(VX_NEAREST);
+        if (cfgi % 6 == 4)
+            vxVolumeSpacing(1.0, 0.7, 1.3);
+        if (cfgi % 7 == 5)
+            vxSampleDistance(cfgi == 12 ? 0.37 : 20.0);   /* 20: samples skip blocks */
+        const vx_state *s = vx_context_state(c);
+        dp_options o = { (cfgi & 2) ? DP_PATH_ACCUMULATION : DP_PATH_RASTERIZER, 0, &il10, false, false,
+                         false };
+        dp_work wf, we;
+        memset(&wf, 0, sizeof wf);
+        memset(&we, 0, sizeof we);
+        char err[256];
+        assert_int_equal(dp_count_work(s, &v.bl, &o, &wf, err, sizeof err), VX_NO_ERROR);
+        o.exact_exits = true;
+        assert_int_equal(dp_count_work(s, &v.bl, &o, &we, err, sizeof err), VX_NO_ERROR);
+        assert_true(work_same(&wf, &we));
+        assert_int_equal(wf.samples, expected_samples(s));
+        views++;
+        samples += wf.samples;
+        dp_work_free(&wf);
+        dp_work_free(&we);
+        vxDestroyContext(c);
+    }
+    printf("    proven vs evaluated block exits: %d views, %llu samples, counts identical\n", views,
+           (unsigned long long)samples);
+    vol_free(&v);
+}
+
 /* Every ray through the out-of-order path gives the identical image. */
 static void test_out_of_order_path(void **st)
 {
@@ -370,7 +421,7 @@ static void test_out_of_order_path(void **st)
             front_to_back();
         const vx_state *s = vx_context_state(c);
         raster_fb *a = fb_new(&p, 40, 40), *b = fb_new(&p, 40, 40);
-        dp_options o = { DP_PATH_RASTERIZER, 0, NULL, false, false };
+        dp_options o = { DP_PATH_RASTERIZER, 0, NULL, false, false, false };
         dp_work wa, wb;
         memset(&wa, 0, sizeof wa);
         memset(&wb, 0, sizeof wb);
@@ -409,8 +460,8 @@ static void test_threads_bit_identical(void **st)
     front_to_back();
     const vx_state *s = vx_context_state(c);
     raster_fb *a = fb_new(&p, 64, 64), *b = fb_new(&p, 64, 64);
-    dp_options o1 = { DP_PATH_RASTERIZER, 1, &il10, false, false };
-    dp_options o2 = { DP_PATH_RASTERIZER, 2, &il10, false, false };
+    dp_options o1 = { DP_PATH_RASTERIZER, 1, &il10, false, false, false };
+    dp_options o2 = { DP_PATH_RASTERIZER, 2, &il10, false, false, false };
     dp_work wa, wb;
     memset(&wa, 0, sizeof wa);
     memset(&wb, 0, sizeof wb);
@@ -458,7 +509,7 @@ static void test_fast_paths_equal_generic(void **st)
         rfb_clear(a, s, VX_COLOR_BUFFER_BIT | VX_DEPTH_BUFFER_BIT, NULL, 0);
         rfb_clear(b, s, VX_COLOR_BUFFER_BIT | VX_DEPTH_BUFFER_BIT, NULL, 0);
         for (int path = 0; path < 2; path++) {
-            dp_options o = { path ? DP_PATH_ACCUMULATION : DP_PATH_RASTERIZER, 0, NULL, false, false };
+            dp_options o = { path ? DP_PATH_ACCUMULATION : DP_PATH_RASTERIZER, 0, NULL, false, false, false };
             assert_int_equal(dp_render_volume(a, s, &v.bl, &p, &o, NULL, NULL, 0), VX_NO_ERROR);
             o.generic_fragments = true;
             assert_int_equal(dp_render_volume(b, s, &v.bl, &p, &o, NULL, NULL, 0), VX_NO_ERROR);
@@ -493,7 +544,7 @@ static void test_accumulation_agrees_without_geometry(void **st)
         raster_fb *a = fb_new(&p, 48, 48), *b = fb_new(&p, 48, 48);
         rfb_clear(a, s, VX_COLOR_BUFFER_BIT, NULL, 0);
         rfb_clear(b, s, VX_COLOR_BUFFER_BIT, NULL, 0);
-        dp_options o = { DP_PATH_RASTERIZER, 0, NULL, false, false };
+        dp_options o = { DP_PATH_RASTERIZER, 0, NULL, false, false, false };
         assert_int_equal(dp_render_volume(a, s, &v.bl, &p, &o, NULL, NULL, 0), VX_NO_ERROR);
         o.path = DP_PATH_ACCUMULATION;
         assert_int_equal(dp_render_volume(b, s, &v.bl, &p, &o, NULL, NULL, 0), VX_NO_ERROR);
@@ -551,7 +602,7 @@ static void test_accumulation_cannot_mix_geometry(void **st)
     vxEnable(VX_BLEND);
     vxDepthMask(VX_FALSE);
     s = *vx_context_state(c);
-    dp_options o = { DP_PATH_RASTERIZER, 0, NULL, false, false };
+    dp_options o = { DP_PATH_RASTERIZER, 0, NULL, false, false, false };
     assert_int_equal(dp_render_volume(ras, &s, &v.bl, &p, &o, NULL, NULL, 0), VX_NO_ERROR);
     o.path = DP_PATH_ACCUMULATION;
     assert_int_equal(dp_render_volume(acc, &s, &v.bl, &p, &o, NULL, NULL, 0), VX_NO_ERROR);
@@ -651,7 +702,7 @@ static void test_errors(void **st)
     assert_int_equal(dp_render_volume(small, &s, &v.bl, &p, NULL, NULL, err, sizeof err), VX_INVALID_VALUE);
     assert_non_null(strstr(err, "drawable"));
     rfb_destroy(small);
-    dp_options o = { (dp_fragment_path)7, 0, NULL, false, false };
+    dp_options o = { (dp_fragment_path)7, 0, NULL, false, false, false };
     assert_int_equal(dp_render_volume(fb, &s, &v.bl, &p, &o, NULL, err, sizeof err), VX_INVALID_VALUE);
     assert_non_null(strstr(err, "path"));
     o.path = DP_PATH_RASTERIZER;
@@ -747,6 +798,7 @@ int main(void)
         cmocka_unit_test(test_fixed_point_primitives),
         cmocka_unit_test(test_samples_exactly_once),
         cmocka_unit_test(test_render_counts_equal_count_only),
+        cmocka_unit_test(test_proven_exits_equal_evaluated),
         cmocka_unit_test(test_out_of_order_path),
         cmocka_unit_test(test_threads_bit_identical),
         cmocka_unit_test(test_fast_paths_equal_generic),
