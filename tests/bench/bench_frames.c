@@ -15,6 +15,7 @@
 #include "api/vx_backend.h"
 #include "chips/volchip_datapath.h"
 #include "driver/machine.h"
+#include "sim/scenes.h"
 #include "sim/stats.h"
 
 #define N 256
@@ -96,29 +97,52 @@ typedef struct result {
     char bottleneck[160];
 } result;
 
-static int run(const char *mode, const VXUblocks *b, result *out)
+/* What is drawn: the bench's own head (blocks), or a built-in scene (scene). */
+typedef struct workload {
+    const VXUblocks *blocks;
+    const char      *scene;
+    int              w, h, frames;
+} workload;
+
+static int run(const char *mode, const workload *wl, result *out)
 {
     const char *set[] = { mode, NULL };
-    VXcontext *c = vxCreateContext("vis48xp", N, N, set);
+    VXcontext *c = vxCreateContext("vis48xp", wl->w, wl->h, set);
     if (!c) {
         fprintf(stderr, "bench: %s\n", vxCreateError());
         return 1;
     }
     vxMakeCurrent(c);
-    setup_state();
+    vxs_scene *sc = NULL;
+    if (wl->scene) {
+        char err[256];
+        sc = vxs_scene_create(wl->scene, 1, err, sizeof err);
+        if (!sc) {
+            fprintf(stderr, "bench: scene %s: %s\n", wl->scene, err);
+            return 1;
+        }
+    } else {
+        setup_state();
+    }
+    const VXUblocks *b = wl->blocks;
     double t0 = now_s();
-    for (int f = 0; f < FRAMES; f++) {
-        vxMatrixMode(VX_MODELVIEW);
-        vxLoadIdentity();
-        vxRotated(-70, 1, 0, 0);
-        vxRotated(f * 15.0, 0, 0, 1);
-        vxTranslated(-127.5, -127.5, -127.5);
-        vxClear(VX_COLOR_BUFFER_BIT | VX_DEPTH_BUFFER_BIT);
-        vxDrawVolume(b->count, (const void *const *)b->blocks, b->actions, b->sizes);
+    for (int f = 0; f < wl->frames; f++) {
+        if (sc) {
+            vxs_scene_frame(sc, f, wl->frames);
+        } else {
+            vxMatrixMode(VX_MODELVIEW);
+            vxLoadIdentity();
+            vxRotated(-70, 1, 0, 0);
+            vxRotated(f * 15.0, 0, 0, 1);
+            vxTranslated(-127.5, -127.5, -127.5);
+            vxClear(VX_COLOR_BUFFER_BIT | VX_DEPTH_BUFFER_BIT);
+            vxDrawVolume(b->count, (const void *const *)b->blocks, b->actions, b->sizes);
+        }
         vxSwapBuffers();
     }
     vxFinish();
     out->wall = now_s() - t0;
+    vxs_scene_destroy(sc);
     if (vxGetError() != VX_NO_ERROR) {
         fprintf(stderr, "bench: API error\n");
         return 1;
@@ -132,15 +156,32 @@ static int run(const char *mode, const VXUblocks *b, result *out)
     }
     const char *bn = stats_get_str(drv_frame_stats(be), "summary.bottleneck");
     snprintf(out->bottleneck, sizeof out->bottleneck, "%s", bn ? bn : "?");
-    uint8_t *img = malloc((size_t)N * N * 4);
-    vxReadPixels(0, 0, N, N, VX_RGBA, VX_UNSIGNED_BYTE, img);
+    size_t np = (size_t)wl->w * (size_t)wl->h * 4;
+    uint8_t *img = malloc(np);
+    if (img)
+        vxReadPixels(0, 0, wl->w, wl->h, VX_RGBA, VX_UNSIGNED_BYTE, img);
     out->checksum = 1469598103934665603ull;
-    for (size_t i = 0; img && i < (size_t)N * N * 4; i++)
+    for (size_t i = 0; img && i < np; i++)
         out->checksum = (out->checksum ^ img[i]) * 1099511628211ull;
     free(img);
     vxMakeCurrent(NULL);
     vxDestroyContext(c);
     return 0;
+}
+
+/* The two runs side by side, against the targets. */
+static void report(const result *img, const result *tim)
+{
+    double rtf_img = img->sim / img->wall, rtf_tim = tim->sim / tim->wall;
+    printf("  %-22s %10s %12s %14s\n", "mode", "wall s", "simulated s", "real-time x");
+    printf("  %-22s %10.3f %12.4f %14.3f   (target >= 0.2)%s\n", "bit-true image", img->wall, img->sim,
+           rtf_img, rtf_img >= 0.2 ? "" : "  BELOW TARGET");
+    printf("  %-22s %10.3f %12.4f %14.3f   (target >= 20)%s\n", "timing only", tim->wall, tim->sim,
+           rtf_tim, rtf_tim >= 20 ? "" : "  BELOW TARGET");
+    printf("  timing-only / image speed ratio: %.1fx; same simulated time: %s\n",
+           img->wall / tim->wall, img->sim == tim->sim ? "yes" : "NO");
+    printf("  last frame's bottleneck: %s; image checksum %016llx\n", img->bottleneck,
+           (unsigned long long)img->checksum);
 }
 
 /* Breakdown of the timing-only frame: the datapath's counting pass alone
@@ -189,21 +230,23 @@ int main(void)
     printf("bench_frames: 256^3 CT-like head (8-bit, shaded, front to back), %d frames orbiting,"
            " volume built in %.2f s\n", FRAMES, now_s() - tb);
     result img, tim;
-    if (run("run.image=true", &b, &img) || run("run.image=false", &b, &tim))
+    workload wl = { &b, NULL, N, N, FRAMES };
+    if (run("run.image=true", &wl, &img) || run("run.image=false", &wl, &tim))
         return 1;
-    double rtf_img = img.sim / img.wall, rtf_tim = tim.sim / tim.wall;
-    printf("  %-22s %10s %12s %14s\n", "mode", "wall s", "simulated s", "real-time x");
-    printf("  %-22s %10.3f %12.4f %14.3f   (target >= 0.2)%s\n", "bit-true image", img.wall, img.sim,
-           rtf_img, rtf_img >= 0.2 ? "" : "  BELOW TARGET");
-    printf("  %-22s %10.3f %12.4f %14.3f   (target >= 20)%s\n", "timing only", tim.wall, tim.sim,
-           rtf_tim, rtf_tim >= 20 ? "" : "  BELOW TARGET");
-    printf("  timing-only / image speed ratio: %.1fx; same simulated time: %s\n",
-           img.wall / tim.wall, img.sim == tim.sim ? "yes" : "NO");
-    printf("  last frame's bottleneck: %s; image checksum %016llx\n", img.bottleneck,
-           (unsigned long long)img.checksum);
+    report(&img, &tim);
     double cms = count_alone_ms(&b);
     printf("  timing-only frame %.2f ms wall: datapath counting alone %.2f ms, the rest %.2f ms\n",
            tim.wall / FRAMES * 1e3, cms, tim.wall / FRAMES * 1e3 - cms);
     vxuFreeBlocks(&b);
+    /* the default experiment, as `make run` runs it: the scene's default frame count */
+    const vxs_scene_info *hi = vxs_scene_find("head");
+    if (!hi)
+        return 1;
+    workload hw = { NULL, "head", hi->width, hi->height, hi->frames };
+    printf("bench_frames: vxsim's default scene `head` (%dx%d), %d frames orbiting\n", hw.w, hw.h,
+           hw.frames);
+    if (run("run.image=true", &hw, &img) || run("run.image=false", &hw, &tim))
+        return 1;
+    report(&img, &tim);
     return 0;
 }
