@@ -22,6 +22,7 @@
 ** splits the block's queue; a pixel is only ever touched by its own ray, and Q is
 ** a pure function of the voxel, so the image does not depend on scheduling.
 */
+#include <limits.h>
 #include <math.h>
 #include <pthread.h>
 #include <stdarg.h>
@@ -258,6 +259,7 @@ typedef struct dp_thread {
     uint32_t *bfrags;               /* per block per chip */
     uint64_t  terminated;
     uint64_t  rays_hit;
+    uint64_t  ortho_rays, ortho_refetched;  /* counting: see dp_work */
     uint64_t  qany;                 /* OR of the Q this thread classified for the block */
 } dp_thread;
 
@@ -303,6 +305,7 @@ struct dp_ctx {
     bool                 trilinear;
     bool                 count_fast;    /* counting may prove exits from estimates (count_bound) */
     double               ccon[3];       /* count_bound's constant per axis */
+    struct dp_ortho     *orth;          /* counting's fast set-up of orthographic views, or NULL */
     int                  step;          /* +1 front to back, -1 back to front */
     /* traversal */
     int                 *order, *opos;
@@ -557,6 +560,7 @@ static bool work_reset(dp_work *w, int nblocks, int nchips)
     }
     w->voxels = w->samples = w->fragments = w->rays = 0;
     w->classified_blocks = w->fallback_rays = w->terminated_rays = 0;
+    w->ortho_rays = w->ortho_refetched = 0;
     return true;
 }
 
@@ -2053,7 +2057,29 @@ typedef struct dp_cax {
     int    bstep;                   /* +1 rising, -1 falling */
     int    bc;                      /* the current block coordinate */
     int    cmax;
+    struct dp_src *src;             /* non-NULL: a and dir approximate (count_ortho_t) */
 } dp_cax;
+
+/* Where an approximate ray's exact a and dir come from when a proof fails. */
+typedef struct dp_src {
+    const vx_ray_setup *rs;
+    int                 px, py;
+    dp_cax             *ax;         /* the ray's three axes */
+    uint64_t           *refetched;  /* counts the rays this replaced */
+} dp_src;
+
+/* Replace the approximate ray by the exact one (vx_ray_for_pixel). */
+static __attribute__((noinline)) void count_materialize(dp_src *src)
+{
+    vx_ray vr;
+    vx_ray_for_pixel(src->rs, src->px, src->py, &vr);
+    (*src->refetched)++;
+    for (int c = 0; c < 3; c++) {
+        src->ax[c].a = vr.a[c];
+        src->ax[c].dir = vr.dir[c];
+        src->ax[c].src = NULL;
+    }
+}
 
 static inline __attribute__((always_inline))
 double count_v(const dp_cax *ax, double d, long k, const int tri, const int umul)
@@ -2174,6 +2200,8 @@ long count_exit_fast(const dp_cax *ax, double d, int B, long kc, long k1, double
     } else if (est == est) {
         return k1 + 1;                          /* the crossing is past k1 + 1 - del */
     }
+    if (ax->src)
+        count_materialize(ax->src);             /* the search needs the exact v */
     double v;
     return count_exit(ax, d, B, kc, k1, bc, &v, tri, umul);
 }
@@ -2313,6 +2341,7 @@ void count_axis(const dp_ctx *x, const dp_ray *r, int c, dp_cax *q, const int um
     /* rising: (bc + 1) * B > cmax exactly at the block of cmax; falling: bc * B <= 0 */
     q->bend = s > 0 ? (bsh >= 0 ? q->cmax >> bsh : q->cmax / B) : 0;
     q->Tstep = (double)(s * B);
+    q->src = NULL;
 }
 
 /* One ray: its axes set up, then the proven walk when every bound holds, else
@@ -2340,6 +2369,8 @@ void count_ray_t(const dp_ctx *x, dp_thread *t, const dp_ray *r, int chip, const
         int i0 = count_index(q, count_v(q, d, k0, tri, umul));
         bc[c] = bsh >= 0 ? i0 >> bsh : i0 / B;
         proven &= count_bound(q, inv, x->ccon[c], K);
+        if (x->opt.wide_exit_margins)
+            q->del = 0.3;
     }
     if (proven)
         count_walk_t(x, t, ax, bc, k0, k1, chip, tri, umul, 1);
@@ -2357,6 +2388,259 @@ static void count_ray(const dp_ctx *x, dp_thread *t, const dp_ray *r, int chip)
     }
 }
 
+/* ---- counting orthographic views without setting up exact rays ----
+** In an orthographic view every ray's direction is the same up to rounding, so
+** instead of vx_ray_for_pixel's unprojection, normalisation and searches per
+** pixel, the walk takes the exact origin a (three multiply-adds, the same
+** operations as unproject2) and one direction dir0 for the frame, within eps_d
+** of every ray's computed one. Each integer the count depends on (k0, k1, the
+** first block, every block exit) is then proven from its estimate with that
+** extra error in the bound (docs/datapath.md); where a proof fails the pixel
+** falls back to its exact ray. With u = 2^-53 and |n0|, |n1| < 1 in the viewport:
+**  - computed a and f (near and far points) are within 9u S_c of their real
+**    values, S_c = |m_c| + |m_4+c| + |m_8+c| + |m_12+c|; so dv = f - a is within
+**    e_c = 20u S_c of 2 m_8+c, and the ray's dir within 8 max(e)/len0 + 16u of
+**    dir0 = m_8/|m_8| (len0 = 2|m_8|), eps_d;
+**  - a crossing estimate (T - a) inv + 1 (inv = 1/(d dir0)) is within
+**    (|T| + |a|) |inv| 1.01 eps_d/|dir0| of the exact ray's crossing + 1, plus
+**    5u (|T| + |a|) |inv| + u |x| of rounding; the coordinate itself within
+**    4u (|a| + K d |dir|) (4u (|a inv| + K) in k units);
+**  - the first sample's v differs by at most K d eps_d / sp + 14u (P/sp + 1).
+** Every margin is twice (or more) the sum of its terms, as c |a| + c'. A
+** direction component too small for those bounds (a rotation by a multiple of
+** 90 degrees leaves 1e-17 in inv_mvp) moves a ray by at most K d |dir_c|: a ray
+** further than that from the faces and block edges of the axis behaves as one
+** parallel to them (no crossing, one block), whatever its exact dir_c. */
+typedef struct dp_ortho {
+    double m0[3], m4[3], m8n[3], m12[3], m8[3];  /* inv_mvp as unproject2 uses it */
+    double w, rw;                   /* every pixel's w (within 2^-40 of 1) and 1/w */
+    double ea;                      /* a = na rw is within ea |a| of na / w (0 when w is 1) */
+    double dir0[3], inv[3], kb[3], bh[3];
+    int    flat[3];                 /* 1: m_8+c == 0, every ray's dir[c] is exactly 0;
+                                       2: so small that a ray moves at most qm[c] along c */
+    double qm[3];                   /* flat 2: that movement, with the coordinate's rounding */
+    double c1[3], c2[3];            /* the box crossings' margin: c1 |a| + c2, in k */
+    double c4[3], c5[3];            /* block exits: c4 |a| + c5, in k */
+    double c6[3], c7[3];            /* the first block: c6 |a| + c7, in v */
+    double len_lo;                  /* every ray's length is above it */
+    double bend[3];                 /* block coordinate of cmax */
+    double n0[DP_TILE];             /* per column of the tile, as unproject2 */
+} dp_ortho;
+
+/* Set up x->orth for the frame, or leave it NULL (any condition of the model
+** not met: perspective, a tiny direction component, huge or degenerate values). */
+static void ortho_init(dp_ctx *x)
+{
+    const vx_ray_setup *rs = &x->rs;
+    const double *m = rs->inv_mvp;
+    const double u = DP_U, d = rs->d, B = x->g.B;
+    /* orthographic: w = m_15 for every pixel (unproject2 divides by it unless it is 1) */
+    if (!x->count_fast || !rs->ok || m[3] != 0.0 || m[7] != 0.0 || m[11] != 0.0 ||
+        !(fabs(m[15] - 1.0) < 0x1p-40) || (x->g.B & (x->g.B - 1)) != 0)
+        return;
+    dp_ortho *o = calloc(1, sizeof *o);
+    if (!o)
+        return;                     /* the exact set-up: same counts, slower */
+    double S[3], emax = 0, n8 = 0;
+    o->w = m[15];
+    o->rw = 1.0 / m[15];
+    o->ea = m[15] == 1.0 ? 0.0 : 4.0 * u;
+    for (int c = 0; c < 3; c++) {
+        o->m0[c] = m[c];
+        o->m4[c] = m[4 + c];
+        o->m8n[c] = m[8 + c] * -1.0;
+        o->m8[c] = m[8 + c] * 1.0;
+        o->m12[c] = m[12 + c] * 1.0;
+        S[c] = fabs(m[c]) + fabs(m[4 + c]) + fabs(m[8 + c]) + fabs(m[12 + c]);
+        emax = fmax(emax, 24.0 * u * S[c]);    /* 20u S_c, and the divisions by w */
+        n8 += m[8 + c] * m[8 + c];
+    }
+    double len0 = 2.0 * sqrt(n8);
+    double epsd = 8.0 * emax / len0 + 16.0 * u;
+    double K = len0 * (1.0 + 0x1p-20) / d + 8.0;
+    bool ok = isfinite(len0) && len0 > 0 && isfinite(epsd) && K < 0x1p40 && 4.0 * emax < 0x1p-20 * len0;
+    o->len_lo = len0 * (1.0 - 0x1p-20);
+    for (int c = 0; c < 3 && ok; c++) {
+        ok = S[c] < 0x1p500;
+        o->flat[c] = m[8 + c] == 0.0;
+        o->dir0[c] = o->flat[c] ? 0.0 : 2.0 * m[8 + c] / len0;
+        o->bh[c] = rs->box_hi[c];
+        o->bend[c] = (double)(x->cmaxi[c] / x->g.B);
+        double ad = fabs(o->dir0[c]);
+        if (!o->flat[c] && ad <= 1e-6) {
+            /* |dir_c| <= (2 |m_8+c| + e_c) / len_lo; the coordinate's rounding is in
+            ** count_ortho_t's margin */
+            o->flat[c] = 2;
+            o->qm[c] = 1.01 * K * d * (2.0 * fabs(m[8 + c]) + 20.0 * u * S[c]) / o->len_lo;
+            ok = ok && o->qm[c] < 1e-3;
+        }
+        if (o->flat[c])
+            continue;
+        ok = ok && epsd < 1e-3 * ad;
+        o->inv[c] = 1.0 / (d * o->dir0[c]);
+        o->kb[c] = x->sp[c] * o->inv[c];
+        double ai = fabs(o->inv[c]), rel = 1.01 * epsd / ad, sp = x->sp[c], sr = x->sprec[c];
+        double bh = fabs(o->bh[c]), Tsp = ((double)x->cmaxi[c] + 2.0 * B) * sp;
+        o->c1[c] = 2.2 * ai * (rel + 9.1 * u + o->ea);
+        o->c2[c] = 2.2 * (bh * ai * (rel + 5.0 * u) + 5.0 * u * K + 2.0 * u);
+        /* count_bound's bound, plus the direction's share */
+        o->c4[c] = 32.0 * u * ai + 2.2 * ai * (rel + o->ea);
+        o->c5[c] = 16.0 * u * (ai * x->ccon[c] + 3.0 * K + 8.0) + 2.2 * (Tsp + sp) * ai * rel;
+        o->c6[c] = 2.2 * (14.0 * u + o->ea) * sr;
+        o->c7[c] = 2.2 * (14.0 * u * (K * d * 1.01 * sr + 1.0) + K * d * epsd * sr);
+        ok = ok && isfinite(o->c1[c] + o->c2[c] + o->c4[c] + o->c5[c] + o->c6[c] + o->c7[c]);
+    }
+    if (ok)
+        x->orth = o;
+    else
+        free(o);
+}
+
+/* The tile's columns: n0 exactly as unproject2 computes it. */
+static void ortho_tile(dp_ctx *x)
+{
+    for (int tx = 0; tx < x->tw; tx++) {
+        double wx = (x->tx0 + tx) + 0.5;
+        x->orth->n0[tx] = 2.0 * (wx - x->rs.vp[0]) / x->rs.vp[2] - 1.0;
+    }
+}
+
+/* floor(x) is proven to be the first integer past the crossing x estimates
+** (x = crossing + 1) when x >= 1 and its fraction is further than del from an
+** integer; *out gets it. */
+static inline bool ortho_prove(double x, double del, double kcap, long *out)
+{
+    if (!(x >= 1.0 && x < kcap))
+        return false;
+    long m = (long)x;
+    double f = x - (double)m;
+    *out = m;
+    return f > del && f < 1.0 - del;
+}
+
+/* Count pixel (px, py) of an orthographic view: na its unprojected near point,
+** a = na / w within ea |a| (exact when w is 1). 1 when done (a ray without
+** samples too), 0 when a proof failed before the walk (then the caller walks
+** the exact ray). */
+static inline __attribute__((always_inline))
+int count_ortho_t(const dp_ctx *x, dp_thread *t, int px, int py, const double na[3],
+                  const double a[3], int chip, const int tri, const int umul)
+{
+    const dp_ortho *o = x->orth;
+    const int B = x->g.B;
+    const double d = x->rs.d, kcap = 0x1p40;
+    long k0 = 0, k1 = LONG_MAX;
+    for (int c = 0; c < 3; c++) {
+        double ac = a[c], bh = o->bh[c];
+        if (o->flat[c] == 1) {
+            ac = o->w == 1.0 ? na[c] : na[c] / o->w;       /* exact, as unproject2 */
+            if (!(ac >= 0.0 && ac <= bh))
+                return 1;           /* parallel to the faces, outside the slab */
+            continue;
+        }
+        if (o->flat[c] == 2) {      /* inside the slab by more than the ray moves */
+            double qm = o->qm[c] + (4.0 * DP_U + o->ea) * (fabs(ac) + bh + 1.0);
+            if (!(ac > qm && ac < bh - qm))
+                return 0;
+            continue;
+        }
+        double del = o->c1[c] * fabs(ac) + o->c2[c];
+        double x0 = -ac * o->inv[c] + 1.0, xh = (bh - ac) * o->inv[c] + 1.0;
+        long lo, up;
+        if (o->dir0[c] > 0) {       /* rising: in from 0, out past bh */
+            if (ac >= 0.0) lo = 0;
+            else if (!ortho_prove(x0, del, kcap, &lo)) return 0;
+            if (ac > bh) return 1;
+            if (!ortho_prove(xh, del, kcap, &up)) return 0;
+        } else {                    /* falling: in from bh, out below 0 */
+            if (ac <= bh) lo = 0;
+            else if (!ortho_prove(xh, del, kcap, &lo)) return 0;
+            if (ac < 0.0) return 1;
+            if (!ortho_prove(x0, del, kcap, &up)) return 0;
+        }
+        up--;
+        k0 = lo > k0 ? lo : k0;
+        k1 = up < k1 ? up : k1;
+    }
+    if (k1 < k0)
+        return 1;
+    if (!((double)(k1 + 1) * d < o->len_lo))
+        return 0;                   /* the ray may end inside the box */
+    dp_cax ax[3];
+    dp_src src = { &x->rs, px, py, ax, &t->ortho_refetched };
+    int bc[3];
+    for (int c = 0; c < 3; c++) {
+        dp_cax *q = &ax[c];
+        int s = o->flat[c] ? 0 : o->dir0[c] > 0 ? 1 : -1;
+        q->a = o->flat[c] == 1 && o->w != 1.0 ? na[c] / o->w : a[c];
+        q->dir = o->flat[c] ? 0.0 : o->dir0[c];
+        q->sc = umul ? x->sprec[c] : x->sp[c];
+        q->cmax = x->cmaxi[c];
+        q->neg = s < 0;
+        q->toff = s > 0 ? B : 0;
+        q->bstep = s;
+        q->bend = s > 0 ? x->cmaxi[c] / B : 0;
+        q->Tstep = (double)(s * B);
+        q->src = &src;
+        double v = count_v(q, d, k0, tri, umul);
+        if (o->flat[c] == 1) {      /* dir is exactly 0 in the exact ray too: v is exact */
+            int i0 = count_index(q, v);
+            bc[c] = i0 / B;
+            continue;
+        }
+        if (o->flat[c] == 2) {      /* one block all along, if no edge jB is within reach */
+            double r = (o->qm[c] + (4.0 * DP_U + o->ea) * (fabs(a[c]) + 1.0)) * x->sprec[c] * 1.01 +
+                       16.0 * DP_U * (fabs(v) + 1.0);
+            double lo = (v - r) * (1.0 / B), hi = (v + r) * (1.0 / B);
+            if (!(hi < 0x1p30))
+                return 0;
+            long jl = lo < 1.0 ? 0 : (long)lo, jh = hi < 1.0 ? 0 : (long)hi;
+            if (jl != jh)
+                return 0;
+            bc[c] = jl < (long)o->bend[c] ? (int)jl : (int)o->bend[c];
+            continue;
+        }
+        /* the block of the first sample: it changes only at v = jB, j >= 1 */
+        double mv = o->c6[c] * fabs(a[c]) + o->c7[c];
+        if (v < (double)B - mv) {
+            bc[c] = 0;
+        } else {
+            double tb = v * (1.0 / B);
+            if (!(tb < 0x1p30))
+                return 0;
+            long j = (long)tb;
+            double f = tb - (double)j;
+            double mb = mv * (1.0 / B);
+            if (!(f > mb && f < 1.0 - mb))
+                return 0;
+            bc[c] = j < (long)o->bend[c] ? (int)j : (int)o->bend[c];
+        }
+        q->kb = o->kb[c];
+        q->ka = -(a[c] + (tri ? 0.0 : 0.5 * x->sp[c])) * o->inv[c];
+        q->ka1 = q->ka + 1.0;
+        q->del = o->c4[c] * fabs(a[c]) + o->c5[c];
+        if (!(q->del < 0x1p-10))
+            return 0;
+        if (x->opt.wide_exit_margins)
+            q->del = 0.3;
+    }
+    t->rays_hit++;
+    t->ortho_rays++;
+    count_walk_t(x, t, ax, bc, k0, k1, chip, tri, umul, 1);
+    return 1;
+}
+
+static int count_ortho(const dp_ctx *x, dp_thread *t, int px, int py, const double na[3],
+                       const double a[3], int chip)
+{
+    switch ((x->trilinear ? 2 : 0) + (x->umul ? 1 : 0)) {
+    case 0: return count_ortho_t(x, t, px, py, na, a, chip, 0, 0);
+    case 1: return count_ortho_t(x, t, px, py, na, a, chip, 0, 1);
+    case 2: return count_ortho_t(x, t, px, py, na, a, chip, 1, 0);
+    default: return count_ortho_t(x, t, px, py, na, a, chip, 1, 1);
+    }
+}
+
 /* Counting mode: rows of the tile handed out a few at a time; the counts are
 ** integer sums, so they do not depend on which thread took which row. */
 #define DP_COUNT_ROWS 4
@@ -2365,6 +2649,7 @@ static void phase_count(dp_ctx *x, int tid)
 {
     dp_thread *t = &x->thr[tid];
     const rfb_interleave *il = x->opt.interleave;
+    const dp_ortho *o = x->orth;
     vx_ray row[DP_TILE];            /* one tile row's rays, set up together */
     for (;;) {
         int y0 = atomic_fetch_add_explicit(&x->chunk, DP_COUNT_ROWS, memory_order_relaxed);
@@ -2372,8 +2657,36 @@ static void phase_count(dp_ctx *x, int tid)
             break;
         int y1 = y0 + DP_COUNT_ROWS < x->th ? y0 + DP_COUNT_ROWS : x->th;
         for (int ty = y0; ty < y1; ty++) {
-            vx_rays_for_row(&x->rs, x->tx0, x->tw, x->ty0 + ty, row);
+            int py = x->ty0 + ty;
+            bool exact = !o;        /* row[] holds the exact rays */
+            double t1[3] = { 0, 0, 0 };
+            if (o) {                /* as unproject2: s = m0 n0 + m4 n1 */
+                double n1 = 2.0 * ((py + 0.5) - x->rs.vp[1]) / x->rs.vp[3] - 1.0;
+                for (int c = 0; c < 3; c++)
+                    t1[c] = o->m4[c] * n1;
+            } else {
+                vx_rays_for_row(&x->rs, x->tx0, x->tw, py, row);
+            }
             for (int tx = 0; tx < x->tw; tx++) {
+                int px = x->tx0 + tx;
+                int chip = 0;       /* as tile_chipmap */
+                if (il && il->chip_of) {
+                    chip = il->chip_of(il->ctx, px, py);
+                    chip = chip < 0 ? 0 : chip >= il->nchips ? il->nchips - 1 : chip;
+                }
+                if (o) {
+                    double na[3], a[3];
+                    for (int c = 0; c < 3; c++) {
+                        na[c] = ((o->m0[c] * o->n0[tx] + t1[c]) + o->m8n[c]) + o->m12[c];
+                        a[c] = na[c] * o->rw;
+                    }
+                    if (count_ortho(x, t, px, py, na, a, chip))
+                        continue;
+                    if (!exact) {   /* a proof failed: this row's exact rays, once */
+                        vx_rays_for_row(&x->rs, x->tx0, x->tw, py, row);
+                        exact = true;
+                    }
+                }
                 const vx_ray vr = row[tx];
                 if (vr.k1 < vr.k0)
                     continue;
@@ -2383,11 +2696,6 @@ static void phase_count(dp_ctx *x, int tid)
                 memcpy(r.dir, vr.dir, sizeof r.dir);
                 r.k0 = vr.k0;
                 r.k1 = vr.k1;
-                int chip = 0;       /* as tile_chipmap */
-                if (il && il->chip_of) {
-                    chip = il->chip_of(il->ctx, x->tx0 + tx, x->ty0 + ty);
-                    chip = chip < 0 ? 0 : chip >= il->nchips ? il->nchips - 1 : chip;
-                }
                 count_ray(x, t, &r, chip);
             }
         }
@@ -2490,6 +2798,7 @@ static void render_tile(dp_ctx *x, int32_t *defer)
 static void ctx_free(dp_ctx *x)
 {
     pool_stop(x);
+    free(x->orth);
     free(x->order);
     free(x->opos);
     free(x->rays);
@@ -2639,6 +2948,8 @@ static void collect_work(dp_ctx *x, dp_work *w)
     for (int t = 0; t < DP_MAX_THREADS; t++) {
         w->rays += x->thr[t].rays_hit;
         w->terminated_rays += x->thr[t].terminated;
+        w->ortho_rays += x->thr[t].ortho_rays;
+        w->ortho_refetched += x->thr[t].ortho_refetched;
     }
     w->classified_blocks = x->classified;
     w->fallback_rays = x->fallback;
@@ -2740,7 +3051,7 @@ oom:
     return VX_OUT_OF_MEMORY;
 }
 
-static const dp_options dp_default_options = { DP_PATH_RASTERIZER, 0, NULL, false, false, false };
+static const dp_options dp_default_options = { DP_PATH_RASTERIZER, 0, NULL, false, false, false, false };
 
 VXenum dp_render_volume(raster_fb *fb, const vx_state *s, const vx_block_list *bl,
                         const dp_precision *p, const dp_options *opt, dp_work *work,
@@ -2920,6 +3231,7 @@ VXenum dp_count_work(const vx_state *s, const vx_block_list *bl, const dp_option
         draw_rect(s, rect);
         if (x->rs.ok && rect[0] < rect[2] && rect[1] < rect[3]) {
             /* rays are walked as they are set up: no per-pixel arrays */
+            ortho_init(x);
             pool_start(x);
             for (int y = rect[1]; y < rect[3]; y += DP_TILE)
                 for (int xx = rect[0]; xx < rect[2]; xx += DP_TILE) {
@@ -2928,6 +3240,8 @@ VXenum dp_count_work(const vx_state *s, const vx_block_list *bl, const dp_option
                     x->tw = rect[2] - xx < DP_TILE ? rect[2] - xx : DP_TILE;
                     x->th = rect[3] - y < DP_TILE ? rect[3] - y : DP_TILE;
                     x->np = (size_t)x->tw * (size_t)x->th;
+                    if (x->orth)
+                        ortho_tile(x);
                     atomic_store_explicit(&x->chunk, 0, memory_order_relaxed);
                     run_phase(x, phase_count);
                 }

@@ -61,6 +61,9 @@ typedef struct dp_options {
     bool                  exact_exits;      /* test hook: the counting walk evaluates every block
                                                exit instead of proving it from its estimate
                                                (same counts) */
+    bool                  wide_exit_margins;/* test hook: exit proofs need the estimate's fraction
+                                               0.3 from an integer, so most exits are evaluated
+                                               (same counts) */
 } dp_options;
 
 /* Per-block work, indexed by block number (blocks[b].block == b). Counts are a
@@ -85,6 +88,11 @@ typedef struct dp_work {
     uint64_t       classified_blocks;   /* Q computations (>= blocks with live samples) */
     uint64_t       fallback_rays;       /* rays finished out of block order (see datapath.md) */
     uint64_t       terminated_rays;     /* rays stopped by early ray termination */
+    /* diagnostics of dp_count_work (0 from dp_render_volume) */
+    uint64_t       ortho_rays;          /* rays of an orthographic view counted from the frame's
+                                           direction, without their exact set-up */
+    uint64_t       ortho_refetched;     /* of those, rays whose exact set-up a failed proof of a
+                                           block exit fetched */
 } dp_work;
 
 /* Zero-initialise a dp_work before first use; the calls (re)size it. */

@@ -299,7 +299,7 @@ static void test_samples_exactly_once(void **st)
         const vx_state *s = vx_context_state(c);
         dp_work w;
         memset(&w, 0, sizeof w);
-        dp_options o = { DP_PATH_RASTERIZER, 0, &il10, false, false, false };
+        dp_options o = { DP_PATH_RASTERIZER, 0, &il10, false, false, false, false };
         char err[256];
         assert_int_equal(dp_count_work(s, &v.bl, &o, &w, err, sizeof err), VX_NO_ERROR);
         uint64_t want = expected_samples(s);
@@ -329,7 +329,7 @@ static void test_render_counts_equal_count_only(void **st)
             vxInterpolation(VX_NEAREST);
         v.b.actions[13] = cfgi == 6 ? VX_SKIP : VX_RENDER_UNCOMPRESSED;
         const vx_state *s = vx_context_state(c);
-        dp_options o = { (cfgi & 4) ? DP_PATH_ACCUMULATION : DP_PATH_RASTERIZER, 0, &il10, false, false, false };
+        dp_options o = { (cfgi & 4) ? DP_PATH_ACCUMULATION : DP_PATH_RASTERIZER, 0, &il10, false, false, false, false };
         dp_work wr, wc;
         memset(&wr, 0, sizeof wr);
         memset(&wc, 0, sizeof wc);
@@ -366,7 +366,7 @@ static void test_proven_exits_equal_evaluated(void **st)
     vol v;
     vol_build(&v, VX_INTENSITY8, 40, 16);
     int views = 0;
-    uint64_t samples = 0;
+    uint64_t samples = 0, rays = 0, ortho = 0, refetched = 0;
     for (int cfgi = 0; cfgi < 24; cfgi++) {
         VXcontext *c = view_ctx(48, 40, 40, cfgi % 3 == 1, 7.0 + 31 * cfgi);
         if (cfgi % 4 == 3) {                /* axis-aligned: crossings land on integers */
@@ -386,7 +386,7 @@ static void test_proven_exits_equal_evaluated(void **st)
             vxSampleDistance(cfgi == 12 ? 0.37 : 20.0);   /* 20: samples skip blocks */
         const vx_state *s = vx_context_state(c);
         dp_options o = { (cfgi & 2) ? DP_PATH_ACCUMULATION : DP_PATH_RASTERIZER, 0, &il10, false, false,
-                         false };
+                         false, false };
         dp_work wf, we;
         memset(&wf, 0, sizeof wf);
         memset(&we, 0, sizeof we);
@@ -395,16 +395,104 @@ static void test_proven_exits_equal_evaluated(void **st)
         o.exact_exits = true;
         assert_int_equal(dp_count_work(s, &v.bl, &o, &we, err, sizeof err), VX_NO_ERROR);
         assert_true(work_same(&wf, &we));
+        /* most exits failing their proof: evaluated, on the exact ray fetched for it */
+        dp_work ww;
+        memset(&ww, 0, sizeof ww);
+        o.exact_exits = false;
+        o.wide_exit_margins = true;
+        assert_int_equal(dp_count_work(s, &v.bl, &o, &ww, err, sizeof err), VX_NO_ERROR);
+        assert_true(work_same(&ww, &we));
+        refetched += ww.ortho_refetched;
+        dp_work_free(&ww);
         assert_int_equal(wf.samples, expected_samples(s));
+        assert_int_equal(we.ortho_rays, 0);         /* exact_exits: every ray set up exactly */
         views++;
         samples += wf.samples;
+        rays += wf.rays;
+        ortho += wf.ortho_rays;
+        refetched += wf.ortho_refetched;
         dp_work_free(&wf);
         dp_work_free(&we);
         vxDestroyContext(c);
     }
-    printf("    proven vs evaluated block exits: %d views, %llu samples, counts identical\n", views,
-           (unsigned long long)samples);
+    printf("    proven vs evaluated: %d views, %llu samples, counts identical; %llu of %llu rays"
+           " counted from the view's direction; %llu refetched exactly with wide margins\n", views,
+           (unsigned long long)samples, (unsigned long long)ortho, (unsigned long long)rays,
+           (unsigned long long)refetched);
+    assert_true(ortho > rays / 4);                  /* the orthographic views took the fast set-up */
+    assert_true(refetched > ortho / 2);             /* and the refetch ran */
     vol_free(&v);
+}
+
+/* A small deterministic generator for the random views. */
+static uint32_t row_rand(uint32_t *seed)
+{
+    *seed = *seed * 1664525u + 1013904223u;
+    return *seed >> 8;
+}
+
+/* Orthographic views counted from the frame's direction (no exact ray set-up)
+** give the counts of exact set-up, over random rotations (including the
+** 1e-17 leftovers of right angles), offsets, sample distances, spacings,
+** interpolations, volume sizes that are not block multiples and both orders. */
+static void test_ortho_counts_random(void **st)
+{
+    (void)st;
+    uint32_t seed = 777;
+    int views = 0;
+    uint64_t rays = 0, ortho = 0;
+    for (int vi = 0; vi < 60; vi++) {
+        int n = 20 + (int)(row_rand(&seed) % 30);
+        vol v;
+        vol_build(&v, VX_INTENSITY8, n, 16);
+        VXcontext *c = view_ctx(40, 36, n, false, 0);
+        double R = (n - 1) / 2.0 * 1.8 + 1;
+        vxMatrixMode(VX_PROJECTION);
+        vxLoadIdentity();
+        vxOrtho(-R, R, -R * 0.9, R * 0.9, -4 * R, 4 * R);
+        vxMatrixMode(VX_MODELVIEW);
+        vxLoadIdentity();
+        int snap = vi % 5 == 0;                     /* right angles: exact and tiny components */
+        double ang[3];
+        for (int k = 0; k < 3; k++)
+            ang[k] = snap ? 90.0 * (row_rand(&seed) % 4) : (row_rand(&seed) % 36000) / 100.0;
+        vxTranslated((row_rand(&seed) % 100) / 50.0 - 1, (row_rand(&seed) % 100) / 50.0 - 1, 0);
+        vxRotated(ang[0], 1, 0, 0);
+        vxRotated(ang[1], 0, 1, 0);
+        vxRotated(ang[2], 0, 0, 1);
+        vxTranslated(-(n - 1) / 2.0, -(n - 1) / 2.0, -(n - 1) / 2.0);
+        if (vi % 3 == 1)
+            front_to_back();
+        if (vi % 4 == 2)
+            vxInterpolation(VX_NEAREST);
+        if (vi % 7 == 3)
+            vxVolumeSpacing(1.0, 0.75, 1.25);
+        if (vi % 6 == 5)
+            vxSampleDistance(0.25 + (row_rand(&seed) % 100) / 40.0);
+        const vx_state *s = vx_context_state(c);
+        dp_options o = { vi % 2 ? DP_PATH_ACCUMULATION : DP_PATH_RASTERIZER, 0, &il10, false, false,
+                         false, false };
+        dp_work wf, we;
+        memset(&wf, 0, sizeof wf);
+        memset(&we, 0, sizeof we);
+        assert_int_equal(dp_count_work(s, &v.bl, &o, &wf, NULL, 0), VX_NO_ERROR);
+        o.exact_exits = true;
+        assert_int_equal(dp_count_work(s, &v.bl, &o, &we, NULL, 0), VX_NO_ERROR);
+        if (!work_same(&wf, &we))
+            printf("    MISMATCH view %d: n %d angles %g %g %g\n", vi, n, ang[0], ang[1], ang[2]);
+        assert_true(work_same(&wf, &we));
+        views++;
+        rays += wf.rays;
+        ortho += wf.ortho_rays;
+        dp_work_free(&wf);
+        dp_work_free(&we);
+        vxDestroyContext(c);
+        vol_free(&v);
+    }
+    printf("    random orthographic views: %d, %llu rays, %llu (%.1f%%) counted from the view's"
+           " direction, counts identical to exact set-up\n", views, (unsigned long long)rays,
+           (unsigned long long)ortho, rays ? 100.0 * (double)ortho / (double)rays : 0.0);
+    assert_true(ortho > rays / 2);
 }
 
 /* Every ray through the out-of-order path gives the identical image. */
@@ -421,7 +509,7 @@ static void test_out_of_order_path(void **st)
             front_to_back();
         const vx_state *s = vx_context_state(c);
         raster_fb *a = fb_new(&p, 40, 40), *b = fb_new(&p, 40, 40);
-        dp_options o = { DP_PATH_RASTERIZER, 0, NULL, false, false, false };
+        dp_options o = { DP_PATH_RASTERIZER, 0, NULL, false, false, false, false };
         dp_work wa, wb;
         memset(&wa, 0, sizeof wa);
         memset(&wb, 0, sizeof wb);
@@ -460,8 +548,8 @@ static void test_threads_bit_identical(void **st)
     front_to_back();
     const vx_state *s = vx_context_state(c);
     raster_fb *a = fb_new(&p, 64, 64), *b = fb_new(&p, 64, 64);
-    dp_options o1 = { DP_PATH_RASTERIZER, 1, &il10, false, false, false };
-    dp_options o2 = { DP_PATH_RASTERIZER, 2, &il10, false, false, false };
+    dp_options o1 = { DP_PATH_RASTERIZER, 1, &il10, false, false, false, false };
+    dp_options o2 = { DP_PATH_RASTERIZER, 2, &il10, false, false, false, false };
     dp_work wa, wb;
     memset(&wa, 0, sizeof wa);
     memset(&wb, 0, sizeof wb);
@@ -509,7 +597,7 @@ static void test_fast_paths_equal_generic(void **st)
         rfb_clear(a, s, VX_COLOR_BUFFER_BIT | VX_DEPTH_BUFFER_BIT, NULL, 0);
         rfb_clear(b, s, VX_COLOR_BUFFER_BIT | VX_DEPTH_BUFFER_BIT, NULL, 0);
         for (int path = 0; path < 2; path++) {
-            dp_options o = { path ? DP_PATH_ACCUMULATION : DP_PATH_RASTERIZER, 0, NULL, false, false, false };
+            dp_options o = { path ? DP_PATH_ACCUMULATION : DP_PATH_RASTERIZER, 0, NULL, false, false, false, false };
             assert_int_equal(dp_render_volume(a, s, &v.bl, &p, &o, NULL, NULL, 0), VX_NO_ERROR);
             o.generic_fragments = true;
             assert_int_equal(dp_render_volume(b, s, &v.bl, &p, &o, NULL, NULL, 0), VX_NO_ERROR);
@@ -544,7 +632,7 @@ static void test_accumulation_agrees_without_geometry(void **st)
         raster_fb *a = fb_new(&p, 48, 48), *b = fb_new(&p, 48, 48);
         rfb_clear(a, s, VX_COLOR_BUFFER_BIT, NULL, 0);
         rfb_clear(b, s, VX_COLOR_BUFFER_BIT, NULL, 0);
-        dp_options o = { DP_PATH_RASTERIZER, 0, NULL, false, false, false };
+        dp_options o = { DP_PATH_RASTERIZER, 0, NULL, false, false, false, false };
         assert_int_equal(dp_render_volume(a, s, &v.bl, &p, &o, NULL, NULL, 0), VX_NO_ERROR);
         o.path = DP_PATH_ACCUMULATION;
         assert_int_equal(dp_render_volume(b, s, &v.bl, &p, &o, NULL, NULL, 0), VX_NO_ERROR);
@@ -602,7 +690,7 @@ static void test_accumulation_cannot_mix_geometry(void **st)
     vxEnable(VX_BLEND);
     vxDepthMask(VX_FALSE);
     s = *vx_context_state(c);
-    dp_options o = { DP_PATH_RASTERIZER, 0, NULL, false, false, false };
+    dp_options o = { DP_PATH_RASTERIZER, 0, NULL, false, false, false, false };
     assert_int_equal(dp_render_volume(ras, &s, &v.bl, &p, &o, NULL, NULL, 0), VX_NO_ERROR);
     o.path = DP_PATH_ACCUMULATION;
     assert_int_equal(dp_render_volume(acc, &s, &v.bl, &p, &o, NULL, NULL, 0), VX_NO_ERROR);
@@ -702,7 +790,7 @@ static void test_errors(void **st)
     assert_int_equal(dp_render_volume(small, &s, &v.bl, &p, NULL, NULL, err, sizeof err), VX_INVALID_VALUE);
     assert_non_null(strstr(err, "drawable"));
     rfb_destroy(small);
-    dp_options o = { (dp_fragment_path)7, 0, NULL, false, false, false };
+    dp_options o = { (dp_fragment_path)7, 0, NULL, false, false, false, false };
     assert_int_equal(dp_render_volume(fb, &s, &v.bl, &p, &o, NULL, err, sizeof err), VX_INVALID_VALUE);
     assert_non_null(strstr(err, "path"));
     o.path = DP_PATH_RASTERIZER;
@@ -799,6 +887,7 @@ int main(void)
         cmocka_unit_test(test_samples_exactly_once),
         cmocka_unit_test(test_render_counts_equal_count_only),
         cmocka_unit_test(test_proven_exits_equal_evaluated),
+        cmocka_unit_test(test_ortho_counts_random),
         cmocka_unit_test(test_out_of_order_path),
         cmocka_unit_test(test_threads_bit_identical),
         cmocka_unit_test(test_fast_paths_equal_generic),
