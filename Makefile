@@ -41,7 +41,7 @@ BENCHSRC := $(wildcard tests/bench/bench_*.c)
 BENCHBIN := $(patsubst %.c,$(B)/%,$(BENCHSRC))
 APPSRC   := $(wildcard traces/apps/*.c)
 APPBIN   := $(patsubst traces/apps/%.c,$(B)/apps/%,$(APPSRC))
-HDRS     := $(wildcard sim/*.h bus/*.h chips/*.h driver/*.h api/*.h traces/*.h traces/apps/*.h tests/*.h)
+HDRS     := $(wildcard sim/*.h bus/*.h chips/*.h driver/*.h api/*.h traces/*.h traces/apps/*.h tests/*.h tests/bench/*.h)
 
 .PHONY: all deps run test test-one bench install clean fuzz
 all: $(B)/libvxsim.a $(B)/libvxsim.so $(B)/vxsim $(B)/vxtrace $(APPBIN)

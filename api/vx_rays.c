@@ -11,6 +11,7 @@
 ** including samples that lie exactly on a face of the box.
 */
 #include <math.h>
+#include <stdint.h>
 #include <string.h>
 #include "api/vx_rays.h"
 #include "api/vx_math.h"
@@ -18,6 +19,14 @@
 /* Rays longer than this many samples are treated as missing: beyond it k*d is
 ** no longer exact in double and a draw could not finish anyway. */
 #define VX_RAYS_MAX_SAMPLES 1099511627776.0     /* 2^40 */
+
+/* vx_rays_for_row's 4-lane set-up: x86-64 (LP64, GCC or Clang), used when the
+** CPU has AVX2 (asked once, in vx_rays_init). */
+#if defined(__x86_64__) && defined(__GNUC__) && defined(__LP64__)
+#define VX_RAYS_AVX2 1
+#else
+#define VX_RAYS_AVX2 0
+#endif
 
 void vx_rays_init(vx_ray_setup *rs, const vx_state *s)
 {
@@ -32,12 +41,19 @@ void vx_rays_init(vx_ray_setup *rs, const vx_state *s)
     rs->box_hi[1] = (s->ny - 1) * s->spacing[1];
     rs->box_hi[2] = (s->nz - 1) * s->spacing[2];
     rs->d = s->sample_distance;
+#if VX_RAYS_AVX2
+    rs->vec4 = __builtin_cpu_supports("avx2");
+#endif
     if (s->nx <= 0 || s->ny <= 0 || s->nz <= 0)
         return;
     if (!(rs->d > 0) || !isfinite(rs->d) || s->viewport[2] <= 0 || s->viewport[3] <= 0)
         return;
     if (!vx_mat_invert(rs->inv_mvp, rs->mvp))
         return;
+    /* the columns' normalised x, as unproject2 computes it, for vx_rays_for_row */
+    rs->ncols = s->width < VX_RAYS_COLS ? (s->width > 0 ? s->width : 0) : VX_RAYS_COLS;
+    for (int px = 0; px < rs->ncols; px++)
+        rs->col_n0[px] = 2.0 * ((px + 0.5) - rs->vp[0]) / rs->vp[2] - 1.0;
     for (int c = 0; c < 16; c++)
         if (!isfinite(rs->inv_mvp[c]))
             return;
@@ -249,185 +265,386 @@ void vx_ray_sample(const vx_ray_setup *rs, const vx_ray *r, long k, double p[3],
     *zwin = (rs->dr[1] - rs->dr[0]) * 0.5 * zn + (rs->dr[0] + rs->dr[1]) * 0.5;
 }
 
-/* ---- two pixels at a time ----
-** vx_rays_for_row runs vx_ray_for_pixel's common case on SSE2 lane pairs: the
-** same IEEE operations in the same order (no contraction under -std=c11), so
-** every lane it accepts is bit-identical. A lane that leaves the common case
-** (a failed unprojection, an estimate that does not prove its crossing, which
-** first_true would search for, a ray ending inside the box) is redone by
-** vx_ray_for_pixel. */
-#if defined(__SSE2__)
-#include <emmintrin.h>
+/* ---- four pixels at a time ----
+** vx_rays_for_row runs vx_ray_for_pixel's common case on AVX2 lanes (x86-64
+** with AVX2, asked once by vx_rays_init; elsewhere every ray is set up by
+** vx_ray_for_pixel): the same IEEE operations in the same order (no contraction
+** under -std=c11), so a, dir and hi are bit-identical, and the k ranges below are
+** vx_ray_for_pixel's. A lane it cannot vouch for is redone by vx_ray_for_pixel.
+** A row goes in chunks of groups of four, in two passes: the geometry (a, dir,
+** the estimates: all the divisions) of every group, then the k ranges; the groups
+** of a pass are independent, so the core overlaps them (both passes per group
+** would be one long dependency chain).
+**
+** Crossings. Each search (lo: the first k inside the face the ray enters by; up:
+** the first k past the face it leaves by) has a real crossing k* of its face T
+** (a + k d dir = T) and an estimate g of k* + 1. Let u = 2^-53, A = |a|,
+** J = 1/(d |dir|), K = hi (>= every k the bounds are used at), m = trunc(g),
+** t = fl(g - (hi + 1)) and del = 2^-48 ((A + bh) |inv| + hi). Errors:
+**  - the coordinate at k, fl(a + fl(fl(k d) dir)), is within u A + 4u k d |dir|
+**    of a + k d dir: eps_k = u A J + 4u K in k units. So S_k passes when
+**    k - k* > eps_k and fails when k* - k > eps_k (rising and falling alike);
+**  - inv, len / (d dv) by the q-trick, is 1/(d dir) to 7 roundings (p_c, p01,
+**    prod, q, the pair product, the final product, and dir's own division):
+**    within 7.01u relative. g = fl(fl(fl(T - a) inv) + 1) adds 2 roundings on
+**    |k*| <= (A + bh) J and one on |g| <= |k*| + 1.1:
+**    eps_g <= 10.1u (A + bh) |inv| + 1.1u from k* + 1;
+**  - vx_ray_for_pixel's own estimate g_s (inv = len * (1/(d dv)): 4 roundings)
+**    is within eps_s <= 7.1u (A + bh) |inv| + 1.1u of k* + 1.
+** eps_k + eps_g + eps_s <= u (18.3 (A + bh) |inv| + 5.1 K) (K >= 2) is under 2/3
+** of del, even after del's own 3 roundings; the slack dwarfs the rounding of
+** 1 - del. A search is taken in one of three cases, else the lane is redone:
+**  - high, t > del: g_s > hi + 1 too, so vx_ray_for_pixel answers hi + 2 without
+**    evaluating; m >= hi + 1 has the same effect on k0, k1 (a miss, no bound);
+**  - low, g < 1 - del: k* < 0, so S_0 (= a, exact) lies strictly past T and
+**    passes; vx_ray_for_pixel (g_s < hi + 1) finds the first k that passes, 0;
+**    m <= 0 has the same effect;
+**  - inside, 1 <= g and t < -del: g_s < hi + 1 as well, so vx_ray_for_pixel
+**    answers the first k in [0, hi] that passes (passes are monotone in k), or
+**    hi + 1 if none; m is that k when del < g - m < 1 - del: then
+**    m - k* >= (m + 1 - g) - eps_g > eps_k, S_m passes, and
+**    k* - (m - 1) >= (g - m) - eps_g > eps_k, S_(m-1) fails (g - m is exact:
+**    Sterbenz, m >= 1). Otherwise, only when some lane needs it, S_(m-2) ..
+**    S_(m+1) are evaluated exactly as vx_ray_for_pixel does and the answer is
+**    the k of m - 1, m, m + 1 with S_k passing and S_(k-1) not (a crossing on a
+**    whole k of an inclusive face gives m - 1), or the lane is redone.
+** The error model assumes no underflow or overflow; its guard (else del = NaN:
+** every search fails): d in [2^-100, 2^100] (row), len >= 2^-100 (so len <
+** 2^130 as kl < 2^30), and each dv_c zero or |dir_c| >= 2^-60. Then every p_c,
+** their products, q, inv_c, k d and (k d) dir (k >= 1) are normal numbers; an
+** underflow of (T - a) inv adds at most 2^-1074, far inside the slack.
+** A ray that ends inside the box (k1 d > len) takes k1 = e - 1 for e =
+** trunc(kl + 1), vx_ray_for_pixel's estimate, when e d > len >= (e - 1) d. */
+#if VX_RAYS_AVX2
+#include <immintrin.h>
+#include <stddef.h>
 
-typedef struct vx_row_consts {
-    __m128d t1[4];                  /* m[4+r] * n1 of the row */
-    __m128d m0[4], m8n[4], m8[4], m12[4];
-    __m128d vp0, vp2, d, bh[3], nbh[3];
-} vx_row_consts;
+/* rays4_ranges stores each ray as two 4-double halves: (a, dir0) and (dir1, dir2, k0, k1) */
+_Static_assert(sizeof(vx_ray) == 64 && offsetof(vx_ray, dir) == 24 && offsetof(vx_ray, k0) == 48 &&
+               offsetof(vx_ray, k1) == 56 && sizeof(long) == 8, "vx_ray layout");
+
+/* A row's constants, as vectors. */
+typedef struct vx_row4 {
+    __m256d t1[4];                  /* m[4+r] * n1 of the row */
+    __m256d m0[4], m8n[4], m8[4], m12[4];
+    __m256d vp0, vp2, d, rd, bh[3], nbh[3];
+    __m256d gbad;                   /* all ones: d outside the error model's range */
+    const double *col;              /* rs->col_n0, columns 0 .. ncols - 1 */
+    int     ncols;
+    bool    d_pow2;                 /* len / d == len * (1 / d) exactly: d a power of two */
+} vx_row4;
+
+/* Four lanes between the passes. */
+typedef struct vx_lanes4 {
+    __m256d a[3], dir[3];
+    __m256d g[3][2], del[3];        /* estimates of lo and up per axis, their error bound */
+    __m256d len, kl, hid, ok;       /* kl = len / d, hid = hi; ok: so far */
+} vx_lanes4;
+
+#define VX_ROW_CHUNK 8              /* groups of four per chunk: the passes' working set in L1 */
 
 /* Is every lane of x finite: x - x is 0 exactly then, NaN otherwise. */
-static inline __m128d finite2(__m128d x)
+__attribute__((target("avx2")))
+static inline __m256d finite4(__m256d x)
 {
-    return _mm_cmpeq_pd(_mm_sub_pd(x, x), _mm_setzero_pd());
+    return _mm256_cmp_pd(_mm256_sub_pd(x, x), _mm256_setzero_pd(), _CMP_EQ_OQ);
 }
 
-/* Rays of pixels px and px + 1 into o[0], o[1] (both written); returns the lanes
-** that are right (bit 0, bit 1), the others are for vx_ray_for_pixel to redo. */
-static int rays2(const vx_row_consts *rc, int px, vx_ray *o)
+__attribute__((target("avx2")))
+static inline __m256d trunc4(__m256d x)
 {
-    const __m128d one = _mm_set1_pd(1.0), zero = _mm_setzero_pd(), sign = _mm_set1_pd(-0.0);
-    __m128d wx = _mm_set_pd((double)(px + 1) + 0.5, (double)px + 0.5);
-    __m128d n0 = _mm_sub_pd(_mm_div_pd(_mm_mul_pd(_mm_set1_pd(2.0), _mm_sub_pd(wx, rc->vp0)), rc->vp2),
-                            one);
-    __m128d na[4], nf[4];
-    for (int r = 0; r < 4; r++) {
-        __m128d s = _mm_add_pd(_mm_mul_pd(rc->m0[r], n0), rc->t1[r]);
-        na[r] = _mm_add_pd(_mm_add_pd(s, rc->m8n[r]), rc->m12[r]);
-        nf[r] = _mm_add_pd(_mm_add_pd(s, rc->m8[r]), rc->m12[r]);
+    return _mm256_round_pd(x, _MM_FROUND_TO_ZERO | _MM_FROUND_NO_EXC);
+}
+
+/* a power of two with a normal reciprocal: x / c and x * (1 / c) round the same real */
+static bool pow2_exact(double c)
+{
+    uint64_t b;
+    memcpy(&b, &c, sizeof b);
+    unsigned ex = (unsigned)(b >> 52);      /* sign and biased exponent */
+    return (b & 0xfffffffffffffull) == 0 && ex > 23 && ex < 2023;
+}
+
+/* Pass 1 for pixels px .. px + 3: unprojection, direction, estimates. */
+__attribute__((target("avx2")))
+static void rays4_geometry(const vx_row4 *rc, int px, vx_lanes4 *l)
+{
+    const __m256d one = _mm256_set1_pd(1.0), zero = _mm256_setzero_pd(), sign = _mm256_set1_pd(-0.0);
+    __m256d n0;
+    if (px >= 0 && px <= rc->ncols - 4) {
+        n0 = _mm256_loadu_pd(rc->col + px);
+    } else {                        /* as unproject2 */
+        __m256d wx = _mm256_add_pd(_mm256_set1_pd((double)px), _mm256_set_pd(3.5, 2.5, 1.5, 0.5));
+        n0 = _mm256_sub_pd(_mm256_div_pd(_mm256_mul_pd(_mm256_set1_pd(2.0), _mm256_sub_pd(wx, rc->vp0)), rc->vp2),
+                           one);
     }
-    __m128d a[3], dv[3];
-    __m128d ok;
-    if (_mm_movemask_pd(_mm_and_pd(_mm_cmpeq_pd(na[3], one), _mm_cmpeq_pd(nf[3], one))) == 3) {
+    __m256d na[4], nf[4];
+    #pragma GCC unroll 4
+    for (int r = 0; r < 4; r++) {
+        __m256d s = _mm256_add_pd(_mm256_mul_pd(rc->m0[r], n0), rc->t1[r]);
+        na[r] = _mm256_add_pd(_mm256_add_pd(s, rc->m8n[r]), rc->m12[r]);
+        nf[r] = _mm256_add_pd(_mm256_add_pd(s, rc->m8[r]), rc->m12[r]);
+    }
+    __m256d a[3], f[3], sum;
+    __m256d w1 = _mm256_and_pd(_mm256_cmp_pd(na[3], one, _CMP_EQ_OQ), _mm256_cmp_pd(nf[3], one, _CMP_EQ_OQ));
+    if (_mm256_movemask_pd(w1) == 15) {
+        #pragma GCC unroll 3
         for (int c = 0; c < 3; c++) {
             a[c] = na[c];
-            dv[c] = _mm_sub_pd(nf[c], na[c]);
+            f[c] = nf[c];
         }
-        /* a finite sum has finite terms (an overflow only sends a lane to the redo) */
-        ok = _mm_and_pd(finite2(_mm_add_pd(_mm_add_pd(na[0], na[1]), na[2])),
-                        finite2(_mm_add_pd(_mm_add_pd(nf[0], nf[1]), nf[2])));
+        sum = zero;
     } else {                        /* x / 1.0 == x: lanes with w = 1 agree with the skip */
-        ok = _mm_and_pd(_mm_cmpneq_pd(na[3], zero), _mm_cmpneq_pd(nf[3], zero));
-        ok = _mm_and_pd(ok, _mm_and_pd(finite2(na[3]), finite2(nf[3])));
+        #pragma GCC unroll 3
         for (int c = 0; c < 3; c++) {
-            a[c] = _mm_div_pd(na[c], na[3]);
-            __m128d f = _mm_div_pd(nf[c], nf[3]);
-            ok = _mm_and_pd(ok, _mm_and_pd(finite2(a[c]), finite2(f)));
-            dv[c] = _mm_sub_pd(f, a[c]);
+            a[c] = _mm256_div_pd(na[c], na[3]);
+            f[c] = _mm256_div_pd(nf[c], nf[3]);
         }
+        sum = _mm256_add_pd(na[3], nf[3]);
     }
-    __m128d len = _mm_sqrt_pd(_mm_add_pd(_mm_add_pd(_mm_mul_pd(dv[0], dv[0]), _mm_mul_pd(dv[1], dv[1])),
-                                         _mm_mul_pd(dv[2], dv[2])));
-    ok = _mm_and_pd(ok, _mm_and_pd(_mm_cmpgt_pd(len, zero), finite2(len)));
-    __m128d dir[3];
+    /* a finite sum has finite terms (an overflow only sends a lane to the redo);
+    ** w = 0 or a non-finite w makes a or f, or the sum, non-finite */
+    sum = _mm256_add_pd(sum, _mm256_add_pd(_mm256_add_pd(_mm256_add_pd(a[0], a[1]), a[2]),
+                                           _mm256_add_pd(_mm256_add_pd(f[0], f[1]), f[2])));
+    __m256d dv[3];
+    #pragma GCC unroll 3
     for (int c = 0; c < 3; c++)
-        dir[c] = _mm_div_pd(dv[c], len);
-    __m128d kl = _mm_div_pd(len, rc->d);
+        dv[c] = _mm256_sub_pd(f[c], a[c]);
+    __m256d len = _mm256_sqrt_pd(_mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(dv[0], dv[0]),
+                                                             _mm256_mul_pd(dv[1], dv[1])),
+                                               _mm256_mul_pd(dv[2], dv[2])));
+    /* len > 0; an infinite len fails kl < 2^30 */
+    __m256d ok = _mm256_and_pd(finite4(sum), _mm256_cmp_pd(len, zero, _CMP_GT_OQ));
+    #pragma GCC unroll 3
+    for (int c = 0; c < 3; c++)
+        l->dir[c] = _mm256_div_pd(dv[c], len);
+    __m256d kl = rc->d_pow2 ? _mm256_mul_pd(len, rc->rd) : _mm256_div_pd(len, rc->d);
     /* kl < 2^30 keeps every k of the lane in int32 (and below the 2^40 cap) */
-    ok = _mm_and_pd(ok, _mm_cmplt_pd(kl, _mm_set1_pd(1073741824.0)));
-    __m128d hid = _mm_add_pd(_mm_cvtepi32_pd(_mm_cvttpd_epi32(_mm_and_pd(kl, ok))), _mm_set1_pd(2.0));
-    __m128d hip1 = _mm_add_pd(hid, one), hip2 = _mm_add_pd(hip1, one);
-    /* estimates only (any value is safe, accuracy decides the hit rate): the three
-    ** 1 / (d * dir_c) = len / (d * dv_c) from one division */
-    __m128d p0 = _mm_mul_pd(rc->d, dv[0]), p1 = _mm_mul_pd(rc->d, dv[1]), p2 = _mm_mul_pd(rc->d, dv[2]);
-    /* a zero term (a ray parallel to a face) would spoil the other two */
-    p0 = _mm_or_pd(p0, _mm_and_pd(_mm_cmpeq_pd(p0, zero), one));
-    p1 = _mm_or_pd(p1, _mm_and_pd(_mm_cmpeq_pd(p1, zero), one));
-    p2 = _mm_or_pd(p2, _mm_and_pd(_mm_cmpeq_pd(p2, zero), one));
-    __m128d p01 = _mm_mul_pd(p0, p1);
-    __m128d q = _mm_div_pd(len, _mm_mul_pd(p01, p2));
-    __m128d inv[3] = { _mm_mul_pd(q, _mm_mul_pd(p1, p2)), _mm_mul_pd(q, _mm_mul_pd(p0, p2)),
-                       _mm_mul_pd(q, p01) };
-    __m128d k0 = zero, k1 = hid, out = zero;
+    l->ok = _mm256_and_pd(ok, _mm256_cmp_pd(kl, _mm256_set1_pd(0x1p30), _CMP_LT_OQ));
+    l->kl = kl;
+    l->hid = _mm256_add_pd(trunc4(kl), _mm256_set1_pd(2.0));
+    /* estimates: the three 1 / (d * dir_c) = len / (d * dv_c) from one division */
+    __m256d p[3];
+    #pragma GCC unroll 3
     for (int c = 0; c < 3; c++) {
-        __m128d pos = _mm_cmpgt_pd(dir[c], zero), neg = _mm_cmplt_pd(dir[c], zero);
+        p[c] = _mm256_mul_pd(rc->d, dv[c]);
+        /* a zero term (a ray parallel to a face) would spoil the other two */
+        p[c] = _mm256_or_pd(p[c], _mm256_and_pd(_mm256_cmp_pd(p[c], zero, _CMP_EQ_OQ), one));
+    }
+    __m256d p01 = _mm256_mul_pd(p[0], p[1]);
+    __m256d q = _mm256_div_pd(len, _mm256_mul_pd(p01, p[2]));
+    __m256d inv[3] = { _mm256_mul_pd(q, _mm256_mul_pd(p[1], p[2])), _mm256_mul_pd(q, _mm256_mul_pd(p[0], p[2])),
+                       _mm256_mul_pd(q, p01) };
+    /* the guard of the error model (above) */
+    __m256d gbad = _mm256_or_pd(rc->gbad, _mm256_cmp_pd(len, _mm256_set1_pd(0x1p-100), _CMP_NGE_UQ));
+    #pragma GCC unroll 3
+    for (int c = 0; c < 3; c++)
+        gbad = _mm256_or_pd(gbad, _mm256_and_pd(_mm256_cmp_pd(dv[c], zero, _CMP_NEQ_UQ),
+                                                _mm256_cmp_pd(_mm256_andnot_pd(sign, l->dir[c]),
+                                                              _mm256_set1_pd(0x1p-60), _CMP_NGE_UQ)));
+    #pragma GCC unroll 3
+    for (int c = 0; c < 3; c++) {
+        /* lo: the first k inside the face the ray enters by (0 rising, hi
+        ** falling); up: the first k past the face it leaves by; each estimated
+        ** from the crossing k* of its face T as g ~ k* + 1 */
+        __m256d pos = _mm256_cmp_pd(l->dir[c], zero, _CMP_GT_OQ);
+        l->g[c][0] = _mm256_add_pd(_mm256_mul_pd(_mm256_sub_pd(_mm256_andnot_pd(pos, rc->bh[c]), a[c]), inv[c]), one);
+        l->g[c][1] = _mm256_add_pd(_mm256_mul_pd(_mm256_sub_pd(_mm256_and_pd(pos, rc->bh[c]), a[c]), inv[c]), one);
+        __m256d del = _mm256_mul_pd(_mm256_add_pd(_mm256_mul_pd(_mm256_add_pd(_mm256_andnot_pd(sign, a[c]), rc->bh[c]),
+                                                                _mm256_andnot_pd(sign, inv[c])),
+                                                  l->hid),
+                                    _mm256_set1_pd(0x1p-48));
+        l->del[c] = _mm256_or_pd(del, gbad);
+        l->a[c] = a[c];
+    }
+    l->len = len;
+}
+
+/* Pass 2: the k ranges of the lanes l into o[0..3] (all written); returns the
+** lanes that are right (bits 0..3), the others are for vx_ray_for_pixel to redo;
+** *nev gets the lanes whose crossings were checked by evaluation. */
+__attribute__((target("avx2")))
+static int rays4_ranges(const vx_row4 *rc, const vx_lanes4 *l, vx_ray *o, int *nev)
+{
+    const __m256d one = _mm256_set1_pd(1.0), zero = _mm256_setzero_pd(), sign = _mm256_set1_pd(-0.0);
+    __m256d hid = l->hid, hip1 = _mm256_add_pd(hid, one);
+    __m256d ok = l->ok, k0 = zero, k1 = hid, out = zero, need_any = zero;
+    __m256d e[3][2], need[3][2], flat[3];
+    #pragma GCC unroll 3
+    for (int c = 0; c < 3; c++) {
+        __m256d a = l->a[c], dir = l->dir[c], del = l->del[c];
         /* parallel to the faces of axis c (dir is not NaN here): the ray misses
         ** unless the coordinate lies in [0, hi]; the searches do not apply */
-        __m128d flat = _mm_cmpeq_pd(dir[c], zero);
-        out = _mm_or_pd(out, _mm_andnot_pd(_mm_and_pd(_mm_cmpge_pd(a[c], zero),
-                                                      _mm_cmple_pd(a[c], rc->bh[c])), flat));
-        __m128d x0 = _mm_add_pd(_mm_mul_pd(_mm_sub_pd(zero, a[c]), inv[c]), one);
-        __m128d xh = _mm_add_pd(_mm_mul_pd(_mm_sub_pd(rc->bh[c], a[c]), inv[c]), one);
-        /* Falling lanes negate the coordinate (exact), so both directions test
-        ** alike: lo is the first k with s >= blo (coord >= 0, or -coord >= -hi),
-        ** up the first with s > bup (coord > hi, or -coord > 0). */
-        __m128d flip = _mm_and_pd(neg, sign);
-        __m128d blo = _mm_and_pd(neg, rc->nbh[c]), bup = _mm_and_pd(pos, rc->bh[c]);
-        __m128d g[2] = { _mm_or_pd(_mm_and_pd(pos, x0), _mm_andnot_pd(pos, xh)),
-                         _mm_or_pd(_mm_and_pd(pos, xh), _mm_andnot_pd(pos, x0)) };
-        __m128d ed[2];
+        flat[c] = _mm256_cmp_pd(dir, zero, _CMP_EQ_OQ);
+        if (_mm256_movemask_pd(flat[c]))
+            out = _mm256_or_pd(out, _mm256_andnot_pd(_mm256_and_pd(_mm256_cmp_pd(a, zero, _CMP_GE_OQ),
+                                                                   _mm256_cmp_pd(a, rc->bh[c], _CMP_LE_OQ)),
+                                                     flat[c]));
+        const __m256d *g = l->g[c];
+        __m256d ndel = _mm256_xor_pd(del, sign), omd = _mm256_sub_pd(one, del);
+        __m256d okc = _mm256_castsi256_pd(_mm256_set1_epi64x(-1)), nc = zero;
+        #pragma GCC unroll 2
         for (int w = 0; w < 2; w++) {
-            /* first_true over [0, hi] from estimate g, its answers that need no search:
-            ** g in [1, hi + 1): e = (long)g when pred(e) and not pred(e - 1);
-            ** g below 1 (or NaN): 0 when pred(0); g >= hi + 1: hi + 2, unevaluated */
-            __m128d inr = _mm_and_pd(_mm_cmpge_pd(g[w], one), _mm_cmplt_pd(g[w], hip1));
-            __m128d high = _mm_cmpge_pd(g[w], hip1);
-            __m128d et = _mm_cvtepi32_pd(_mm_cvttpd_epi32(_mm_and_pd(g[w], inr)));
-            __m128d e = _mm_or_pd(_mm_and_pd(inr, et), _mm_and_pd(high, hip2));
-            __m128d em = _mm_sub_pd(e, one);
-            __m128d ce = _mm_xor_pd(_mm_add_pd(a[c], _mm_mul_pd(_mm_mul_pd(e, rc->d), dir[c])), flip);
-            __m128d cm = _mm_xor_pd(_mm_add_pd(a[c], _mm_mul_pd(_mm_mul_pd(em, rc->d), dir[c])), flip);
-            __m128d now, before;
-            if (w == 0) {
-                now = _mm_cmpge_pd(ce, blo);
-                before = _mm_cmpge_pd(cm, blo);
-            } else {
-                now = _mm_cmpgt_pd(ce, bup);
-                before = _mm_cmpgt_pd(cm, bup);
-            }
-            ok = _mm_and_pd(ok, _mm_or_pd(_mm_or_pd(flat, high),
-                                          _mm_andnot_pd(_mm_and_pd(inr, before), now)));
-            ed[w] = _mm_andnot_pd(flat, e);     /* flat: lo 0, no bound on k0 */
+            /* the answer is m = trunc(g) in every accepted case (see above) */
+            __m256d t = _mm256_sub_pd(g[w], hip1), m = trunc4(g[w]), fr = _mm256_sub_pd(g[w], m);
+            __m256d high = _mm256_cmp_pd(t, del, _CMP_GT_OQ);              /* g > hi + 1 + del */
+            __m256d low = _mm256_cmp_pd(g[w], omd, _CMP_LT_OQ);            /* g < 1 - del */
+            __m256d inr = _mm256_and_pd(_mm256_cmp_pd(g[w], one, _CMP_GE_OQ),  /* 1 <= g < hi + 1 - del */
+                                        _mm256_cmp_pd(t, ndel, _CMP_LT_OQ));
+            __m256d proven = _mm256_and_pd(_mm256_cmp_pd(fr, del, _CMP_GT_OQ), _mm256_cmp_pd(fr, omd, _CMP_LT_OQ));
+            e[c][w] = m;
+            okc = _mm256_and_pd(okc, _mm256_or_pd(_mm256_or_pd(high, low), inr));
+            need[c][w] = _mm256_andnot_pd(proven, inr);
+            nc = _mm256_or_pd(nc, need[c][w]);
         }
-        k0 = _mm_max_pd(k0, ed[0]);
-        k1 = _mm_min_pd(k1, _mm_or_pd(_mm_andnot_pd(flat, _mm_sub_pd(ed[1], one)),
-                                      _mm_and_pd(flat, hid)));
+        need_any = _mm256_or_pd(need_any, _mm256_andnot_pd(flat[c], nc));
+        ok = _mm256_and_pd(ok, _mm256_or_pd(flat[c], okc));
     }
-    /* a ray ending inside the box needs the k*d <= len search: redone */
-    __m128d hit = _mm_andnot_pd(out, _mm_cmpge_pd(k1, k0));
-    ok = _mm_andnot_pd(_mm_and_pd(hit, _mm_cmpgt_pd(_mm_mul_pd(k1, rc->d), len)), ok);
-    k0 = _mm_and_pd(hit, k0);
-    k1 = _mm_or_pd(_mm_and_pd(hit, k1), _mm_andnot_pd(hit, _mm_set1_pd(-1.0)));
-    for (int c = 0; c < 3; c++) {
-        _mm_storel_pd(&o[0].a[c], a[c]);
-        _mm_storeh_pd(&o[1].a[c], a[c]);
-        _mm_storel_pd(&o[0].dir[c], dir[c]);
-        _mm_storeh_pd(&o[1].dir[c], dir[c]);
-    }
-    o[0].k0 = _mm_cvttsd_si64(k0);
-    o[0].k1 = _mm_cvttsd_si64(k1);
-    o[1].k0 = _mm_cvttsd_si64(_mm_unpackhi_pd(k0, k0));
-    o[1].k1 = _mm_cvttsd_si64(_mm_unpackhi_pd(k1, k1));
-    return _mm_movemask_pd(ok);
-}
-
-
-void vx_rays_for_row(const vx_ray_setup *rs, int px0, int npx, int py, vx_ray *out)
-{
-    int i = 0;
-    if (rs->ok) {
-        const double *m = rs->inv_mvp;
-        vx_row_consts rc;
-        double wy = py + 0.5;
-        double n1 = 2.0 * (wy - rs->vp[1]) / rs->vp[3] - 1.0;     /* as unproject2 */
-        for (int r = 0; r < 4; r++) {
-            rc.t1[r] = _mm_set1_pd(m[4 + r] * n1);
-            rc.m0[r] = _mm_set1_pd(m[r]);
-            rc.m8n[r] = _mm_set1_pd(m[8 + r] * -1.0);
-            rc.m8[r] = _mm_set1_pd(m[8 + r] * 1.0);
-            rc.m12[r] = _mm_set1_pd(m[12 + r] * 1.0);
-        }
-        rc.vp0 = _mm_set1_pd(rs->vp[0]);
-        rc.vp2 = _mm_set1_pd(rs->vp[2]);
-        rc.d = _mm_set1_pd(rs->d);
+    *nev = _mm256_movemask_pd(_mm256_and_pd(need_any, ok));
+    if (*nev) {
+        /* vx_ray_for_pixel's answer is the first k that passes: here the one of
+        ** m - 1, m, m + 1 where S_k passes and S_(k-1) does not (a crossing on a
+        ** whole k of an inclusive face makes it m - 1), or a redo */
+        #pragma GCC unroll 3
         for (int c = 0; c < 3; c++) {
-            rc.bh[c] = _mm_set1_pd(rs->box_hi[c]);
-            rc.nbh[c] = _mm_set1_pd(-rs->box_hi[c]);
-        }
-        for (; i + 1 < npx; i += 2) {
-            int done = rays2(&rc, px0 + i, out + i);
-            if (!(done & 1))
-                vx_ray_for_pixel(rs, px0 + i, py, out + i);
-            if (!(done & 2))
-                vx_ray_for_pixel(rs, px0 + i + 1, py, out + i + 1);
+            __m256d a = l->a[c], dir = l->dir[c];
+            __m256d neg = _mm256_cmp_pd(dir, zero, _CMP_LT_OQ), pos = _mm256_cmp_pd(dir, zero, _CMP_GT_OQ);
+            /* falling lanes test -coord (exact), so both directions test alike:
+            ** lo passes when s >= 0 or -hi, up when s > hi or 0 */
+            __m256d flip = _mm256_and_pd(neg, sign);
+            __m256d thr[2] = { _mm256_and_pd(neg, rc->nbh[c]), _mm256_and_pd(pos, rc->bh[c]) };
+            #pragma GCC unroll 2
+            for (int w = 0; w < 2; w++) {
+                __m256d pass[4];    /* S_k passes, k = m - 2 .. m + 1 */
+                #pragma GCC unroll 4
+                for (int j = 0; j < 4; j++) {
+                    __m256d k = _mm256_add_pd(e[c][w], _mm256_set1_pd(j - 2.0));
+                    __m256d sk = _mm256_xor_pd(_mm256_add_pd(a, _mm256_mul_pd(_mm256_mul_pd(k, rc->d), dir)), flip);
+                    pass[j] = w == 0 ? _mm256_cmp_pd(sk, thr[0], _CMP_GE_OQ) : _mm256_cmp_pd(sk, thr[1], _CMP_GT_OQ);
+                }
+                __m256d at_m = _mm256_andnot_pd(pass[1], pass[2]);
+                __m256d at_lo = _mm256_andnot_pd(pass[0], pass[1]), at_hi = _mm256_andnot_pd(pass[2], pass[3]);
+                __m256d step = _mm256_or_pd(_mm256_and_pd(at_lo, _mm256_set1_pd(-1.0)), _mm256_and_pd(at_hi, one));
+                __m256d nd = _mm256_andnot_pd(flat[c], need[c][w]);
+                e[c][w] = _mm256_add_pd(e[c][w], _mm256_and_pd(nd, step));
+                ok = _mm256_andnot_pd(_mm256_andnot_pd(_mm256_or_pd(_mm256_or_pd(at_m, at_lo), at_hi), nd), ok);
+            }
         }
     }
-    for (; i < npx; i++)
-        vx_ray_for_pixel(rs, px0 + i, py, out + i);
+    #pragma GCC unroll 3
+    for (int c = 0; c < 3; c++) {
+        k0 = _mm256_max_pd(k0, _mm256_andnot_pd(flat[c], e[c][0]));
+        k1 = _mm256_min_pd(k1, _mm256_blendv_pd(_mm256_sub_pd(e[c][1], one), hid, flat[c]));
+    }
+    __m256d hit = _mm256_andnot_pd(out, _mm256_cmp_pd(k1, k0, _CMP_GE_OQ));
+    __m256d past = _mm256_and_pd(hit, _mm256_cmp_pd(_mm256_mul_pd(k1, rc->d), l->len, _CMP_GT_OQ));
+    if (_mm256_movemask_pd(_mm256_and_pd(past, ok))) {
+        /* the ray ends inside the box: k1 = e - 1 for the first e with e d > len,
+        ** as vx_ray_for_pixel's search from e = trunc(kl + 1) finds it when
+        ** (e - 1) d <= len; otherwise a redo */
+        __m256d e = trunc4(_mm256_add_pd(l->kl, one)), em = _mm256_sub_pd(e, one);
+        __m256d at_e = _mm256_andnot_pd(_mm256_cmp_pd(_mm256_mul_pd(em, rc->d), l->len, _CMP_GT_OQ),
+                                        _mm256_cmp_pd(_mm256_mul_pd(e, rc->d), l->len, _CMP_GT_OQ));
+        ok = _mm256_andnot_pd(_mm256_andnot_pd(at_e, past), ok);
+        k1 = _mm256_blendv_pd(k1, em, past);
+        hit = _mm256_and_pd(hit, _mm256_cmp_pd(k1, k0, _CMP_GE_OQ));
+    }
+    k0 = _mm256_and_pd(hit, k0);
+    k1 = _mm256_blendv_pd(_mm256_set1_pd(-1.0), k1, hit);
+    /* to the structs: two 4x4 transposes, (a0 a1 a2 dir0) and (dir1 dir2 k0 k1) */
+    __m256d ik0 = _mm256_castsi256_pd(_mm256_cvtepi32_epi64(_mm256_cvttpd_epi32(k0)));
+    __m256d ik1 = _mm256_castsi256_pd(_mm256_cvtepi32_epi64(_mm256_cvttpd_epi32(k1)));
+    __m256d rows[2][4] = { { l->a[0], l->a[1], l->a[2], l->dir[0] }, { l->dir[1], l->dir[2], ik0, ik1 } };
+    char *base = (char *)(void *)o;
+    #pragma GCC unroll 2
+    for (int h = 0; h < 2; h++) {
+        __m256d t0 = _mm256_unpacklo_pd(rows[h][0], rows[h][1]), t1 = _mm256_unpackhi_pd(rows[h][0], rows[h][1]);
+        __m256d t2 = _mm256_unpacklo_pd(rows[h][2], rows[h][3]), t3 = _mm256_unpackhi_pd(rows[h][2], rows[h][3]);
+        char *b = base + 32 * h;
+        _mm256_storeu_pd((double *)(void *)b, _mm256_permute2f128_pd(t0, t2, 0x20));
+        _mm256_storeu_pd((double *)(void *)(b + sizeof *o), _mm256_permute2f128_pd(t1, t3, 0x20));
+        _mm256_storeu_pd((double *)(void *)(b + 2 * sizeof *o), _mm256_permute2f128_pd(t0, t2, 0x31));
+        _mm256_storeu_pd((double *)(void *)(b + 3 * sizeof *o), _mm256_permute2f128_pd(t1, t3, 0x31));
+    }
+    return _mm256_movemask_pd(ok);
 }
-#else
-void vx_rays_for_row(const vx_ray_setup *rs, int px0, int npx, int py, vx_ray *out)
+
+/* The rows' 4-lane driver: chunks of VX_ROW_CHUNK groups, pass 1 then pass 2;
+** a last group past npx is set up into scratch. */
+__attribute__((target("avx2")))
+static void row_avx2(const vx_ray_setup *rs, int px0, int npx, int py, vx_ray *out, vx_rays_stats *st)
 {
-    for (int i = 0; i < npx; i++)
-        vx_ray_for_pixel(rs, px0 + i, py, out + i);
+    const double *m = rs->inv_mvp;
+    vx_row4 rc;
+    double wy = py + 0.5;
+    double n1 = 2.0 * (wy - rs->vp[1]) / rs->vp[3] - 1.0;     /* as unproject2 */
+    for (int r = 0; r < 4; r++) {
+        rc.t1[r] = _mm256_set1_pd(m[4 + r] * n1);
+        rc.m0[r] = _mm256_set1_pd(m[r]);
+        rc.m8n[r] = _mm256_set1_pd(m[8 + r] * -1.0);
+        rc.m8[r] = _mm256_set1_pd(m[8 + r] * 1.0);
+        rc.m12[r] = _mm256_set1_pd(m[12 + r] * 1.0);
+    }
+    rc.vp0 = _mm256_set1_pd(rs->vp[0]);
+    rc.vp2 = _mm256_set1_pd(rs->vp[2]);
+    rc.col = rs->col_n0;
+    rc.ncols = rs->ncols;
+    rc.d = _mm256_set1_pd(rs->d);
+    rc.d_pow2 = pow2_exact(rs->d);
+    rc.rd = _mm256_set1_pd(1.0 / rs->d);
+    bool model = rs->d >= 0x1p-100 && rs->d <= 0x1p100;
+    rc.gbad = _mm256_castsi256_pd(_mm256_set1_epi64x(model ? 0 : -1));
+    for (int c = 0; c < 3; c++) {
+        rc.bh[c] = _mm256_set1_pd(rs->box_hi[c]);
+        rc.nbh[c] = _mm256_set1_pd(-rs->box_hi[c]);
+    }
+    vx_lanes4 lanes[VX_ROW_CHUNK];
+    long proven = 0, evaluated = 0, redone = 0;
+    for (int i0 = 0; i0 < npx; i0 += 4 * VX_ROW_CHUNK) {
+        int ng = (npx - i0 + 3) / 4;
+        ng = ng < VX_ROW_CHUNK ? ng : VX_ROW_CHUNK;
+        for (int g = 0; g < ng; g++)
+            rays4_geometry(&rc, px0 + i0 + 4 * g, &lanes[g]);
+        for (int g = 0; g < ng; g++) {
+            int i = i0 + 4 * g, n = npx - i < 4 ? npx - i : 4, nev;
+            vx_ray tail[4];
+            vx_ray *o = n == 4 ? out + i : tail;
+            int done = rays4_ranges(&rc, &lanes[g], o, &nev);
+            if (n < 4)
+                memcpy(out + i, tail, sizeof *out * (size_t)n);
+            int valid = (1 << n) - 1, redo = ~done & valid;
+            if (redo) {
+                for (int k = 0; k < n; k++)
+                    if (redo & (1 << k))
+                        vx_ray_for_pixel(rs, px0 + i + k, py, out + i + k);
+                redone += __builtin_popcount(redo);
+            }
+            evaluated += __builtin_popcount(nev & done & valid);
+            proven += __builtin_popcount(~nev & done & valid);
+        }
+    }
+    st->vector += npx;
+    st->proven += proven;
+    st->evaluated += evaluated;
+    st->redone += redone;
 }
 #endif
+
+void vx_rays_for_row_stats(const vx_ray_setup *rs, int px0, int npx, int py, vx_ray *out, vx_rays_stats *st)
+{
+#if VX_RAYS_AVX2
+    if (rs->ok && rs->vec4 && npx > 0) {
+        row_avx2(rs, px0, npx, py, out, st);
+        return;
+    }
+#endif
+    for (int i = 0; i < npx; i++)
+        vx_ray_for_pixel(rs, px0 + i, py, out + i);
+    st->scalar += npx > 0 ? npx : 0;
+}
+
+void vx_rays_for_row(const vx_ray_setup *rs, int px0, int npx, int py, vx_ray *out)
+{
+    vx_rays_stats st = { 0 };
+    vx_rays_for_row_stats(rs, px0, npx, py, out, &st);
+}

@@ -15,6 +15,10 @@
 #include <stdbool.h>
 #include "api/vx_state.h"
 
+/* Drawable columns whose normalised x vx_rays_init precomputes (32 KiB of the
+** setup); vx_rays_for_row computes the others. */
+#define VX_RAYS_COLS 4096
+
 typedef struct vx_ray_setup {
     double mvp[16], inv_mvp[16];
     double vp[4];                   /* viewport x, y, w, h */
@@ -22,6 +26,9 @@ typedef struct vx_ray_setup {
     double box_hi[3];               /* (n-1)*spacing */
     double d;                       /* sample distance */
     bool   ok;                      /* false: singular matrices or empty volume; draw nothing */
+    bool   vec4;                    /* the CPU has AVX2: vx_rays_for_row uses 4 lanes */
+    int    ncols;                   /* col_n0[0 .. ncols-1] are set */
+    double col_n0[VX_RAYS_COLS];    /* 2 (px + 0.5 - vp.x) / vp.w - 1, as vx_ray_for_pixel */
 } vx_ray_setup;
 
 typedef struct vx_ray {
@@ -33,8 +40,20 @@ void vx_rays_init(vx_ray_setup *rs, const vx_state *s);
 /* Ray of pixel (px,py) of the drawable. */
 void vx_ray_for_pixel(const vx_ray_setup *rs, int px, int py, vx_ray *out);
 /* Rays of the npx pixels (px0 + i, py), i = 0 .. npx-1, into out[i]: each
-** bit-identical to vx_ray_for_pixel's, set up two at a time where it can. */
+** bit-identical to vx_ray_for_pixel's, set up four at a time where it can. */
 void vx_rays_for_row(const vx_ray_setup *rs, int px0, int npx, int py, vx_ray *out);
+
+/* How vx_rays_for_row set its rays up (for tests and benchmarks): counts added
+** to *st. vector = proven + evaluated + redone. */
+typedef struct vx_rays_stats {
+    long vector;                    /* rays set up four at a time */
+    long proven;                    /* every crossing proven from its estimate */
+    long evaluated;                 /* some crossing checked by evaluating samples */
+    long redone;                    /* handed to vx_ray_for_pixel */
+    long scalar;                    /* set up by vx_ray_for_pixel alone (no AVX2, !ok) */
+} vx_rays_stats;
+void vx_rays_for_row_stats(const vx_ray_setup *rs, int px0, int npx, int py, vx_ray *out,
+                           vx_rays_stats *st);
 /* Sample k's object position and window depth. */
 void vx_ray_sample(const vx_ray_setup *rs, const vx_ray *r, long k, double p[3], double *zwin);
 

@@ -2388,6 +2388,16 @@ static void count_ray(const dp_ctx *x, dp_thread *t, const dp_ray *r, int chip)
     }
 }
 
+/* The rasterizer chip of pixel (px, py), as tile_chipmap: asked only for rays
+** with samples. */
+static inline int count_chip(const rfb_interleave *il, int px, int py)
+{
+    if (!il || !il->chip_of)
+        return 0;
+    int chip = il->chip_of(il->ctx, px, py);
+    return chip < 0 ? 0 : chip >= il->nchips ? il->nchips - 1 : chip;
+}
+
 /* ---- counting orthographic views without setting up exact rays ----
 ** In an orthographic view every ray's direction is the same up to rounding, so
 ** instead of vx_ray_for_pixel's unprojection, normalisation and searches per
@@ -2524,7 +2534,7 @@ static inline bool ortho_prove(double x, double del, double kcap, long *out)
 ** the exact ray). */
 static inline __attribute__((always_inline))
 int count_ortho_t(const dp_ctx *x, dp_thread *t, int px, int py, const double na[3],
-                  const double a[3], int chip, const int tri, const int umul)
+                  const double a[3], const int tri, const int umul)
 {
     const dp_ortho *o = x->orth;
     const int B = x->g.B;
@@ -2626,18 +2636,18 @@ int count_ortho_t(const dp_ctx *x, dp_thread *t, int px, int py, const double na
     }
     t->rays_hit++;
     t->ortho_rays++;
-    count_walk_t(x, t, ax, bc, k0, k1, chip, tri, umul, 1);
+    count_walk_t(x, t, ax, bc, k0, k1, count_chip(x->opt.interleave, px, py), tri, umul, 1);
     return 1;
 }
 
 static int count_ortho(const dp_ctx *x, dp_thread *t, int px, int py, const double na[3],
-                       const double a[3], int chip)
+                       const double a[3])
 {
     switch ((x->trilinear ? 2 : 0) + (x->umul ? 1 : 0)) {
-    case 0: return count_ortho_t(x, t, px, py, na, a, chip, 0, 0);
-    case 1: return count_ortho_t(x, t, px, py, na, a, chip, 0, 1);
-    case 2: return count_ortho_t(x, t, px, py, na, a, chip, 1, 0);
-    default: return count_ortho_t(x, t, px, py, na, a, chip, 1, 1);
+    case 0: return count_ortho_t(x, t, px, py, na, a, 0, 0);
+    case 1: return count_ortho_t(x, t, px, py, na, a, 0, 1);
+    case 2: return count_ortho_t(x, t, px, py, na, a, 1, 0);
+    default: return count_ortho_t(x, t, px, py, na, a, 1, 1);
     }
 }
 
@@ -2669,18 +2679,13 @@ static void phase_count(dp_ctx *x, int tid)
             }
             for (int tx = 0; tx < x->tw; tx++) {
                 int px = x->tx0 + tx;
-                int chip = 0;       /* as tile_chipmap */
-                if (il && il->chip_of) {
-                    chip = il->chip_of(il->ctx, px, py);
-                    chip = chip < 0 ? 0 : chip >= il->nchips ? il->nchips - 1 : chip;
-                }
                 if (o) {
                     double na[3], a[3];
                     for (int c = 0; c < 3; c++) {
                         na[c] = ((o->m0[c] * o->n0[tx] + t1[c]) + o->m8n[c]) + o->m12[c];
                         a[c] = na[c] * o->rw;
                     }
-                    if (count_ortho(x, t, px, py, na, a, chip))
+                    if (count_ortho(x, t, px, py, na, a))
                         continue;
                     if (!exact) {   /* a proof failed: this row's exact rays, once */
                         vx_rays_for_row(&x->rs, x->tx0, x->tw, py, row);
@@ -2691,6 +2696,7 @@ static void phase_count(dp_ctx *x, int tid)
                 if (vr.k1 < vr.k0)
                     continue;
                 t->rays_hit++;
+                int chip = count_chip(il, px, py);
                 dp_ray r;
                 memcpy(r.a, vr.a, sizeof r.a);
                 memcpy(r.dir, vr.dir, sizeof r.dir);

@@ -347,7 +347,9 @@ static void test_block_size_independence(void **st)
 
 /* The row-at-a-time setup the counting path uses gives, byte for byte, the rays of
 ** vx_ray_for_pixel: random ortho and perspective views, right angles (rays parallel
-** to faces), odd spacings and sample distances, rows running past the viewport. */
+** to faces), odd spacings and sample distances, rows running past the viewport;
+** then views made to take each of its paths (crossings proven from their
+** estimates, checked by evaluation, redone by vx_ray_for_pixel, no vector lanes). */
 static unsigned long long row_rng = 88172645463325252ull;
 static double row_urand(void) { row_rng ^= row_rng << 13; row_rng ^= row_rng >> 7; row_rng ^= row_rng << 17; return (row_rng >> 11) * (1.0 / 9007199254740992.0); }
 
@@ -360,11 +362,72 @@ static void row_rot(double *m, double ang, int axis)
     double t[16]; vx_mat_mul(t, m, r); memcpy(m, t, sizeof t);
 }
 
+typedef struct row_tally {
+    long total, hits, bad;
+    vx_rays_stats st;
+} row_tally;
+
+/* Every row of the viewport and a margin around it, each started at a random
+** column, set up by vx_rays_for_row and compared with vx_ray_for_pixel; vec4
+** false forces the scalar path. */
+static void rows_check(const vx_state *s, bool vec4, const char *what, row_tally *t)
+{
+    vx_ray_setup *rs = malloc(sizeof *rs);
+    assert_non_null(rs);
+    vx_rays_init(rs, s);
+    if (!vec4)
+        rs->vec4 = false;
+    int W = s->viewport[2], H = s->viewport[3];
+    vx_ray *row = malloc(sizeof *row * (size_t)(W + 20));
+    assert_non_null(row);
+    for (int y = s->viewport[1] - 2; y < s->viewport[1] + H + 2; y++) {
+        int x0 = s->viewport[0] - 3 + (int)(row_urand() * 3), n = W + 6 - (int)(row_urand() * 3);
+        vx_rays_for_row_stats(rs, x0, n, y, row, &t->st);
+        for (int i = 0; i < n; i++) {
+            vx_ray r;
+            vx_ray_for_pixel(rs, x0 + i, y, &r);
+            t->total++;
+            t->hits += r.k1 >= r.k0;
+            if (memcmp(&r, &row[i], sizeof r)) {
+                if (t->bad < 5)
+                    printf("MISMATCH %s px %d py %d: k %ld..%ld vs %ld..%ld\n", what, x0 + i, y, r.k0, r.k1,
+                           row[i].k0, row[i].k1);
+                t->bad++;
+            }
+        }
+    }
+    free(row);
+    free(rs);
+}
+
+/* A W x H viewport onto an n^3 volume with spacing sp, identity matrices. */
+static vx_state row_state(int n, double sp, int W, int H)
+{
+    vx_state s;
+    memset(&s, 0, sizeof s);
+    s.nx = s.ny = s.nz = n;
+    s.spacing[0] = s.spacing[1] = s.spacing[2] = sp;
+    s.sample_distance = 1.0;
+    s.width = W;
+    s.height = H;
+    s.viewport[2] = W;
+    s.viewport[3] = H;
+    s.depth_range[1] = 1;
+    vx_mat_identity(s.modelview);
+    vx_mat_identity(s.projection);
+    return s;
+}
+
+static void print_tally(const char *what, const row_tally *t)
+{
+    printf("  %-44s %7ld rays, %6ld hit: %7ld proven, %6ld evaluated, %6ld redone, %6ld scalar; %ld differ\n",
+           what, t->total, t->hits, t->st.proven, t->st.evaluated, t->st.redone, t->st.scalar, t->bad);
+}
 
 static void test_rows_equal_pixels(void **state)
 {
     (void)state;
-    long total = 0, bad = 0, hits = 0;
+    row_tally all = { 0 };
     for (int tr = 0; tr < 150; tr++) {
         vx_state s; memset(&s, 0, sizeof s);
         s.nx = 1 + (int)(row_urand() * 300); s.ny = 1 + (int)(row_urand() * 300); s.nz = 1 + (int)(row_urand() * 300);
@@ -373,6 +436,7 @@ static void test_rows_equal_pixels(void **state)
         s.sample_distance = kind == 3 ? 1.0 : 0.2 + row_urand() * 2;
         int W = 16 + (int)(row_urand() * 200), H = 16 + (int)(row_urand() * 200);
         s.viewport[0] = (int)(row_urand() * 10) - 5; s.viewport[1] = (int)(row_urand() * 10) - 5; s.viewport[2] = W; s.viewport[3] = H;
+        s.width = tr % 5 ? W + 10 : 0;     /* with and without the column table */
         s.depth_range[0] = 0; s.depth_range[1] = 1;
         vx_mat_identity(s.modelview);
         int snap = (tr / 4) % 3;   /* 0 random angles, 1 right angles, 2 mixed */
@@ -396,27 +460,161 @@ static void test_rows_equal_pixels(void **state)
         } else {
             double *p = s.projection; p[0] = 1 / R; p[5] = 1 / R; p[10] = -1 / 600.0;
         }
-        vx_ray_setup rs; vx_rays_init(&rs, &s);
-        vx_ray *row = malloc(sizeof *row * (size_t)(W + 20));
-        for (int y = s.viewport[1] - 2; y < s.viewport[1] + H + 2; y++) {
-            int x0 = s.viewport[0] - 3 + (int)(row_urand() * 3), n = W + 6 - (int)(row_urand() * 3);
-            vx_rays_for_row(&rs, x0, n, y, row);
-            for (int i = 0; i < n; i++) {
-                vx_ray r; vx_ray_for_pixel(&rs, x0 + i, y, &r);
-                total++;
-                if (r.k1 >= r.k0) hits++;
-                if (memcmp(&r, &row[i], sizeof r)) {
-                    if (bad < 5) printf("MISMATCH trial %d px %d py %d: k %ld..%ld vs %ld..%ld\n", tr, x0 + i, y, r.k0, r.k1, row[i].k0, row[i].k1);
-                    bad++;
-                }
+        rows_check(&s, true, "random view", &all);
+    }
+    print_tally("150 random views", &all);
+    assert_int_equal(all.bad, 0);
+    assert_true(all.hits > 1000);
+
+    /* views made for one path each: the lanes of {proven, evaluated, redone,
+    ** scalar} must be > 0 where want is 1; exact: the count must be 0 where want is 0 */
+    enum { RC_BENCH, RC_BENCH_PERSP, RC_AXIS, RC_AXIS_PERM, RC_AXIS_D01, RC_AXIS_PERSP, RC_RIGHT, RC_TILT,
+           RC_TINY, RC_HUGE, RC_SP_SMALL, RC_SP_BIG, RC_D_BIG, RC_D_SMALL, RC_ENDS, RC_SCALAR };
+    typedef struct row_case { int id; const char *what; int want[4]; bool exact; } row_case;
+    static const row_case cases[] = {
+        { RC_BENCH, "bench_frames view (ortho, rotated)", { 1, 0, 0, 0 }, false },
+        { RC_BENCH_PERSP, "its perspective", { 1, 0, 0, 0 }, false },
+        { RC_AXIS, "axis-aligned ortho: whole-k crossings", { 0, 1, 0, 0 }, true },
+        { RC_AXIS_PERM, "axis-aligned, flipped and permuted", { 0, 1, 0, 0 }, true },
+        { RC_AXIS_D01, "axis-aligned ortho, d = 0.1 (k d inexact)", { 0, 1, 0, 0 }, false },
+        { RC_AXIS_PERSP, "axis-aligned perspective", { 1, 0, 0, 0 }, false },
+        { RC_RIGHT, "right angles via rotations (|dir| ~ 1e-16)", { 1, 0, 0, 0 }, false },
+        { RC_TILT, "1e-20 rad off an axis (guard: |dir| < 2^-60)", { 0, 0, 1, 0 }, false },
+        { RC_TINY, "tiny world, 2^-110 (guard: d < 2^-100)", { 0, 0, 1, 0 }, true },
+        { RC_HUGE, "huge world, 2^105 (guard: d > 2^100)", { 0, 0, 1, 0 }, true },
+        { RC_SP_SMALL, "spacing 1e-3, d 1e-3", { 1, 0, 0, 0 }, false },
+        { RC_SP_BIG, "spacing 1e3, d 1e3", { 1, 0, 0, 0 }, false },
+        { RC_D_BIG, "d 500 (at most a few samples)", { 1, 0, 0, 0 }, false },
+        { RC_D_SMALL, "d 2^-10 on a unit-spaced volume (long rays)", { 1, 0, 0, 0 }, false },
+        { RC_ENDS, "near and far planes inside: rays end inside", { 1, 0, 0, 0 }, true },
+        { RC_SCALAR, "scalar path (no vector lanes)", { 0, 0, 0, 1 }, true },
+    };
+    row_tally sum = { 0 };
+    int missing = 0;
+    for (int k = 0; k < (int)(sizeof cases / sizeof cases[0]); k++) {
+        vx_state s = row_state(64, 1.0, 96, 72);
+        double *p = s.projection, *mv = s.modelview;
+        int id = cases[k].id;
+        switch (id) {
+        case RC_BENCH: case RC_BENCH_PERSP: case RC_SCALAR:
+            if (id == RC_BENCH_PERSP) {
+                vx_mat_frustum(p, -30, 30, -30, 30, 100, 700);
+                vx_mat_translate(mv, 0, 0, -400);
+            } else {
+                vx_mat_ortho(p, -60, 60, -45, 45, -200, 200);
+            }
+            vx_mat_rotate(mv, -70, 1, 0, 0);
+            vx_mat_rotate(mv, 15, 0, 0, 1);
+            vx_mat_translate(mv, -31.5, -31.5, -31.5);
+            break;
+        case RC_AXIS: case RC_AXIS_D01:     /* pixel centres at x.5, faces crossed at whole k */
+            vx_mat_ortho(p, -16, 80, -4, 68, -100, 100);
+            vx_mat_translate(mv, 0.5, 0.5, 0);
+            if (id == RC_AXIS_D01)
+                s.sample_distance = 0.1;
+            break;
+        case RC_AXIS_PERM: {        /* eye = (-z, -y, x) + 32: looks along +x */
+            const double m[16] = { 0, 0, 1, 0, 0, -1, 0, 0, -1, 0, 0, 0, 32, 32, 32, 1 };
+            memcpy(mv, m, sizeof m);
+            vx_mat_ortho(p, -48, 48, -36, 36, -100, 100);
+            break;
+        }
+        case RC_AXIS_PERSP:
+            vx_mat_frustum(p, -8, 8, -6, 6, 50, 500);
+            vx_mat_translate(mv, -32, -32, -150);
+            break;
+        case RC_RIGHT:
+            vx_mat_ortho(p, -48, 48, -36, 36, -100, 100);
+            vx_mat_rotate(mv, 90, 0, 1, 0);
+            vx_mat_rotate(mv, 90, 1, 0, 0);
+            vx_mat_translate(mv, -31.7, -31.2, -31.9);
+            break;
+        case RC_TILT:               /* rows at |y| < 1e-4 keep dv_y ~ 2e-18 nonzero */
+            vx_mat_ortho(p, -48, 48, -1e-4, 1e-4, -100, 100);
+            vx_mat_rotate(mv, 1e-18, 1, 0, 0);
+            vx_mat_translate(mv, -31.7, 0, -31.9);
+            break;
+        case RC_TINY: case RC_HUGE: {       /* the whole scene scaled: d, spacing, extents */
+            double f = id == RC_TINY ? 0x1p-110 : 0x1p105;
+            s.spacing[0] = s.spacing[1] = s.spacing[2] = f;
+            s.sample_distance = f;
+            vx_mat_ortho(p, -48 * f, 48 * f, -36 * f, 36 * f, -100 * f, 100 * f);
+            vx_mat_rotate(mv, 30, 1, 1, 0);
+            vx_mat_translate(mv, -31.7 * f, -31.2 * f, -31.9 * f);
+            break;
+        }
+        default: {
+            double sp = id == RC_SP_SMALL ? 1e-3 : id == RC_SP_BIG ? 1e3 : 1.0;
+            s.spacing[0] = s.spacing[1] = s.spacing[2] = sp;
+            s.sample_distance = id == RC_D_BIG ? 500 : id == RC_D_SMALL ? 0x1p-10 : sp;
+            if (id == RC_D_BIG || id == RC_ENDS)    /* the near point inside the volume, maybe the far */
+                vx_mat_ortho(p, -48, 48, -36, 36, -20, id == RC_ENDS ? 15 : 100);
+            else
+                vx_mat_ortho(p, -48 * sp, 48 * sp, -36 * sp, 36 * sp, -100 * sp, 100 * sp);
+            vx_mat_rotate(mv, 30, 1, 1, 0);
+            vx_mat_translate(mv, -31.7 * sp, -31.2 * sp, -31.9 * sp);
+            break;
+        }
+        }
+        row_tally t = { 0 };
+        rows_check(&s, id != RC_SCALAR, cases[k].what, &t);
+        print_tally(cases[k].what, &t);
+        assert_int_equal(t.bad, 0);
+        assert_int_equal(t.st.vector + t.st.scalar, t.total);
+        assert_int_equal(t.st.proven + t.st.evaluated + t.st.redone, t.st.vector);
+        long got[4] = { t.st.proven, t.st.evaluated, t.st.redone, t.st.scalar };
+        vx_ray_setup *rs = malloc(sizeof *rs);
+        assert_non_null(rs);
+        vx_rays_init(rs, &s);
+        bool vector = rs->vec4;         /* false: no AVX2 here, every lane is scalar */
+        free(rs);
+        for (int w = 0; w < 4; w++) {
+            bool want = vector ? cases[k].want[w] : w == 3;
+            if ((want && got[w] == 0) || (!want && cases[k].exact && got[w] != 0)) {
+                printf("  ^ path %d: %ld lanes, want %s\n", w, got[w], want ? "some" : "none");
+                missing++;
             }
         }
-        free(row);
+        sum.total += t.total;
+        sum.st.proven += t.st.proven;
+        sum.st.evaluated += t.st.evaluated;
+        sum.st.redone += t.st.redone;
+        sum.st.scalar += t.st.scalar;
     }
-    printf("vx_rays_for_row: %ld rays (%ld hit the volume), %ld differ from vx_ray_for_pixel (expected 0)\n",
-           total, hits, bad);
-    assert_int_equal(bad, 0);
-    assert_true(hits > 1000);
+    assert_int_equal(missing, 0);
+    /* off-axis rays with exact crossings: 3-4-5 rotations (entries 0.6, 0.8) and
+    ** half-integer offsets land samples exactly on faces, so estimates fall on
+    ** or just beside whole k and the evaluation has to move m by -1, 0 or +1 */
+    row_tally tri = { 0 };
+    for (int it = 0; it < 400; it++) {
+        vx_state s = row_state(8 + (int)(row_urand() * 60), 0.25 * (1 + (int)(row_urand() * 4)), 8, 8);
+        static const double dd[] = { 0.1, 0.2, 0.3, 0.7, 0.9, 1.1, 0.35, 0.15 };
+        s.sample_distance = dd[(int)(row_urand() * 8)];
+        vx_mat_ortho(s.projection, -4, 4, -4, 4, -100, 100);
+        double c = 0.8, sn = 0.6;
+        if (row_urand() < 0.5) { c = 0.6; sn = 0.8; }
+        if (row_urand() < 0.5) sn = -sn;
+        double m[16] = { c, 0, sn, 0, 0, 1, 0, 0, -sn, 0, c, 0, 0, 0, 0, 1 };
+        memcpy(s.modelview, m, sizeof m);
+        vx_mat_translate(s.modelview, (int)(row_urand() * 40) * 0.5, (int)(row_urand() * 40) * 0.5,
+                         (int)(row_urand() * 40) * 0.5);
+        rows_check(&s, true, "3-4-5 view", &tri);
+    }
+    print_tally("400 3-4-5 views, whole-k crossings off axis", &tri);
+    assert_int_equal(tri.bad, 0);
+    if (tri.st.vector)
+        assert_true(tri.st.evaluated > 0);
+    sum.total += tri.total;
+    sum.st.proven += tri.st.proven;
+    sum.st.evaluated += tri.st.evaluated;
+    sum.st.redone += tri.st.redone;
+    sum.st.scalar += tri.st.scalar;
+    printf("  all: %ld rays; lanes %.2f%% proven, %.2f%% evaluated, %.2f%% redone, %.2f%% scalar\n",
+           all.total + sum.total,
+           100.0 * (all.st.proven + sum.st.proven) / (all.total + sum.total),
+           100.0 * (all.st.evaluated + sum.st.evaluated) / (all.total + sum.total),
+           100.0 * (all.st.redone + sum.st.redone) / (all.total + sum.total),
+           100.0 * (all.st.scalar + sum.st.scalar) / (all.total + sum.total));
 }
 
 int main(void)

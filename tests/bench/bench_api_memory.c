@@ -10,6 +10,7 @@
 #include <string.h>
 #include <time.h>
 #include "api/voxelator.h"
+#include "tests/bench/bench_clock.h"
 
 static long status_kb(const char *key)
 {
@@ -29,13 +30,6 @@ static int reset_peak(void)
     if (!f) return 0;
     int ok = fputs("5", f) >= 0;
     return fclose(f) == 0 && ok;
-}
-
-static double now_s(void)
-{
-    struct timespec t;
-    clock_gettime(CLOCK_MONOTONIC, &t);
-    return t.tv_sec + t.tv_nsec * 1e-9;
 }
 
 int main(void)
@@ -82,10 +76,10 @@ int main(void)
         vxClear(VX_COLOR_BUFFER_BIT | VX_DEPTH_BUFFER_BIT);
         long before = status_kb("VmRSS");
         int reset = reset_peak();
-        double t0 = now_s();
+        double t0 = bench_now();
         vxDrawVolume(count, (const void *const *)blocks, actions, sizes);
         vxSwapBuffers();
-        double t1 = now_s();
+        double t1 = bench_now();
         VXenum e = vxGetError();
         long peak = status_kb("VmHWM");
         double extra_mib = (peak - before) / 1024.0;

@@ -17,16 +17,10 @@
 #include "driver/machine.h"
 #include "sim/scenes.h"
 #include "sim/stats.h"
+#include "tests/bench/bench_clock.h"
 
 #define N 256
 #define FRAMES 6
-
-static double now_s(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-}
 
 /* A head: skin over skull over brain with ventricles, air around it, a little
 ** deterministic texture so gradients and shading have something to show. */
@@ -125,7 +119,7 @@ static int run(const char *mode, const workload *wl, result *out)
         setup_state();
     }
     const VXUblocks *b = wl->blocks;
-    double t0 = now_s();
+    double t0 = bench_now();
     for (int f = 0; f < wl->frames; f++) {
         if (sc) {
             vxs_scene_frame(sc, f, wl->frames);
@@ -141,7 +135,7 @@ static int run(const char *mode, const workload *wl, result *out)
         vxSwapBuffers();
     }
     vxFinish();
-    out->wall = now_s() - t0;
+    out->wall = bench_now() - t0;
     vxs_scene_destroy(sc);
     if (vxGetError() != VX_NO_ERROR) {
         fprintf(stderr, "bench: API error\n");
@@ -207,9 +201,9 @@ static double count_alone_ms(const VXUblocks *b)
         st.block = 32;                  /* the blocks' edge, as the driver draws them */
         dp_work w;
         memset(&w, 0, sizeof w);
-        double t0 = now_s();
+        double t0 = bench_now();
         ok = dp_count_work(&st, &bl, NULL, &w, NULL, 0) == VX_NO_ERROR;
-        t += now_s() - t0;
+        t += bench_now() - t0;
         dp_work_free(&w);
     }
     vxMakeCurrent(NULL);
@@ -219,7 +213,7 @@ static double count_alone_ms(const VXUblocks *b)
 
 int main(void)
 {
-    double tb = now_s();
+    double tb = bench_now();
     uint8_t *head = make_head();
     VXUblocks b;
     if (!head || vxuBuildBlocks(VX_INTENSITY8, N, N, N, head, NULL, 32, &b) != VX_NO_ERROR) {
@@ -228,7 +222,7 @@ int main(void)
     }
     free(head);
     printf("bench_frames: 256^3 CT-like head (8-bit, shaded, front to back), %d frames orbiting,"
-           " volume built in %.2f s\n", FRAMES, now_s() - tb);
+           " volume built in %.2f s\n", FRAMES, bench_now() - tb);
     result img, tim;
     workload wl = { &b, NULL, N, N, FRAMES };
     if (run("run.image=true", &wl, &img) || run("run.image=false", &wl, &tim))

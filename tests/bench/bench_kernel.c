@@ -16,6 +16,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <time.h>
+#include "tests/bench/bench_clock.h"
 
 #define MEAN_PS     1000000u        /* mean increment: 1 us */
 #define EXP_TABLE   4096u           /* small enough to stay in L1 */
@@ -53,13 +54,6 @@ static void hold_fn(sim_kernel *k, void *ctx, uint64_t arg)
     if (--h->left == 0) sim_stop(k);
 }
 
-static double wall(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (double)ts.tv_sec + (double)ts.tv_nsec * 1e-9;
-}
-
 /* One HOLD run: fill, warm up until the queue has its steady-state shape, then
 ** time `events` events. Returns the wall time of the timed part. */
 static double run_hold(hold *h, size_t pending, uint64_t events, int uniform)
@@ -79,9 +73,9 @@ static double run_hold(hold *h, size_t pending, uint64_t events, int uniform)
     h->left = pending < 1000000 ? 2 * pending : pending;
     sim_run(k, SIM_TIME_MAX);
     h->left = events;
-    double t0 = wall();
+    double t0 = bench_now();
     uint64_t ran = sim_run(k, SIM_TIME_MAX);
-    double dt = wall() - t0;
+    double dt = bench_now() - t0;
     if (ran != events || sim_pending(k) != pending) {
         fprintf(stderr, "bench_kernel: ran %llu of %llu events, %zu pending of %zu\n",
                 (unsigned long long)ran, (unsigned long long)events, sim_pending(k), pending);

@@ -15,6 +15,7 @@
 #include <time.h>
 #include "traces/replay.h"
 #include "traces/trace_format.h"
+#include "tests/bench/bench_clock.h"
 
 #define REPS        5
 #define TARGET_PCT  5.0
@@ -24,18 +25,11 @@ static const char *const traces[] = {
     "traces/mixed_geometry.vxt", "traces/partial_skip.vxt",
 };
 
-static double now(void)
-{
-    struct timespec t;
-    clock_gettime(CLOCK_MONOTONIC, &t);
-    return (double)t.tv_sec + (double)t.tv_nsec * 1e-9;
-}
-
 /* Everything a replay reads, from a fresh reader; seconds, -1 on error. */
 static double read_once(const char *path, uint64_t *bytes_out)
 {
     char err[600];
-    double t0 = now();
+    double t0 = bench_now();
     trace_reader *r = trace_reader_open(path, NULL, err, sizeof err);
     if (!r) {
         fprintf(stderr, "bench_trace: %s\n", err);
@@ -54,7 +48,7 @@ static double read_once(const char *path, uint64_t *bytes_out)
             }
             bytes += n;
         }
-    double t = now() - t0;
+    double t = bench_now() - t0;
     if (got < 0)
         fprintf(stderr, "bench_trace: %s\n", trace_reader_error(r));
     trace_reader_close(r);
@@ -84,9 +78,9 @@ static double replay_once(const char *path, const machine *mc)
         return -1;
     }
     trace_replay_callbacks cb = { create, NULL, (void *)mc };
-    double t0 = now();
+    double t0 = bench_now();
     int ok = trace_replay_run(tr, 0, -1, &cb, err, sizeof err);
-    double t = now() - t0;
+    double t = bench_now() - t0;
     trace_replay_close(tr);
     if (!ok) {
         fprintf(stderr, "bench_trace: %s\n", err);
