@@ -306,6 +306,8 @@ struct dp_ctx {
     bool                 count_fast;    /* counting may prove exits from estimates (count_bound) */
     double               ccon[3];       /* count_bound's constant per axis */
     struct dp_ortho     *orth;          /* counting's fast set-up of orthographic views, or NULL */
+    int                  rect[4];       /* counting: the pixels drawn (draw_rect) */
+    unsigned             count_gen;     /* counting: the worker's run (phase_begin), 0: none */
     int                  step;          /* +1 front to back, -1 back to front */
     /* traversal */
     int                 *order, *opos;
@@ -419,12 +421,11 @@ static void *pool_main(void *arg)
 }
 
 /* Run fn on every thread (tid 0 here) and wait for all. */
-static void run_phase(dp_ctx *x, void (*fn)(dp_ctx *x, int tid))
+/* Hand fn to the worker (thread 1) and return at once; 0 when there is none. */
+static unsigned phase_begin(dp_ctx *x, void (*fn)(dp_ctx *x, int tid))
 {
-    if (x->nt < 2 || !x->pool.started) {
-        fn(x, 0);
-        return;
-    }
+    if (x->nt < 2 || !x->pool.started)
+        return 0;
     dp_pool *p = &x->pool;
     p->fn = fn;
     p->x = x;
@@ -433,8 +434,20 @@ static void run_phase(dp_ctx *x, void (*fn)(dp_ctx *x, int tid))
     atomic_store_explicit(&p->gen, g, memory_order_release);
     pthread_cond_signal(&p->go);
     pthread_mutex_unlock(&p->mu);
+    return g;
+}
+
+/* Run fn as thread 0, then wait for the worker's run g (phase_begin's). */
+static void phase_join(dp_ctx *x, void (*fn)(dp_ctx *x, int tid), unsigned g)
+{
     fn(x, 0);
-    pool_wait_done(p, g);
+    if (g)
+        pool_wait_done(&x->pool, g);
+}
+
+static void run_phase(dp_ctx *x, void (*fn)(dp_ctx *x, int tid))
+{
+    phase_join(x, fn, phase_begin(x, fn));
 }
 
 static void pool_start(dp_ctx *x)
@@ -2434,13 +2447,14 @@ typedef struct dp_ortho {
     double c6[3], c7[3];            /* the first block: c6 |a| + c7, in v */
     double len_lo;                  /* every ray's length is above it */
     double bend[3];                 /* block coordinate of cmax */
-    double n0[DP_TILE];             /* per column of the tile, as unproject2 */
+    double *n0;                     /* per column of the drawn rectangle, as unproject2 */
 } dp_ortho;
 
 /* Set up x->orth for the frame, or leave it NULL (any condition of the model
 ** not met: perspective, a tiny direction component, huge or degenerate values). */
 static void ortho_init(dp_ctx *x)
 {
+    const int *rect = x->rect;
     const vx_ray_setup *rs = &x->rs;
     const double *m = rs->inv_mvp;
     const double u = DP_U, d = rs->d, B = x->g.B;
@@ -2449,8 +2463,17 @@ static void ortho_init(dp_ctx *x)
         !(fabs(m[15] - 1.0) < 0x1p-40) || (x->g.B & (x->g.B - 1)) != 0)
         return;
     dp_ortho *o = calloc(1, sizeof *o);
-    if (!o)
+    double *n0 = malloc(sizeof *n0 * (size_t)(rect[2] - rect[0]));
+    if (!o || !n0) {
+        free(o);
+        free(n0);
         return;                     /* the exact set-up: same counts, slower */
+    }
+    o->n0 = n0;
+    for (int px = rect[0]; px < rect[2]; px++) {
+        double wx = px + 0.5;
+        n0[px - rect[0]] = 2.0 * (wx - rs->vp[0]) / rs->vp[2] - 1.0;
+    }
     double S[3], emax = 0, n8 = 0;
     o->w = m[15];
     o->rw = 1.0 / m[15];
@@ -2500,18 +2523,11 @@ static void ortho_init(dp_ctx *x)
         o->c7[c] = 2.2 * (14.0 * u * (K * d * 1.01 * sr + 1.0) + K * d * epsd * sr);
         ok = ok && isfinite(o->c1[c] + o->c2[c] + o->c4[c] + o->c5[c] + o->c6[c] + o->c7[c]);
     }
-    if (ok)
+    if (ok) {
         x->orth = o;
-    else
+    } else {
+        free(o->n0);
         free(o);
-}
-
-/* The tile's columns: n0 exactly as unproject2 computes it. */
-static void ortho_tile(dp_ctx *x)
-{
-    for (int tx = 0; tx < x->tw; tx++) {
-        double wx = (x->tx0 + tx) + 0.5;
-        x->orth->n0[tx] = 2.0 * (wx - x->rs.vp[0]) / x->rs.vp[2] - 1.0;
     }
 }
 
@@ -2660,49 +2676,55 @@ static void phase_count(dp_ctx *x, int tid)
     dp_thread *t = &x->thr[tid];
     const rfb_interleave *il = x->opt.interleave;
     const dp_ortho *o = x->orth;
-    vx_ray row[DP_TILE];            /* one tile row's rays, set up together */
+    const int *rect = x->rect;
+    const int nrows = rect[3] - rect[1];
+    vx_ray row[DP_TILE];            /* a row's rays, DP_TILE at a time */
     for (;;) {
         int y0 = atomic_fetch_add_explicit(&x->chunk, DP_COUNT_ROWS, memory_order_relaxed);
-        if (y0 >= x->th)
+        if (y0 >= nrows)
             break;
-        int y1 = y0 + DP_COUNT_ROWS < x->th ? y0 + DP_COUNT_ROWS : x->th;
+        int y1 = y0 + DP_COUNT_ROWS < nrows ? y0 + DP_COUNT_ROWS : nrows;
         for (int ty = y0; ty < y1; ty++) {
-            int py = x->ty0 + ty;
-            bool exact = !o;        /* row[] holds the exact rays */
+            int py = rect[1] + ty;
             double t1[3] = { 0, 0, 0 };
             if (o) {                /* as unproject2: s = m0 n0 + m4 n1 */
                 double n1 = 2.0 * ((py + 0.5) - x->rs.vp[1]) / x->rs.vp[3] - 1.0;
                 for (int c = 0; c < 3; c++)
                     t1[c] = o->m4[c] * n1;
-            } else {
-                vx_rays_for_row(&x->rs, x->tx0, x->tw, py, row);
             }
-            for (int tx = 0; tx < x->tw; tx++) {
-                int px = x->tx0 + tx;
-                if (o) {
-                    double na[3], a[3];
-                    for (int c = 0; c < 3; c++) {
-                        na[c] = ((o->m0[c] * o->n0[tx] + t1[c]) + o->m8n[c]) + o->m12[c];
-                        a[c] = na[c] * o->rw;
+            for (int sx = rect[0]; sx < rect[2]; sx += DP_TILE) {
+                int sw = rect[2] - sx < DP_TILE ? rect[2] - sx : DP_TILE;
+                bool exact = !o;    /* row[] holds the exact rays */
+                if (!o)
+                    vx_rays_for_row(&x->rs, sx, sw, py, row);
+                for (int i = 0; i < sw; i++) {
+                    int px = sx + i;
+                    if (o) {
+                        double na[3], a[3];
+                        const double n0 = o->n0[px - rect[0]];
+                        for (int c = 0; c < 3; c++) {
+                            na[c] = ((o->m0[c] * n0 + t1[c]) + o->m8n[c]) + o->m12[c];
+                            a[c] = na[c] * o->rw;
+                        }
+                        if (count_ortho(x, t, px, py, na, a))
+                            continue;
+                        if (!exact) {   /* a proof failed: these exact rays, once */
+                            vx_rays_for_row(&x->rs, sx, sw, py, row);
+                            exact = true;
+                        }
                     }
-                    if (count_ortho(x, t, px, py, na, a))
+                    const vx_ray vr = row[i];
+                    if (vr.k1 < vr.k0)
                         continue;
-                    if (!exact) {   /* a proof failed: this row's exact rays, once */
-                        vx_rays_for_row(&x->rs, x->tx0, x->tw, py, row);
-                        exact = true;
-                    }
+                    t->rays_hit++;
+                    int chip = count_chip(il, px, py);
+                    dp_ray r;
+                    memcpy(r.a, vr.a, sizeof r.a);
+                    memcpy(r.dir, vr.dir, sizeof r.dir);
+                    r.k0 = vr.k0;
+                    r.k1 = vr.k1;
+                    count_ray(x, t, &r, chip);
                 }
-                const vx_ray vr = row[tx];
-                if (vr.k1 < vr.k0)
-                    continue;
-                t->rays_hit++;
-                int chip = count_chip(il, px, py);
-                dp_ray r;
-                memcpy(r.a, vr.a, sizeof r.a);
-                memcpy(r.dir, vr.dir, sizeof r.dir);
-                r.k0 = vr.k0;
-                r.k1 = vr.k1;
-                count_ray(x, t, &r, chip);
             }
         }
     }
@@ -2804,6 +2826,8 @@ static void render_tile(dp_ctx *x, int32_t *defer)
 static void ctx_free(dp_ctx *x)
 {
     pool_stop(x);
+    if (x->orth)
+        free(x->orth->n0);
     free(x->orth);
     free(x->order);
     free(x->opos);
@@ -3208,55 +3232,89 @@ done:
     return e;
 }
 
-VXenum dp_count_work(const vx_state *s, const vx_block_list *bl, const dp_options *opt,
-                     dp_work *work, char *err, size_t errlen)
+struct dp_count_job {
+    dp_ctx *x;
+};
+
+VXenum dp_count_begin(const vx_state *s, const vx_block_list *bl, const dp_options *opt,
+                      dp_count_job **job, char *err, size_t errlen)
 {
     if (err && errlen)
         err[0] = '\0';
-    if (!s || !bl || !work) {
-        set_err(err, errlen, "volchip: NULL state, block list or work record");
+    if (job)
+        *job = NULL;
+    if (!s || !bl || !job) {
+        set_err(err, errlen, "volchip: NULL state, block list or job");
         return VX_INVALID_VALUE;
     }
     const dp_options *o = opt ? opt : &dp_default_options;
     if (!options_valid(o, err, errlen))
         return VX_INVALID_VALUE;
+    dp_count_job *j = calloc(1, sizeof *j);
     dp_ctx *x = calloc(1, sizeof *x);
-    if (!x) {
+    if (!j || !x) {
+        free(j);
+        free(x);
         set_err(err, errlen, "volchip: out of memory");
         return VX_OUT_OF_MEMORY;
     }
+    j->x = x;
     dp_precision_default(&x->p);
     x->render = false;
     VXenum e = ctx_init(x, s, bl, o, err, errlen);
-    if (e == VX_NO_ERROR && !work_reset(work, x->g.count, x->nchips)) {
+    if (e != VX_NO_ERROR) {
+        ctx_free(x);
+        free(x);
+        free(j);
+        return e;
+    }
+    draw_rect(s, x->rect);
+    if (x->rs.ok && x->rect[0] < x->rect[2] && x->rect[1] < x->rect[3]) {
+        /* rays are walked as they are set up: no per-pixel arrays */
+        ortho_init(x);
+        pool_start(x);
+        atomic_store_explicit(&x->chunk, 0, memory_order_relaxed);
+        x->count_gen = phase_begin(x, phase_count);
+    } else {
+        x->rect[2] = x->rect[0];    /* nothing to count */
+    }
+    *job = j;
+    return VX_NO_ERROR;
+}
+
+VXenum dp_count_end(dp_count_job *job, dp_work *work, char *err, size_t errlen)
+{
+    if (err && errlen)
+        err[0] = '\0';
+    if (!job)
+        return VX_NO_ERROR;
+    dp_ctx *x = job->x;
+    if (x->rect[0] < x->rect[2])
+        phase_join(x, phase_count, x->count_gen);
+    VXenum e = VX_NO_ERROR;
+    if (work && !work_reset(work, x->g.count, x->nchips)) {
         set_err(err, errlen, "volchip: out of memory for the work counts");
         e = VX_OUT_OF_MEMORY;
-    }
-    if (e == VX_NO_ERROR) {
-        int rect[4];
-        draw_rect(s, rect);
-        if (x->rs.ok && rect[0] < rect[2] && rect[1] < rect[3]) {
-            /* rays are walked as they are set up: no per-pixel arrays */
-            ortho_init(x);
-            pool_start(x);
-            for (int y = rect[1]; y < rect[3]; y += DP_TILE)
-                for (int xx = rect[0]; xx < rect[2]; xx += DP_TILE) {
-                    x->tx0 = xx;
-                    x->ty0 = y;
-                    x->tw = rect[2] - xx < DP_TILE ? rect[2] - xx : DP_TILE;
-                    x->th = rect[3] - y < DP_TILE ? rect[3] - y : DP_TILE;
-                    x->np = (size_t)x->tw * (size_t)x->th;
-                    if (x->orth)
-                        ortho_tile(x);
-                    atomic_store_explicit(&x->chunk, 0, memory_order_relaxed);
-                    run_phase(x, phase_count);
-                }
-            pool_stop(x);
-        }
-        if (e == VX_NO_ERROR)
-            collect_work(x, work);
+    } else if (work) {
+        collect_work(x, work);
     }
     ctx_free(x);
     free(x);
+    free(job);
     return e;
+}
+
+VXenum dp_count_work(const vx_state *s, const vx_block_list *bl, const dp_options *opt,
+                     dp_work *work, char *err, size_t errlen)
+{
+    if (!work) {
+        if (err && errlen)
+            set_err(err, errlen, "volchip: NULL state, block list or work record");
+        return VX_INVALID_VALUE;
+    }
+    dp_count_job *j = NULL;
+    VXenum e = dp_count_begin(s, bl, opt, &j, err, errlen);
+    if (e != VX_NO_ERROR)
+        return e;
+    return dp_count_end(j, work, err, errlen);
 }

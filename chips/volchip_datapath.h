@@ -110,6 +110,15 @@ VXenum dp_render_volume(raster_fb *fb, const vx_state *s, const vx_block_list *b
 ** mode). Validates the state and the block list's structure only. */
 VXenum dp_count_work(const vx_state *s, const vx_block_list *bl, const dp_options *opt,
                      dp_work *work, char *err, size_t errlen);
+/* The same in two halves, so the caller can work while the second host thread
+** counts: dp_count_begin validates (errors as dp_count_work's; *job is NULL
+** then) and starts the worker; dp_count_end counts alongside it until done,
+** fills work (NULL: discard) and frees the job. s and bl must stay unchanged
+** in between. */
+typedef struct dp_count_job dp_count_job;
+VXenum dp_count_begin(const vx_state *s, const vx_block_list *bl, const dp_options *opt,
+                      dp_count_job **job, char *err, size_t errlen);
+VXenum dp_count_end(dp_count_job *job, dp_work *work, char *err, size_t errlen);
 
 /* ---- exposed pieces, for tests ---- */
 /* Exact trilinear lerp of the model: (a*(2^W - w) + b*w + 2^(W-1)) >> W. */

@@ -495,6 +495,47 @@ static void test_ortho_counts_random(void **st)
     assert_true(ortho > rays / 2);
 }
 
+/* dp_count_begin / dp_count_end: the counts of dp_count_work, with the caller
+** busy in between, for one and two threads; errors leave no job. */
+static void test_count_begin_end(void **st)
+{
+    (void)st;
+    vol v;
+    vol_build(&v, VX_INTENSITY8, 40, 16);
+    for (int cfgi = 0; cfgi < 4; cfgi++) {
+        VXcontext *c = view_ctx(600, 40, 40, cfgi & 1, 20.0 + 33 * cfgi);   /* two column runs */
+        const vx_state *s = vx_context_state(c);
+        dp_options o = { DP_PATH_RASTERIZER, (cfgi & 2) ? 1 : 0, &il10, false, false, false, false };
+        dp_work w, wj;
+        memset(&w, 0, sizeof w);
+        memset(&wj, 0, sizeof wj);
+        assert_int_equal(dp_count_work(s, &v.bl, &o, &w, NULL, 0), VX_NO_ERROR);
+        dp_count_job *j = NULL;
+        assert_int_equal(dp_count_begin(s, &v.bl, &o, &j, NULL, 0), VX_NO_ERROR);
+        assert_non_null(j);
+        volatile double busy = 0;           /* the caller's own work meanwhile */
+        for (int i = 0; i < 200000; i++)
+            busy += i * 0.5;
+        assert_int_equal(dp_count_end(j, &wj, NULL, 0), VX_NO_ERROR);
+        assert_true(work_same(&w, &wj));
+        assert_true(w.rays > 0);
+        /* a job whose counts are not wanted */
+        assert_int_equal(dp_count_begin(s, &v.bl, &o, &j, NULL, 0), VX_NO_ERROR);
+        assert_int_equal(dp_count_end(j, NULL, NULL, 0), VX_NO_ERROR);
+        dp_work_free(&w);
+        dp_work_free(&wj);
+        vxDestroyContext(c);
+    }
+    char err[256];
+    dp_count_job *j = (dp_count_job *)&err;     /* must be cleared on error */
+    assert_int_equal(dp_count_begin(NULL, &v.bl, NULL, &j, err, sizeof err), VX_INVALID_VALUE);
+    assert_null(j);
+    assert_non_null(strstr(err, "NULL"));
+    assert_int_equal(dp_count_begin(NULL, &v.bl, NULL, NULL, err, sizeof err), VX_INVALID_VALUE);
+    assert_int_equal(dp_count_end(NULL, NULL, NULL, 0), VX_NO_ERROR);
+    vol_free(&v);
+}
+
 /* Every ray through the out-of-order path gives the identical image. */
 static void test_out_of_order_path(void **st)
 {
@@ -888,6 +929,7 @@ int main(void)
         cmocka_unit_test(test_render_counts_equal_count_only),
         cmocka_unit_test(test_proven_exits_equal_evaluated),
         cmocka_unit_test(test_ortho_counts_random),
+        cmocka_unit_test(test_count_begin_end),
         cmocka_unit_test(test_out_of_order_path),
         cmocka_unit_test(test_threads_bit_identical),
         cmocka_unit_test(test_fast_paths_equal_generic),
