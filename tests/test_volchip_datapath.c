@@ -11,6 +11,7 @@
 #include <stdarg.h>
 #include <stddef.h>
 #include <stdint.h>
+#include <pthread.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -536,6 +537,60 @@ static void test_count_begin_end(void **st)
     vol_free(&v);
 }
 
+/* Two application threads counting at once: one takes the shared worker, the
+** other starts its own; both get the counts of a lone draw. */
+typedef struct conc_arg {
+    const vx_state      *s;
+    const vx_block_list *bl;
+    const dp_work       *want;
+    int                  bad;
+} conc_arg;
+
+static void *conc_main(void *arg)
+{
+    conc_arg *a = arg;
+    for (int i = 0; i < 20; i++) {
+        dp_work w;
+        memset(&w, 0, sizeof w);
+        if (dp_count_work(a->s, a->bl, NULL, &w, NULL, 0) != VX_NO_ERROR || !work_same(&w, a->want))
+            a->bad++;
+        dp_work_free(&w);
+    }
+    return NULL;
+}
+
+static void test_concurrent_counts(void **st)
+{
+    (void)st;
+    vol v;
+    vol_build(&v, VX_INTENSITY8, 40, 16);
+    VXcontext *c = view_ctx(64, 48, 40, false, 33);
+    vx_state s1 = *vx_context_state(c);
+    vxMakeCurrent(NULL);
+    VXcontext *c2 = view_ctx(64, 48, 40, true, 71);
+    vx_state s2 = *vx_context_state(c2);
+    dp_work w1, w2;
+    memset(&w1, 0, sizeof w1);
+    memset(&w2, 0, sizeof w2);
+    assert_int_equal(dp_count_work(&s1, &v.bl, NULL, &w1, NULL, 0), VX_NO_ERROR);
+    assert_int_equal(dp_count_work(&s2, &v.bl, NULL, &w2, NULL, 0), VX_NO_ERROR);
+    conc_arg a1 = { &s1, &v.bl, &w1, 0 }, a2 = { &s2, &v.bl, &w2, 0 };
+    pthread_t t1, t2;
+    assert_int_equal(pthread_create(&t1, NULL, conc_main, &a1), 0);
+    assert_int_equal(pthread_create(&t2, NULL, conc_main, &a2), 0);
+    pthread_join(t1, NULL);
+    pthread_join(t2, NULL);
+    printf("    two threads, 20 draws each: %d and %d differ from a lone draw (expected 0)\n", a1.bad,
+           a2.bad);
+    assert_int_equal(a1.bad, 0);
+    assert_int_equal(a2.bad, 0);
+    dp_work_free(&w1);
+    dp_work_free(&w2);
+    vxDestroyContext(c2);
+    vxDestroyContext(c);
+    vol_free(&v);
+}
+
 /* Every ray through the out-of-order path gives the identical image. */
 static void test_out_of_order_path(void **st)
 {
@@ -930,6 +985,7 @@ int main(void)
         cmocka_unit_test(test_proven_exits_equal_evaluated),
         cmocka_unit_test(test_ortho_counts_random),
         cmocka_unit_test(test_count_begin_end),
+        cmocka_unit_test(test_concurrent_counts),
         cmocka_unit_test(test_out_of_order_path),
         cmocka_unit_test(test_threads_bit_identical),
         cmocka_unit_test(test_fast_paths_equal_generic),
