@@ -2441,7 +2441,7 @@ typedef struct dp_ortho {
     double dir0[3], inv[3], kb[3], bh[3];
     int    flat[3];                 /* 1: m_8+c == 0, every ray's dir[c] is exactly 0;
                                        2: so small that a ray moves at most qm[c] along c */
-    double qm[3];                   /* flat 2: that movement, with the coordinate's rounding */
+    double qm[3];                   /* flat 2: twice that movement (the margin) */
     double c1[3], c2[3];            /* the box crossings' margin: c1 |a| + c2, in k */
     double c4[3], c5[3];            /* block exits: c4 |a| + c5, in k */
     double c6[3], c7[3];            /* the first block: c6 |a| + c7, in v */
@@ -2504,7 +2504,7 @@ static void ortho_init(dp_ctx *x)
             /* |dir_c| <= (2 |m_8+c| + e_c) / len_lo; the coordinate's rounding is in
             ** count_ortho_t's margin */
             o->flat[c] = 2;
-            o->qm[c] = 1.01 * K * d * (2.0 * fabs(m[8 + c]) + 20.0 * u * S[c]) / o->len_lo;
+            o->qm[c] = 2.02 * K * d * (2.0 * fabs(m[8 + c]) + 24.0 * u * S[c]) / o->len_lo;
             ok = ok && o->qm[c] < 1e-3;
         }
         if (o->flat[c])
@@ -2565,21 +2565,25 @@ int count_ortho_t(const dp_ctx *x, dp_thread *t, int px, int py, const double na
             continue;
         }
         if (o->flat[c] == 2) {      /* inside the slab by more than the ray moves */
-            double qm = o->qm[c] + (4.0 * DP_U + o->ea) * (fabs(ac) + bh + 1.0);
+            double qm = o->qm[c] + 2.0 * (4.0 * DP_U + o->ea) * (fabs(ac) + bh + 1.0);
             if (!(ac > qm && ac < bh - qm))
                 return 0;
             continue;
         }
         double del = o->c1[c] * fabs(ac) + o->c2[c];
         double x0 = -ac * o->inv[c] + 1.0, xh = (bh - ac) * o->inv[c] + 1.0;
+        /* the first sample is the near point itself, so the face tests need the exact
+        ** ray's a = na / w: na * rw can be an ulp off, on the other side of bh (the sign
+        ** tests against 0 are safe: rounding keeps the sign) */
+        double ae = o->w == 1.0 ? ac : na[c] / o->w;
         long lo, up;
         if (o->dir0[c] > 0) {       /* rising: in from 0, out past bh */
             if (ac >= 0.0) lo = 0;
             else if (!ortho_prove(x0, del, kcap, &lo)) return 0;
-            if (ac > bh) return 1;
+            if (ae > bh) return 1;
             if (!ortho_prove(xh, del, kcap, &up)) return 0;
         } else {                    /* falling: in from bh, out below 0 */
-            if (ac <= bh) lo = 0;
+            if (ae <= bh) lo = 0;
             else if (!ortho_prove(xh, del, kcap, &lo)) return 0;
             if (ac < 0.0) return 1;
             if (!ortho_prove(x0, del, kcap, &up)) return 0;
@@ -2615,8 +2619,8 @@ int count_ortho_t(const dp_ctx *x, dp_thread *t, int px, int py, const double na
             continue;
         }
         if (o->flat[c] == 2) {      /* one block all along, if no edge jB is within reach */
-            double r = (o->qm[c] + (4.0 * DP_U + o->ea) * (fabs(a[c]) + 1.0)) * x->sprec[c] * 1.01 +
-                       16.0 * DP_U * (fabs(v) + 1.0);
+            double r = (o->qm[c] + 2.0 * (4.0 * DP_U + o->ea) * (fabs(a[c]) + 1.0)) * x->sprec[c] * 1.01 +
+                       32.0 * DP_U * (fabs(v) + 1.0);
             double lo = (v - r) * (1.0 / B), hi = (v + r) * (1.0 / B);
             if (!(hi < 0x1p30))
                 return 0;

@@ -496,6 +496,62 @@ static void test_ortho_counts_random(void **st)
     assert_true(ortho > rays / 2);
 }
 
+/* A ray whose first sample is its near point, exactly on the box's high face,
+** in a view whose w is 1 - 2^-53 (not 1): the face test must use the exact
+** ray's a = na / w (found by an adversarial review; one sample per ray of the
+** pixel column was lost). */
+static void test_ortho_face_on_near_point(void **st)
+{
+    (void)st;
+    static const char *const cfg[] = { "reference.block=16", NULL };
+    VXcontext *c = vxCreateContext(NULL, 32, 32, cfg);
+    assert_non_null(c);
+    vxMakeCurrent(c);
+    vxVolumeFormat(VX_INTENSITY8);
+    vxVolumeSize(17, 17, 17);
+    vxVolumeSpacing(0x1.bb293d188af7dp-1, 1.0, 1.0);    /* 16 sx = column 6's near point x */
+    vxClassifyField(VX_INTENSITY, 8, 0);
+    static float lut[256 * 4];
+    vxLookupTable(256, VX_FLOAT, lut);
+    vxMatrixMode(VX_PROJECTION);
+    vxLoadIdentity();
+    vxOrtho(-16, 16, -16, 16, 0, 64);
+    vxMatrixMode(VX_MODELVIEW);
+    vxLoadIdentity();
+    vxRotated(128, 0, 1, 0);
+    vxTranslated(-8, -8, -8);
+    const vx_state *s = vx_context_state(c);
+    static const void *ptr[8];
+    static VXenum act[8];
+    for (int i = 0; i < 8; i++)
+        act[i] = VX_SKIP;                       /* counts depend on the geometry only */
+    vx_block_list bl = { 8, ptr, act, NULL };
+    dp_options o = { DP_PATH_RASTERIZER, 1, NULL, false, false, false, false };
+    dp_work wf, we;
+    memset(&wf, 0, sizeof wf);
+    memset(&we, 0, sizeof we);
+    assert_int_equal(dp_count_work(s, &bl, &o, &wf, NULL, 0), VX_NO_ERROR);
+    o.exact_exits = true;
+    assert_int_equal(dp_count_work(s, &bl, &o, &we, NULL, 0), VX_NO_ERROR);
+    vx_ray_setup *rs = malloc(sizeof *rs);
+    assert_non_null(rs);
+    vx_rays_init(rs, s);
+    vx_ray r;
+    vx_ray_for_pixel(rs, 6, 16, &r);
+    printf("    near point on the face (w - 1 = %g): ray k %ld..%ld; proven %llu samples %llu rays,"
+           " exact %llu samples %llu rays\n", rs->inv_mvp[15] - 1.0, r.k0, r.k1,
+           (unsigned long long)wf.samples, (unsigned long long)wf.rays,
+           (unsigned long long)we.samples, (unsigned long long)we.rays);
+    assert_true(rs->inv_mvp[15] != 1.0);        /* the case the test is for */
+    assert_true(r.k0 == 0 && r.k1 == 0);
+    assert_true(work_same(&wf, &we));
+    assert_true(wf.ortho_rays > 0);
+    free(rs);
+    dp_work_free(&wf);
+    dp_work_free(&we);
+    vxDestroyContext(c);
+}
+
 /* dp_count_begin / dp_count_end: the counts of dp_count_work, with the caller
 ** busy in between, for one and two threads; errors leave no job. */
 static void test_count_begin_end(void **st)
@@ -984,6 +1040,7 @@ int main(void)
         cmocka_unit_test(test_render_counts_equal_count_only),
         cmocka_unit_test(test_proven_exits_equal_evaluated),
         cmocka_unit_test(test_ortho_counts_random),
+        cmocka_unit_test(test_ortho_face_on_near_point),
         cmocka_unit_test(test_count_begin_end),
         cmocka_unit_test(test_concurrent_counts),
         cmocka_unit_test(test_out_of_order_path),
