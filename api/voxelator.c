@@ -879,6 +879,38 @@ void vxClassifyField(VXenum field, VXint width, VXint shift)
     c->s.field[f].shift = shift;
 }
 
+/* Every v[0..n-1] in [0,1] (NaN is not)? -1 if not; else 1 when the table differs
+** bit for bit from cur, 0 when it is the same (applications re-send the same table
+** every frame, and skipping the copy leaves nothing to do). Branch-free over
+** runs of 64 entries so the compiler vectorises it; the caller names a bad entry. */
+static int lut_check_float(const float *v, const float *cur, size_t n)
+{
+    uint32_t diff = 0;
+    size_t k = 0;
+    for (; k + 64 <= n; k += 64) {
+        const float *p = v + k, *q = cur + k;
+        int bad = 0;
+        for (int j = 0; j < 64; j++) {
+            uint32_t a, b;
+            bad |= !(p[j] >= 0.0f) | !(p[j] <= 1.0f);
+            memcpy(&a, p + j, sizeof a);
+            memcpy(&b, q + j, sizeof b);
+            diff |= a ^ b;
+        }
+        if (bad)
+            return -1;
+    }
+    for (; k < n; k++) {
+        uint32_t a, b;
+        if (!(v[k] >= 0.0f && v[k] <= 1.0f))
+            return -1;
+        memcpy(&a, v + k, sizeof a);
+        memcpy(&b, cur + k, sizeof b);
+        diff |= a ^ b;
+    }
+    return diff != 0;
+}
+
 void vxLookupTable(VXsizei n, VXenum type, const void *rgba)
 {
     static const char fn[] = "vxLookupTable";
@@ -916,13 +948,18 @@ void vxLookupTable(VXsizei n, VXenum type, const void *rgba)
         return;
     if (type == VX_FLOAT) {
         const float *v = rgba;
-        for (size_t k = 0; k < cnt; k++)
-            if (!(v[k] >= 0.0f && v[k] <= 1.0f)) {
-                vx_error(c, VX_INVALID_VALUE, fn, "entry %zu channel %zu is %g, outside [0,1]",
-                         k / 4, k % 4, (double)v[k]);
-                return;
-            }
-        memcpy(c->s.lut, v, cnt * sizeof(float));
+        int r = lut_check_float(v, c->s.lut, cnt);
+        if (r < 0) {
+            /* Only now look for the first bad entry, to name it. */
+            for (size_t k = 0; k < cnt; k++)
+                if (!(v[k] >= 0.0f && v[k] <= 1.0f)) {
+                    vx_error(c, VX_INVALID_VALUE, fn, "entry %zu channel %zu is %g, outside [0,1]",
+                             k / 4, k % 4, (double)v[k]);
+                    return;
+                }
+        }
+        if (r > 0)
+            memcpy(c->s.lut, v, cnt * sizeof(float));
     } else {
         const VXubyte *v = rgba;
         for (size_t k = 0; k < cnt; k++)

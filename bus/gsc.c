@@ -129,10 +129,22 @@ bool gsc_params_check(const gsc_params *p, char *err, size_t errlen)
 
 /* ---- the cost formulas ------------------------------------------------- */
 
+/* a / u and a % u (u >= 1), by shift and mask when u is a power of two, as the
+** sizes here usually are: a tenure costs a dozen of them. */
+static inline uint64_t div_u(uint64_t a, uint64_t u)
+{
+    return (u & (u - 1)) == 0 ? a >> __builtin_ctzll(u) : a / u;
+}
+
+static inline uint64_t mod_u(uint64_t a, uint64_t u)
+{
+    return (u & (u - 1)) == 0 ? a & (u - 1) : a % u;
+}
+
 /* Units of size `unit`, aligned in address space, that [a, a+n) touches (n >= 1). */
 static uint64_t span(uint64_t a, uint64_t n, uint64_t unit)
 {
-    return (a + n - 1) / unit - a / unit + 1;
+    return div_u(a + n - 1, unit) - div_u(a, unit) + 1;
 }
 
 /* Edges of [a, a+n) of one transfer begun at address `first`. Transactions are
@@ -143,7 +155,7 @@ static uint64_t chunk_edges(const gsc_params *p, gsc_master m, gsc_dir d,
                             uint64_t *ntrans, uint64_t *npages)
 {
     uint64_t word = p->width_bits / 8;
-    uint64_t per_word = 2 / p->edges;
+    uint64_t per_word = div_u(2, p->edges);
     uint64_t over = 2 * p->addr_cycles + 2 * p->turnaround_cycles + 2 * p->target_wait_cycles
                   + (p->edges == 2 ? p->ddr_preamble_edges : 0);
     uint64_t size, pages = 0;
@@ -154,7 +166,7 @@ static uint64_t chunk_edges(const gsc_params *p, gsc_master m, gsc_dir d,
     } else {
         size = p->dma_burst_bytes;
         pages = span(a, n, p->page_bytes);
-        if (a != first && a % p->page_bytes)
+        if (a != first && mod_u(a, p->page_bytes))
             pages--;
     }
     uint64_t trans = span(a, n, size);
@@ -183,7 +195,8 @@ sim_time gsc_xfer_ps(const gsc_params *p, const gsc_xfer *x)
     uint64_t e = gsc_xfer_edges(p, x);
     if (e == 0)
         return 0;
-    sim_clock c = { "gsc_edge", 2 * p->clock_hz };
+    sim_clock c;
+    sim_clock_init(&c, "gsc_edge", 2 * p->clock_hz);
     /* ceil(1e12 / f) bounds the ps per edge, so this guards the product. */
     uint64_t per = (SIM_PS_PER_S + c.hz - 1) / c.hz;
     if (e > UINT64_MAX / per)
@@ -269,8 +282,7 @@ gsc_bus *gsc_create(sim_kernel *k, const gsc_params *p, const char *name,
     b->k = k;
     b->p = *p;
     snprintf(b->name, sizeof b->name, "%s", name);
-    b->edge.name = "gsc_edge";
-    b->edge.hz = 2 * p->clock_hz;
+    sim_clock_init(&b->edge, "gsc_edge", 2 * p->clock_hz);
     sim_comp_init(&b->comp, b->name, "gsc_bus", p->clock_hz);
     b->owner = -1;
     b->window_start = sim_now(k);
@@ -436,7 +448,7 @@ static void start_tenure(gsc_bus *b, int m, uint64_t edge, sim_time now)
     const gsc_params *p = &b->p;
     uint64_t tsize = m == GSC_PIO ? p->pio_tenure_bytes : p->dma_tenure_bytes;
     uint64_t end = r->x.addr + r->x.bytes;
-    uint64_t stop = r->next / tsize * tsize;            /* tenures are aligned to their size */
+    uint64_t stop = r->next - mod_u(r->next, tsize);    /* tenures are aligned to their size */
     stop = (end - stop > tsize) ? stop + tsize : end;
     gsc_tenure *t = &b->cur;
     memset(t, 0, sizeof *t);
@@ -467,7 +479,7 @@ static void start_tenure(gsc_bus *b, int m, uint64_t edge, sim_time now)
     if (t->last) {
         if (r->x.done)
             sim_schedule_at(b->k, t->end, 0, r->x.done, r->x.ctx, r->x.arg);
-        q->head = (q->head + 1) % q->cap;
+        q->head = q->head + 1 == q->cap ? 0 : q->head + 1;
         q->count--;
     } else {
         r->next = stop;
@@ -502,19 +514,35 @@ void gsc_reset_stats(gsc_bus *b, sim_time now)
         b->sat_from = now;
 }
 
-static void set_f(stats *s, const char *name, const char *key, double v,
+/* n = name "." key sfx, cut to fit as snprintf would; copied by hand because the
+** report builds some forty names a frame. */
+static void key_join(char n[128], const char *name, const char *key, const char *sfx)
+{
+    size_t o = 0;
+    const char *part[4] = { name, ".", key, sfx };
+    for (int i = 0; i < 4; i++) {
+        size_t l = strlen(part[i]);
+        if (l > 127 - o)
+            l = 127 - o;
+        memcpy(n + o, part[i], l);
+        o += l;
+    }
+    n[o] = '\0';
+}
+
+static void set_f(stats *s, const char *name, const char *key, const char *sfx, double v,
                   const char *unit, const char *doc)
 {
     char n[128];
-    snprintf(n, sizeof n, "%s.%s", name, key);
+    key_join(n, name, key, sfx);
     stats_set_f64(s, n, v, unit, doc);
 }
 
-static void set_u(stats *s, const char *name, const char *key, uint64_t v,
+static void set_u(stats *s, const char *name, const char *key, const char *sfx, uint64_t v,
                   const char *unit, const char *doc)
 {
     char n[128];
-    snprintf(n, sizeof n, "%s.%s", name, key);
+    key_join(n, name, key, sfx);
     stats_set_u64(s, n, v, unit, doc);
 }
 
@@ -546,49 +574,43 @@ void gsc_report(const gsc_bus *b, stats *s, sim_time end)
     }
     double span_ps = end > b->window_start ? (double)(end - b->window_start) : 0.0;
     uint64_t bytes = 0, trans = 0;
-    char key[32];
     for (int m = 0; m < GSC_NMASTERS; m++) {
         bytes += a.bytes[m];
         trans += a.trans[m];
     }
     const char *nm = b->name;
-    set_u(s, nm, "bytes", bytes, "B", "bytes that crossed the bus");
-    for (int m = 0; m < GSC_NMASTERS; m++) {
-        snprintf(key, sizeof key, "bytes_%s", master_names[m]);
-        set_u(s, nm, key, a.bytes[m], "B", "bytes moved by this master");
-    }
-    set_u(s, nm, "transactions", trans, "count", "bus transactions (bursts, PIO reads/writes)");
-    for (int m = 0; m < GSC_NMASTERS; m++) {
-        snprintf(key, sizeof key, "transactions_%s", master_names[m]);
-        set_u(s, nm, key, a.trans[m], "count", "bus transactions of this master");
-    }
-    for (int m = 0; m < GSC_NMASTERS; m++) {
-        snprintf(key, sizeof key, "transfers_%s", master_names[m]);
-        set_u(s, nm, key, a.transfers[m], "count", "transfers of this master completed");
-    }
-    set_u(s, nm, "tenures", a.tenures, "count", "bus tenures granted and ended");
-    set_u(s, nm, "arb_changes", a.arb_changes, "count", "tenures that changed the bus owner");
+    set_u(s, nm, "bytes", "", bytes, "B", "bytes that crossed the bus");
+    for (int m = 0; m < GSC_NMASTERS; m++)
+        set_u(s, nm, "bytes_", master_names[m], a.bytes[m], "B", "bytes moved by this master");
+    set_u(s, nm, "transactions", "", trans, "count", "bus transactions (bursts, PIO reads/writes)");
+    for (int m = 0; m < GSC_NMASTERS; m++)
+        set_u(s, nm, "transactions_", master_names[m], a.trans[m], "count",
+              "bus transactions of this master");
+    for (int m = 0; m < GSC_NMASTERS; m++)
+        set_u(s, nm, "transfers_", master_names[m], a.transfers[m], "count",
+              "transfers of this master completed");
+    set_u(s, nm, "tenures", "", a.tenures, "count", "bus tenures granted and ended");
+    set_u(s, nm, "arb_changes", "", a.arb_changes, "count", "tenures that changed the bus owner");
     for (int m = 0; m < GSC_NMASTERS; m++) {
         double mean = a.waits[m] ? (double)a.wait_sum[m] / (double)a.waits[m] / 1e3 : 0.0;
-        snprintf(key, sizeof key, "wait_mean_ns_%s", master_names[m]);
-        set_f(s, nm, key, mean, "ns", "mean queue wait, submit to first grant");
-        snprintf(key, sizeof key, "wait_max_ns_%s", master_names[m]);
-        set_f(s, nm, key, (double)a.wait_max[m] / 1e3, "ns", "longest queue wait, submit to first grant");
+        set_f(s, nm, "wait_mean_ns_", master_names[m], mean, "ns", "mean queue wait, submit to first grant");
+        set_f(s, nm, "wait_max_ns_", master_names[m], (double)a.wait_max[m] / 1e3, "ns",
+              "longest queue wait, submit to first grant");
     }
     double busy = (double)c.busy_ps;
-    set_f(s, nm, "utilization", span_ps > 0 ? busy / span_ps : 0.0, "fraction",
+    set_f(s, nm, "utilization", "", span_ps > 0 ? busy / span_ps : 0.0, "fraction",
           "fraction of time the bus was in a tenure");
-    set_f(s, nm, "saturated_fraction", span_ps > 0 ? (double)a.sat_ps / span_ps : 0.0, "fraction",
+    set_f(s, nm, "saturated_fraction", "", span_ps > 0 ? (double)a.sat_ps / span_ps : 0.0, "fraction",
           "fraction of time busy while another master had a request waiting");
-    set_f(s, nm, "mb_per_s", span_ps > 0 ? (double)bytes * 1e6 / span_ps : 0.0, "MB/s",
+    set_f(s, nm, "mb_per_s", "", span_ps > 0 ? (double)bytes * 1e6 / span_ps : 0.0, "MB/s",
           "sustained rate over the window (MB = 1e6 B)");
-    set_f(s, nm, "max_tenure_mb_per_s", a.max_tenure_mbs, "MB/s", "fastest single tenure");
+    set_f(s, nm, "max_tenure_mb_per_s", "", a.max_tenure_mbs, "MB/s", "fastest single tenure");
     gsc_xfer burst = { GSC_DMA, GSC_WRITE, 0, b->p.dma_burst_bytes, NULL, NULL, 0 };
     uint64_t be = chunk_edges(&b->p, GSC_DMA, GSC_WRITE, 0, 0, burst.bytes, NULL, NULL)
                 - 2 * b->p.dma_page_cycles;
-    set_f(s, nm, "burst_mb_per_s", (double)burst.bytes * 2.0 * (double)b->p.clock_hz / (double)be / 1e6,
+    set_f(s, nm, "burst_mb_per_s", "", (double)burst.bytes * 2.0 * (double)b->p.clock_hz / (double)be / 1e6,
           "MB/s", "one DMA burst within a page, analytic");
-    set_f(s, nm, "peak_mb_per_s", gsc_raw_mb_per_s(&b->p), "MB/s", "raw rate of the data beats");
+    set_f(s, nm, "peak_mb_per_s", "", gsc_raw_mb_per_s(&b->p), "MB/s", "raw rate of the data beats");
     /* After a reset the component's books cover only the window: give its length. */
     stats_component(s, "", &c, end - b->window_start);
 }

@@ -69,6 +69,7 @@ struct raster_array {
     raster_params p;
     sim_clock     clock;
     int           n;
+    uint64_t      chip_m;           /* 2^64 / n rounded up, for raster_chip_of */
     raster_chip  *chips;
     raster_entry *entries;          /* n * queue_depth */
 
@@ -117,8 +118,8 @@ raster_array *raster_create(sim_kernel *k, const raster_params *p, char *err, si
     r->k = k;
     r->p = *p;
     r->n = (int)p->chips;
-    r->clock.name = "raster";
-    r->clock.hz = p->clock_hz;
+    r->chip_m = UINT64_MAX / (uint64_t)r->n + 1;
+    sim_clock_init(&r->clock, "raster", p->clock_hz);
     r->chips = calloc((size_t)r->n, sizeof *r->chips);
     r->entries = calloc((size_t)r->n * (size_t)p->queue_depth, sizeof *r->entries);
     if (!r->chips || !r->entries) {
@@ -157,9 +158,17 @@ const raster_params *raster_get_params(const raster_array *r) { return &r->p; }
 int raster_nchips(const raster_array *r) { return r->n; }
 const char *raster_error(const raster_array *r) { return r->err; }
 
+/* The datapath asks once per pixel: a remainder by multiplication (Lemire, Kaser
+** and Kurz, "Faster remainder by direct computation", exact for 32-bit operands)
+** instead of a 64-bit division, whenever x + y_step y is in [0, 2^32). */
 int raster_chip_of(const raster_array *r, int x, int y)
 {
-    int64_t v = ((int64_t)x + (int64_t)r->p.y_step * (int64_t)y) % r->n;
+    int64_t t = (int64_t)x + (int64_t)r->p.y_step * (int64_t)y;
+    if (t >= 0 && t <= (int64_t)UINT32_MAX) {
+        uint64_t low = r->chip_m * (uint64_t)t;
+        return (int)(((unsigned __int128)low * (uint64_t)r->n) >> 64);
+    }
+    int64_t v = t % r->n;
     return (int)(v < 0 ? v + r->n : v);
 }
 
@@ -208,7 +217,7 @@ static void chip_retire(raster_array *r, raster_chip *ch, sim_time t)
             break;
         sim_comp_state(&ch->comp, e->finish, SIM_IDLE);
         ch->comp.work_items++;
-        ch->head = (ch->head + 1) % depth;
+        ch->head = ch->head + 1 == depth ? 0 : ch->head + 1;
         ch->count--;
     }
 }
@@ -316,14 +325,26 @@ bool raster_submit_prims(raster_array *r, raster_op op, const uint32_t *counts,
         return false;
     }
     sim_time end = now;
+    /* Idle chips all start at now: find the clock edge once per distinct start. */
+    sim_time t_prev = 0, start = 0;
+    uint64_t n0 = 0;
+    bool have = false;
     for (int c = 0; c < r->n; c++) {
         if (!cyc[c])
             continue;
         raster_chip *ch = &r->chips[c];
         sim_time t = ch->free_at > now ? ch->free_at : now;
-        raster_entry *e = &ch->q[(ch->head + ch->count) % r->p.queue_depth];
-        e->start = sim_clock_next_edge(&r->clock, t);
-        e->finish = sim_clock_after(&r->clock, t, cyc[c]);
+        size_t tail = ch->head + ch->count;     /* head < depth, count < depth here */
+        raster_entry *e = &ch->q[tail >= r->p.queue_depth ? tail - r->p.queue_depth : tail];
+        if (!have || t != t_prev) {
+            n0 = sim_clock_edge_index(&r->clock, t);
+            start = n0 == UINT64_MAX ? SIM_TIME_MAX : sim_clock_cycle_start(&r->clock, n0);
+            t_prev = t;
+            have = true;
+        }
+        e->start = start;
+        e->finish = n0 == UINT64_MAX || cyc[c] > UINT64_MAX - n0 ? SIM_TIME_MAX
+                                                                 : sim_clock_cycle_start(&r->clock, n0 + cyc[c]);
         e->started = false;
         ch->count++;
         ch->free_at = e->finish;

@@ -1,8 +1,11 @@
 /*
 ** chips/texchip.c -- texture RAM as a block cache (see texchip.h).
-** Victim search scans the slots (O(slots) per miss): caches hold hundreds to a few
-** thousand blocks and misses are per block, so this never shows in a profile,
-** and it keeps lru, fifo and random in one obviously correct loop.
+** Slots are filled in index order and never emptied, so the free ones are a
+** suffix. The evictable slots (unpinned, not loading) are kept in an indexed
+** min-heap by their policy key (lru: last unpin tick, fifo: load tick; ticks are
+** unique) or, for random, counted in a Fenwick tree so the k-th in index order is
+** found in O(log slots): the victim is the one a scan of every slot would pick,
+** without the scan per miss (a streamed volume misses on every block).
 */
 #include "chips/texchip.h"
 
@@ -54,6 +57,11 @@ struct texchip {
     tex_slot       *slot;
     int32_t        *ht;             /* tag -> slot, open addressing; -1 empty */
     uint64_t        ht_mask;
+    uint64_t        filled;         /* slots [0, filled) hold a tag, the rest are free */
+    /* evictable slots: lru/fifo heap (slot numbers; pos[slot] its place, -1 if
+    ** out) or random Fenwick tree (fen[1..capacity]); nev of them */
+    int32_t        *heap, *pos, *fen;
+    uint64_t        nheap, nev, fen_top;
     uint64_t        tick, rng, pinned;
     sim_clock       clk;
     sim_component   comp[TEXCHIP_MAX_CHIPS];
@@ -130,13 +138,19 @@ texchip *texchip_create(sim_kernel *k, const texchip_params *p, uint64_t block_b
         hsize <<= 1;
     texchip *t = calloc(1, sizeof *t);
     if (!t || !(t->slot = calloc((size_t)cap, sizeof *t->slot)) ||
-        !(t->ht = malloc(sizeof *t->ht * (size_t)hsize))) {
-        if (t)
-            free(t->slot);
-        free(t);
+        !(t->ht = malloc(sizeof *t->ht * (size_t)hsize)) ||
+        !(t->heap = malloc(sizeof *t->heap * (size_t)cap)) ||
+        !(t->pos = malloc(sizeof *t->pos * (size_t)cap)) ||
+        !(t->fen = calloc((size_t)cap + 1, sizeof *t->fen))) {
+        texchip_destroy(t);
         fail(err, errlen, "texchip: out of memory for %llu slots", (unsigned long long)cap);
         return NULL;
     }
+    for (uint64_t i = 0; i < cap; i++)
+        t->pos[i] = -1;
+    t->fen_top = 1;
+    while (t->fen_top * 2 <= cap)
+        t->fen_top *= 2;
     t->ht_mask = hsize - 1;
     for (uint64_t i = 0; i < hsize; i++)
         t->ht[i] = -1;
@@ -149,8 +163,7 @@ texchip *texchip_create(sim_kernel *k, const texchip_params *p, uint64_t block_b
     t->rng = p->seed ^ 0x2545f4914f6cdd1dull;
     if (!t->rng)
         t->rng = 0x2545f4914f6cdd1dull;
-    t->clk.name = "texchip";
-    t->clk.hz = p->clock_hz;
+    sim_clock_init(&t->clk, "texchip", p->clock_hz);
     for (uint64_t c = 0; c < p->chips; c++) {
         char name[32];
         snprintf(name, sizeof name, "texchip%llu", (unsigned long long)c);
@@ -165,6 +178,9 @@ void texchip_destroy(texchip *t)
         return;
     free(t->slot);
     free(t->ht);
+    free(t->heap);
+    free(t->pos);
+    free(t->fen);
     free(t);
 }
 
@@ -248,6 +264,110 @@ texchip_state texchip_block_state(const texchip *t, texchip_tag tag)
     return v < 0 ? TEX_ABSENT : (texchip_state)t->slot[v].state;
 }
 
+static bool evictable(const tex_slot *s)
+{
+    return s->pins == 0 && s->state != TEX_LOADING;
+}
+
+/* ---- the evictable set ---- */
+
+static uint64_t ev_key(const texchip *t, int32_t slot)
+{
+    return t->p.policy == TEX_FIFO ? t->slot[slot].loaded : t->slot[slot].used;
+}
+
+static void heap_put(texchip *t, uint64_t at, int32_t slot)
+{
+    t->heap[at] = slot;
+    t->pos[slot] = (int32_t)at;
+}
+
+static void heap_up(texchip *t, uint64_t at)
+{
+    int32_t x = t->heap[at];
+    uint64_t k = ev_key(t, x);
+    while (at > 0) {
+        uint64_t up = (at - 1) / 2;
+        if (ev_key(t, t->heap[up]) <= k)
+            break;
+        heap_put(t, at, t->heap[up]);
+        at = up;
+    }
+    heap_put(t, at, x);
+}
+
+static void heap_down(texchip *t, uint64_t at)
+{
+    int32_t x = t->heap[at];
+    uint64_t k = ev_key(t, x);
+    for (;;) {
+        uint64_t c = 2 * at + 1;
+        if (c >= t->nheap)
+            break;
+        if (c + 1 < t->nheap && ev_key(t, t->heap[c + 1]) < ev_key(t, t->heap[c]))
+            c++;
+        if (ev_key(t, t->heap[c]) >= k)
+            break;
+        heap_put(t, at, t->heap[c]);
+        at = c;
+    }
+    heap_put(t, at, x);
+}
+
+static void fen_add(texchip *t, int32_t slot, int32_t d)
+{
+    for (uint64_t i = (uint64_t)slot + 1; i <= t->capacity; i += i & (~i + 1))
+        t->fen[i] += d;
+}
+
+/* The slot of the k-th (from 0) set entry in index order; k < nev. */
+static int32_t fen_select(const texchip *t, uint64_t k)
+{
+    uint64_t at = 0;
+    for (uint64_t step = t->fen_top; step; step /= 2)
+        if (at + step <= t->capacity && (uint64_t)t->fen[at + step] <= k) {
+            at += step;
+            k -= (uint64_t)t->fen[at];
+        }
+    return (int32_t)at;     /* 1-based position at + 1 is slot at */
+}
+
+static bool ev_member(const texchip *t, int32_t slot)
+{
+    return t->pos[slot] >= 0;
+}
+
+/* Bring slot's membership up to date after its pins or state changed (its key
+** changes only while it is pinned, i.e. out of the set). */
+static void ev_sync(texchip *t, long slot)
+{
+    int32_t v = (int32_t)slot;
+    bool want = t->slot[v].tag_block >= 0 && evictable(&t->slot[v]);
+    if (want == ev_member(t, v))
+        return;
+    if (t->p.policy == TEX_RANDOM) {
+        fen_add(t, v, want ? 1 : -1);
+        t->pos[v] = want ? 0 : -1;
+    } else if (want) {
+        heap_put(t, t->nheap++, v);
+        heap_up(t, t->nheap - 1);
+    } else {
+        /* The last entry fills the hole, then settles up or down. */
+        uint64_t at = (uint64_t)t->pos[v];
+        t->pos[v] = -1;
+        if (at != --t->nheap) {
+            int32_t last = t->heap[t->nheap];
+            heap_put(t, at, last);
+            heap_up(t, at);
+            heap_down(t, (uint64_t)t->pos[last]);
+        }
+    }
+    if (want)
+        t->nev++;
+    else
+        t->nev--;
+}
+
 static uint64_t next_rand(texchip *t)
 {
     /* xorshift64*: deterministic from the seed. */
@@ -257,87 +377,95 @@ static uint64_t next_rand(texchip *t)
     return t->rng * 0x2545f4914f6cdd1dull;
 }
 
-static bool evictable(const tex_slot *s)
-{
-    return s->pins == 0 && s->state != TEX_LOADING;
-}
-
-/* A free slot if any, else the policy's victim among unpinned slots; -1 if none. */
+/* A free slot if any (the lowest), else the policy's victim among unpinned
+** slots; -1 if none. The same choice as scanning every slot in index order:
+** lru/fifo the least key (keys are unique), random the k-th evictable. */
 static long pick_victim(texchip *t)
 {
-    long best = -1;
-    uint64_t cand = 0;
-    for (uint64_t i = 0; i < t->capacity; i++) {
-        const tex_slot *s = &t->slot[i];
-        if (s->tag_block < 0)
-            return (long)i;
-        if (!evictable(s))
-            continue;
-        cand++;
-        if (best < 0) {
-            best = (long)i;
-            continue;
-        }
-        const tex_slot *b = &t->slot[best];
-        if (t->p.policy == TEX_LRU && s->used < b->used)
-            best = (long)i;
-        else if (t->p.policy == TEX_FIFO && s->loaded < b->loaded)
-            best = (long)i;
-    }
-    if (best < 0 || t->p.policy != TEX_RANDOM)
-        return best;
-    uint64_t pick = next_rand(t) % cand;
-    for (uint64_t i = 0; i < t->capacity; i++)
-        if (evictable(&t->slot[i]) && pick-- == 0)
-            return (long)i;
-    return best;
+    if (t->filled < t->capacity)
+        return (long)t->filled;
+    if (t->nev == 0)
+        return -1;
+    if (t->p.policy != TEX_RANDOM)
+        return t->heap[0];
+    return fen_select(t, next_rand(t) % t->nev);
 }
 
 static uint64_t evictable_count(const texchip *t, uint64_t need)
 {
-    uint64_t n = 0;
-    for (uint64_t i = 0; i < t->capacity && n < need; i++)
-        if (t->slot[i].tag_block < 0 || evictable(&t->slot[i]))
-            n++;
-    return n;
+    uint64_t n = t->capacity - t->filled + t->nev;
+    return n < need ? n : need;
 }
 
 bool texchip_reserve(texchip *t, const texchip_tag *tags, int n, int *missing, int *nmissing)
 {
-    int absent = 0;
-    for (int i = 0; i < n; i++)
-        if (find_slot(t, tags[i]) < 0)
-            absent++;
-    /* All or nothing: a command holds its whole neighbourhood or none of it. */
-    if (absent && evictable_count(t, (uint64_t)absent) < (uint64_t)absent) {
-        t->n.refused++;
-        *nmissing = 0;
-        return false;
+    return texchip_reserve_slots(t, tags, n, NULL, missing, nmissing);
+}
+
+bool texchip_reserve_slots(texchip *t, const texchip_tag *tags, int n, int32_t *slots,
+                           int *missing, int *nmissing)
+{
+    /* All or nothing: a command holds its whole neighbourhood or none of it, so
+    ** it is refused once more blocks are absent than slots could be freed (known
+    ** at the first one too many: a queue waiting on a full cache asks often). */
+    uint64_t absent = 0, avail = evictable_count(t, UINT64_MAX);
+    for (int i = 0; i < n; i++) {
+        /* A guess that holds the tag is its slot (tags are unique in the table). */
+        int32_t g = slots ? slots[i] : -1;
+        long v = g >= 0 && (uint64_t)g < t->capacity && tags[i].block >= 0 && tag_eq(&t->slot[g], tags[i])
+                 ? (long)g : find_slot(t, tags[i]);
+        if (slots)
+            slots[i] = (int32_t)v;
+        if (v < 0 && ++absent > avail) {
+            t->n.refused++;
+            *nmissing = 0;
+            return false;
+        }
     }
     int m = 0;
+    bool changed = false;       /* has this pass inserted or evicted yet? */
     for (int i = 0; i < n; i++) {
         if (tags[i].block < 0)
             continue;
-        long have = find_slot(t, tags[i]);
+        /* The first pass's slot while the table is as it saw it; after a miss,
+        ** the slot only if it still holds the tag (an eviction may have taken
+        ** it, or a duplicate tag been inserted): the table is the truth. */
+        long have;
+        if (slots && slots[i] >= 0 && (!changed || tag_eq(&t->slot[slots[i]], tags[i])))
+            have = slots[i];
+        else if (slots && !changed)
+            have = -1;
+        else
+            have = find_slot(t, tags[i]);
         if (have >= 0) {
             tex_slot *s = &t->slot[have];
-            if (s->pins++ == 0)
+            if (s->pins++ == 0) {
                 t->pinned++;
+                ev_sync(t, have);
+            }
             t->n.hits++;
+            if (slots)
+                slots[i] = (int32_t)have;
             continue;
         }
+        changed = true;
         long v = pick_victim(t);
+        if (slots)
+            slots[i] = (int32_t)v;
         if (v < 0)      /* cannot happen after the count above */
             continue;
         tex_slot *s = &t->slot[v];
         if (s->tag_block >= 0) {
             ht_erase(t, v);
             t->n.evictions++;
+        } else {
+            t->filled++;
         }
         s->tag_ptr = tags[i].ptr;
         s->tag_block = tags[i].block;
         s->state = TEX_LOADING;
         s->pins = 1;
+        ev_sync(t, v);          /* out of the set before its key changes */
         s->loaded = ++t->tick;
         t->pinned++;
         ht_insert(t, v);
@@ -354,9 +482,12 @@ static sim_time book(texchip *t, uint64_t bytes_per_chip)
     sim_time now = sim_now(t->k), end = now;
     uint64_t wbytes = t->p.width_bits / 8;
     uint64_t cycles = (bytes_per_chip + wbytes - 1) / wbytes;
+    sim_time prev = 0, done = 0;
     for (uint64_t c = 0; c < t->p.chips; c++) {
         sim_time start = t->ram_free[c] > now ? t->ram_free[c] : now;
-        sim_time done = sim_clock_after(&t->clk, start, cycles);
+        if (c == 0 || start != prev)        /* the chips' RAMs are mostly in step */
+            done = sim_clock_after(&t->clk, start, cycles);
+        prev = start;
         t->comp[c].busy_ps += done - start;
         t->comp[c].work_items++;
         t->ram_free[c] = done;
@@ -375,6 +506,7 @@ void texchip_loaded(texchip *t, texchip_tag tag, uint64_t bytes)
     if (s->state != TEX_LOADING)
         return;
     s->state = TEX_RESIDENT;
+    ev_sync(t, v);
     t->n.loads++;
     t->n.bytes_loaded += bytes;
     /* Every copy is written; the chips share the copies evenly. */
@@ -390,19 +522,42 @@ bool texchip_all_resident(const texchip *t, const texchip_tag *tags, int n)
     return true;
 }
 
+/* A pinned tag cannot be evicted, so its slot stays its own until released. */
+static void unpin(texchip *t, long v)
+{
+    tex_slot *s = &t->slot[v];
+    if (s->pins == 0)
+        return;
+    s->used = ++t->tick;
+    if (--s->pins == 0) {
+        t->pinned--;
+        ev_sync(t, v);
+    }
+}
+
 void texchip_release(texchip *t, const texchip_tag *tags, int n)
 {
     for (int i = 0; i < n; i++) {
         long v = find_slot(t, tags[i]);
-        if (v < 0)
-            continue;
-        tex_slot *s = &t->slot[v];
-        if (s->pins == 0)
-            continue;
-        s->used = ++t->tick;
-        if (--s->pins == 0)
-            t->pinned--;
+        if (v >= 0)
+            unpin(t, v);
     }
+}
+
+bool texchip_slots_resident(const texchip *t, const int32_t *slots, int n)
+{
+    for (int i = 0; i < n; i++)
+        if (slots[i] < 0 || (uint64_t)slots[i] >= t->capacity ||
+            t->slot[slots[i]].state != TEX_RESIDENT)
+            return false;
+    return true;
+}
+
+void texchip_release_slots(texchip *t, const int32_t *slots, int n)
+{
+    for (int i = 0; i < n; i++)
+        if (slots[i] >= 0 && (uint64_t)slots[i] < t->capacity)
+            unpin(t, slots[i]);
 }
 
 sim_time texchip_read(texchip *t, uint64_t bytes)

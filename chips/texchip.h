@@ -82,6 +82,20 @@ texchip_state texchip_block_state(const texchip *t, texchip_tag tag);
 ** (room for n). False, nothing changed, when fewer evictable slots exist than
 ** absent blocks. */
 bool texchip_reserve(texchip *t, const texchip_tag *tags, int n, int *missing, int *nmissing);
+/* As texchip_reserve, and slots[i] (room for n; may be NULL) receives the slot
+** tags[i] is pinned in (-1 for a negative block; after a refusal slots[] holds
+** nothing useful, the cache is unchanged). On entry slots[i] may hold a
+** guess (any value; -1: none), e.g. where the block was last time: a right
+** guess saves the tag lookup, a wrong one costs nothing but the check. A pinned
+** block cannot be evicted, so until it is released its slot stands for its tag
+** in the two calls below, which save the lookups of texchip_all_resident/_release. */
+bool texchip_reserve_slots(texchip *t, const texchip_tag *tags, int n, int32_t *slots,
+                           int *missing, int *nmissing);
+/* True when every one of slots[0..n-1] (from texchip_reserve_slots, still pinned)
+** is RESIDENT; false for -1 or out-of-range slots. */
+bool texchip_slots_resident(const texchip *t, const int32_t *slots, int n);
+/* Unpin slots[0..n-1] (from texchip_reserve_slots); -1 and out-of-range ones are ignored. */
+void texchip_release_slots(texchip *t, const int32_t *slots, int n);
 /* A LOADING block's data has arrived (bytes written to every copy). */
 void texchip_loaded(texchip *t, texchip_tag tag, uint64_t bytes);
 /* True when every one of tags[0..n-1] is RESIDENT. */

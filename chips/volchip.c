@@ -143,8 +143,7 @@ volchip *volchip_create(sim_kernel *k, const volchip_params *p, texchip *tex,
     v->r = r;
     if (hooks)
         v->h = *hooks;
-    v->clk.name = "volchip";
-    v->clk.hz = p->clock_hz;
+    sim_clock_init(&v->clk, "volchip", p->clock_hz);
     for (uint64_t i = 0; i < p->chipsets; i++) {
         char name[32];
         snprintf(name, sizeof name, "volchip%llu", (unsigned long long)i);

@@ -56,6 +56,9 @@ struct drv_stream {
     sim_time         irq_deliver;       /* when the head's handler may run */
     bool             irq_wake;
     size_t           irq_batch;         /* interrupts the running handler services */
+    drv_draw        *spare;             /* a completed draw kept for reuse */
+    int32_t         *hint;              /* per block index: its cache slot last time, or -1 */
+    size_t           nhint;
     uint64_t         lut_version, lut_loaded;
     dma_rec         *dma;
     int              dma_cap, dma_free;
@@ -123,6 +126,9 @@ drv_draw *drv_draw_alloc(size_t ncmds, int nblocks, int nchips)
     }
     d->ncmds = ncmds;
     d->nblocks = nblocks;
+    d->cap_cmds = nc;
+    d->cap_frags = nf;
+    d->cap_blocks = nb;
     return d;
 }
 
@@ -179,6 +185,44 @@ static void end_act(drv_stream *s)
     s->act = ACT_NONE;
 }
 
+drv_draw *drv_stream_draw_alloc(drv_stream *s, size_t ncmds, int nblocks, int nchips)
+{
+    drv_draw *d = s->spare;
+    size_t nb = nblocks > 0 ? (size_t)nblocks : 1;
+    size_t nc = ncmds ? ncmds : 1;
+    size_t nf = nc * (size_t)(nchips > 0 ? nchips : 1);
+    if (!d || d->cap_cmds < nc || d->cap_frags < nf || d->cap_blocks < nb)
+        return drv_draw_alloc(ncmds, nblocks, nchips);
+    s->spare = NULL;
+    drv_cmd *cmds = d->cmds;
+    uint32_t *frags = d->frags;
+    uint64_t *dma_bytes = d->dma_bytes, *host_addr = d->host_addr;
+    size_t cc = d->cap_cmds, cf = d->cap_frags, cb = d->cap_blocks;
+    memset(d, 0, sizeof *d);
+    d->cmds = cmds;
+    d->frags = frags;
+    d->dma_bytes = dma_bytes;
+    d->host_addr = host_addr;
+    d->cap_cmds = cc;
+    d->cap_frags = cf;
+    d->cap_blocks = cb;
+    d->ncmds = ncmds;
+    d->nblocks = nblocks;
+    return d;
+}
+
+/* A completed draw: kept as the spare (the larger of two), else freed. */
+static void recycle(drv_stream *s, drv_draw *d)
+{
+    if (s->spare && s->spare->cap_cmds >= d->cap_cmds && s->spare->cap_frags >= d->cap_frags &&
+        s->spare->cap_blocks >= d->cap_blocks) {
+        drv_draw_free(d);
+        return;
+    }
+    drv_draw_free(s->spare);
+    s->spare = d;
+}
+
 /* ---- completion ---- */
 
 static void check_complete(drv_stream *s, drv_draw *d)
@@ -198,7 +242,7 @@ static void check_complete(drv_stream *s, drv_draw *d)
         s->tail = prev;
     s->nflight--;
     uint64_t tag = d->tag;
-    drv_draw_free(d);
+    recycle(s, d);
     if (s->done_fn)
         s->done_fn(s->done_ctx, tag);
     host_run(s);        /* a LUT download may have been waiting for this */
@@ -211,7 +255,7 @@ static bool hook_ready(void *ctx, const volchip_job *j)
     drv_stream *s = ctx;
     const drv_cmd *c = j->ref;
     return c->reserved && s->lut_loaded >= c->draw->lut_version &&
-           texchip_all_resident(s->t, c->nbr, c->nnbr);
+           texchip_slots_resident(s->t, c->slot, c->nnbr);
 }
 
 static void hook_started(void *ctx, const volchip_job *j)
@@ -227,7 +271,7 @@ static void hook_finished(void *ctx, const volchip_job *j)
 {
     drv_stream *s = ctx;
     drv_cmd *c = j->ref;
-    texchip_release(s->t, c->nbr, c->nnbr);
+    texchip_release_slots(s->t, c->slot, c->nnbr);
     c->finished = true;
     c->draw->nfinished++;
     try_reserve(s);
@@ -272,8 +316,18 @@ static void try_reserve(drv_stream *s)
     bool raised = false;
     drv_cmd *c;
     while ((c = ring_front(&s->reserve_q)) != NULL) {
-        if (!texchip_reserve(s->t, c->nbr, c->nnbr, c->miss, &c->nmiss))
+        /* Where each block was last time: usually still there, saving the lookup. */
+        for (int i = 0; i < c->nnbr; i++) {
+            size_t b = (size_t)c->nbr[i].block;
+            c->slot[i] = b < s->nhint ? s->hint[b] : -1;
+        }
+        if (!texchip_reserve_slots(s->t, c->nbr, c->nnbr, c->slot, c->miss, &c->nmiss))
             break;
+        for (int i = 0; i < c->nnbr; i++) {
+            size_t b = (size_t)c->nbr[i].block;
+            if (b < s->nhint)
+                s->hint[b] = c->slot[i];
+        }
         c->reserved = true;
         ring_pop(&s->reserve_q);
         if (c->nmiss > 0) {
@@ -546,8 +600,7 @@ drv_stream *drv_stream_create(drv_machine *m, char *err, size_t errlen)
     }
     s->m = m;
     s->k = m->k;
-    s->host_clk.name = "host";
-    s->host_clk.hz = m->host.clock_hz;
+    sim_clock_init(&s->host_clk, "host", m->host.clock_hz);
     sim_comp_init(&s->host, "host", "host_cpu", m->host.clock_hz);
     s->host.state = SIM_IDLE;
     s->host.since = sim_now(m->k);
@@ -566,6 +619,8 @@ void drv_stream_destroy(drv_stream *s)
         nx = d->next;
         drv_draw_free(d);
     }
+    drv_draw_free(s->spare);
+    free(s->hint);
     free(s->reserve_q.v);
     free(s->irq);
     free(s->dma);
@@ -580,7 +635,21 @@ void drv_stream_on_done(drv_stream *s, void (*fn)(void *ctx, uint64_t tag), void
 
 void drv_stream_submit(drv_stream *s, texchip *t, drv_draw *d)
 {
+    if (s->t != t) {
+        /* Another cache: last time's slots mean nothing there. */
+        for (size_t i = 0; i < s->nhint; i++)
+            s->hint[i] = -1;
+    }
     s->t = t;
+    if (d->nblocks > 0 && (size_t)d->nblocks > s->nhint) {
+        int32_t *h = realloc(s->hint, sizeof *h * (size_t)d->nblocks);
+        if (h) {        /* without memory the hints just stay fewer */
+            for (size_t i = s->nhint; i < (size_t)d->nblocks; i++)
+                h[i] = -1;
+            s->hint = h;
+            s->nhint = (size_t)d->nblocks;
+        }
+    }
     d->next = NULL;
     d->written = d->nfinished = d->frags_pending = 0;
     d->all_written = false;

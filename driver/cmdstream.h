@@ -54,6 +54,7 @@ typedef struct drv_cmd {
     bool             reserved, finished;
     int              nmiss;
     int              miss[DRV_MAX_NBR]; /* positions in nbr[] */
+    int32_t          slot[DRV_MAX_NBR]; /* once reserved: the cache slot holding nbr[i] */
 } drv_cmd;
 
 /* A volume draw handed to the stream, which owns it from drv_stream_submit on. */
@@ -74,10 +75,12 @@ typedef struct drv_draw {
     size_t           written, nfinished, frags_pending;
     bool             all_written;
     struct drv_draw *next;
+    /* room in the arrays (a recycled draw may be larger than it is used) */
+    size_t           cap_cmds, cap_frags, cap_blocks;
 } drv_draw;
 
 /* A draw with room for ncmds commands over a volume of nblocks blocks and nchips
-** rasterizer chips; NULL when out of memory. */
+** rasterizer chips, arrays zeroed; NULL when out of memory. */
 drv_draw *drv_draw_alloc(size_t ncmds, int nblocks, int nchips);
 void      drv_draw_free(drv_draw *d);
 
@@ -85,6 +88,11 @@ typedef struct drv_stream drv_stream;
 
 drv_stream *drv_stream_create(drv_machine *m, char *err, size_t errlen);
 void        drv_stream_destroy(drv_stream *s);
+/* The same, reusing a completed draw of the stream when one is large enough (the
+** arrays then hold old values: the caller fills what it uses). Draws of a frame
+** are about the same size, so this saves allocating and faulting in ~0.5 MB a
+** draw. NULL when out of memory. */
+drv_draw *drv_stream_draw_alloc(drv_stream *s, size_t ncmds, int nblocks, int nchips);
 /* Called once per draw when its last fragment is blended (the draw is freed after). */
 void        drv_stream_on_done(drv_stream *s, void (*fn)(void *ctx, uint64_t tag), void *ctx);
 

@@ -34,6 +34,11 @@ typedef struct frame_rec {
     bool           swapped;             /* vxSwapBuffers issued */
 } frame_rec;
 
+/* A block's place in the volume, as vx_block_extent gives it. */
+typedef struct drv_extent {
+    int lo[3], dim[3];
+} drv_extent;
+
 typedef struct drv_backend {
     vx_backend       base;
     drv_machine     *m;
@@ -63,9 +68,12 @@ typedef struct drv_backend {
     int              lut_size;
     double           lut_sd, lut_ref;
     bool             lut_null;
+    bool             lut_kept;      /* lut_copy, lut_size, lut_null, lut_hash describe a table */
+    uint64_t         lut_hash;      /* drv_empty_lut_hash of the copy */
     /* per-draw scratch */
     int             *order;
     size_t           order_cap;
+    drv_extent      *ext;           /* per block, in index order (order_cap of them) */
 } drv_backend;
 
 static const vx_backend_ops drv_ops;
@@ -84,24 +92,35 @@ static int chip_of(const void *ctx, int x, int y)
 
 /* ---- small helpers ---- */
 
-/* What the board's LUT memory holds: the table, opacity-corrected for the
-** sample distance, so either change means a download. Compared bit for bit
-** against a copy: exact, and far cheaper than hashing 2^16 entries a frame. */
-static bool lut_held(const drv_backend *b, const vx_state *s)
+/* Is s's table the copy's, bit for bit? Exact, and far cheaper than hashing
+** 2^16 entries a frame; it also tells whether the copy's lut_hash applies. */
+static bool lut_same(const drv_backend *b, const vx_state *s)
 {
     size_t n = (size_t)(s->lut_size > 0 ? s->lut_size : 0) * 4;
-    if (!b->lut_valid || b->lut_size != s->lut_size ||
-        memcmp(&b->lut_sd, &s->sample_distance, sizeof b->lut_sd) != 0 ||
-        memcmp(&b->lut_ref, &s->lut_ref_distance, sizeof b->lut_ref) != 0)
+    if (!b->lut_kept || b->lut_size != s->lut_size)
         return false;
     if (!s->lut || b->lut_null)
         return !s->lut && b->lut_null;
     return n == 0 || memcmp(b->lut_copy, s->lut, n * sizeof *s->lut) == 0;
 }
 
-/* Remember the LUT sent down; false (send it again next time) without memory. */
-static bool lut_keep(drv_backend *b, const vx_state *s)
+/* What the board's LUT memory holds: the table, opacity-corrected for the
+** sample distance, so either change means a download. same: lut_same(b, s). */
+static bool lut_held(const drv_backend *b, const vx_state *s, bool same)
 {
+    return b->lut_valid && same &&
+           memcmp(&b->lut_sd, &s->sample_distance, sizeof b->lut_sd) == 0 &&
+           memcmp(&b->lut_ref, &s->lut_ref_distance, sizeof b->lut_ref) == 0;
+}
+
+/* Remember the LUT sent down (lut_hash: its drv_empty_lut_hash); false (send it
+** again next time) without memory. same: lut_same(b, s), nothing to copy. */
+static bool lut_keep(drv_backend *b, const vx_state *s, bool same, uint64_t lut_hash)
+{
+    b->lut_sd = s->sample_distance;
+    b->lut_ref = s->lut_ref_distance;
+    if (same)
+        return true;
     size_t n = (size_t)(s->lut_size > 0 ? s->lut_size : 0) * 4;
     if (n > b->lut_cap) {
         float *p = realloc(b->lut_copy, n * sizeof *p);
@@ -114,8 +133,8 @@ static bool lut_keep(drv_backend *b, const vx_state *s)
         memcpy(b->lut_copy, s->lut, n * sizeof *s->lut);
     b->lut_null = !s->lut;
     b->lut_size = s->lut_size;
-    b->lut_sd = s->sample_distance;
-    b->lut_ref = s->lut_ref_distance;
+    b->lut_hash = lut_hash;
+    b->lut_kept = true;
     return true;
 }
 
@@ -127,8 +146,28 @@ static bool grow_order(drv_backend *b, size_t n)
     if (!o)
         return false;
     b->order = o;
+    drv_extent *e = realloc(b->ext, sizeof *e * n);
+    if (!e)
+        return false;
+    b->ext = e;
     b->order_cap = n;
     return true;
+}
+
+/* Every block's extent, walking the grid: the same numbers as vx_block_extent
+** without its three divisions a call, which the draw needed three times a block. */
+static void block_extents(const vx_block_geom *g, drv_extent *ext)
+{
+    int n[3] = { g->nx, g->ny, g->nz }, bb[3];
+    size_t i = 0;
+    for (bb[2] = 0; bb[2] < g->nbz; bb[2]++)
+        for (bb[1] = 0; bb[1] < g->nby; bb[1]++)
+            for (bb[0] = 0; bb[0] < g->nbx; bb[0]++, i++)
+                for (int a = 0; a < 3; a++) {
+                    int lo = bb[a] * g->B, rest = n[a] - lo;
+                    ext[i].lo[a] = lo;
+                    ext[i].dim[a] = rest < g->B ? rest : g->B;
+                }
 }
 
 /* ---- frames ---- */
@@ -178,7 +217,8 @@ static void try_close(drv_backend *b)
     b->in_close = true;
     while (b->nopen > 1 && b->open[0].swapped && b->open[0].outstanding == 0) {
         frame_rec *f = &b->open[0];
-        stats *s = stats_create();
+        /* Reports of a run have about the same entries: size this one like the last. */
+        stats *s = stats_create_sized(b->nframes ? stats_count(b->frames[b->nframes - 1]) : 0);
         if (s && b->nframes == b->frames_cap) {
             size_t ncap = b->frames_cap ? 2 * b->frames_cap : 16;
             stats **fs = realloc(b->frames, sizeof *fs * ncap);
@@ -266,6 +306,7 @@ static void drv_destroy(vx_backend *vb)
     drv_stream_destroy(b->st);
     drv_machine_destroy(b->m);
     free(b->order);
+    free(b->ext);
     free(b->lut_copy);
     free(b);
 }
@@ -311,27 +352,30 @@ static VXenum drv_clear(vx_backend *vb, const vx_state *s, VXbitfield mask)
 static int neighbourhood(const vx_block_geom *g, const vx_block_list *bl, int bi, texchip_tag *out)
 {
     int bx = bi % g->nbx, by = (bi / g->nbx) % g->nby, bz = bi / g->nbx / g->nby;
+    /* The 3x3x3 box clipped to the grid, visited in z, y, x order. */
+    int x0 = bx > 0 ? bx - 1 : 0, x1 = bx + 1 < g->nbx ? bx + 1 : g->nbx - 1;
+    int y0 = by > 0 ? by - 1 : 0, y1 = by + 1 < g->nby ? by + 1 : g->nby - 1;
+    int z0 = bz > 0 ? bz - 1 : 0, z1 = bz + 1 < g->nbz ? bz + 1 : g->nbz - 1;
     int n = 0;
-    for (int z = bz - 1; z <= bz + 1; z++)
-        for (int y = by - 1; y <= by + 1; y++)
-            for (int x = bx - 1; x <= bx + 1; x++) {
-                if (x < 0 || y < 0 || z < 0 || x >= g->nbx || y >= g->nby || z >= g->nbz)
-                    continue;
-                int nb = x + g->nbx * (y + g->nby * z);
+    for (int z = z0; z <= z1; z++)
+        for (int y = y0; y <= y1; y++) {
+            int row = g->nbx * (y + g->nby * z);
+            for (int x = x0; x <= x1; x++) {
+                int nb = x + row;
                 if (bl->action[nb] != VX_SKIP) {
                     out[n].ptr = bl->ptr[nb];
                     out[n].block = nb;
                     n++;
                 }
             }
+        }
     return n;
 }
 
 /* Texture RAM bytes a chipset reads for block bi: the block and a halo of h voxels. */
-static uint64_t read_bytes(const vx_block_geom *g, int bi, uint64_t stored, uint64_t h)
+static uint64_t read_bytes(const vx_block_geom *g, const drv_extent *e, uint64_t stored, uint64_t h)
 {
-    int lo[3], dim[3], n[3] = { g->nx, g->ny, g->nz };
-    vx_block_extent(g, bi, lo, dim);
+    const int *lo = e->lo, *dim = e->dim, n[3] = { g->nx, g->ny, g->nz };
     double f = 1;
     for (int a = 0; a < 3; a++) {
         int64_t l = lo[a] - (int64_t)h, u = lo[a] + dim[a] + (int64_t)h;
@@ -362,6 +406,10 @@ static VXenum drv_draw_volume(vx_backend *vb, const vx_state *s, const vx_block_
                  (unsigned long long)m->drv.block);
         return VX_INVALID_OPERATION;
     }
+    /* The LUT compared once with what the board was sent (first, while the API's
+    ** check has it in cache); an unchanged one keeps its transparency hash too. */
+    bool lut_unchanged = lut_same(b, s);
+    uint64_t lut_hash = lut_unchanged ? b->lut_hash : drv_empty_lut_hash(s->lut, s->lut_size);
     /* Functional: the image (or the counts alone), in API order. */
     dp_options opt;
     memset(&opt, 0, sizeof opt);
@@ -385,7 +433,8 @@ static VXenum drv_draw_volume(vx_backend *vb, const vx_state *s, const vx_block_
     sim_time scan_ps = 0;
     bool scanned = false;
     if (m->drv.empty_skip) {
-        el = drv_empty_get(b->empty, s, bl, &scanned, err, sizeof err);
+        el = drv_empty_get_class(b->empty, s, drv_empty_class_hash_lut(s, lut_hash), bl, &scanned,
+                                 err, sizeof err);
         if (!el) {
             snprintf(b->msg, sizeof b->msg, "vis48xp: %s", err);
             return VX_INVALID_OPERATION;
@@ -416,7 +465,7 @@ static VXenum drv_draw_volume(vx_backend *vb, const vx_state *s, const vx_block_
         for (int i = 0; i < g.count; i++)
             b->order[i] = i;
     }
-    drv_draw *d = drv_draw_alloc((size_t)g.count, g.count, nchips);
+    drv_draw *d = drv_stream_draw_alloc(b->st, (size_t)g.count, g.count, nchips);
     if (!d) {
         snprintf(b->msg, sizeof b->msg, "vis48xp: out of memory for %d block commands", g.count);
         return VX_OUT_OF_MEMORY;
@@ -424,9 +473,9 @@ static VXenum drv_draw_volume(vx_backend *vb, const vx_state *s, const vx_block_
     /* Host addresses: each block page-aligned, so DMA costs do not depend on malloc. */
     uint64_t page = m->drv.host_page_bytes;
     uint64_t stride = (slot + page - 1) / page * page;
+    block_extents(&g, b->ext);
     for (int i = 0; i < g.count; i++) {
-        int lo[3], dim[3];
-        vx_block_extent(&g, i, lo, dim);
+        const int *dim = b->ext[i].dim;
         uint64_t raw = (uint64_t)dim[0] * dim[1] * dim[2] * per_voxel;
         d->dma_bytes[i] = bl->action[i] == VX_RENDER_COMPRESSED && bl->size ? (uint64_t)bl->size[i] : raw;
         if (d->dma_bytes[i] == 0)
@@ -439,8 +488,7 @@ static VXenum drv_draw_volume(vx_backend *vb, const vx_state *s, const vx_block_
     size_t nc = 0;
     for (int i = 0; i < g.count; i++) {
         int bi = b->order[i];
-        int lo[3], dim[3];
-        vx_block_extent(&g, bi, lo, dim);
+        const int *dim = b->ext[bi].dim;
         uint64_t nvox = (uint64_t)dim[0] * dim[1] * dim[2];
         fi->voxels_total += nvox;
         if (bl->action[bi] == VX_SKIP) {
@@ -457,17 +505,22 @@ static VXenum drv_draw_volume(vx_backend *vb, const vx_state *s, const vx_block_
         const dp_block_work *w = &b->work.blocks[bi];
         uint32_t *fr = d->frags + nc * (size_t)nchips;
         drv_cmd *c = &d->cmds[nc++];
-        memset(c, 0, sizeof *c);
+        /* Field by field: zeroing the whole command (nbr[], miss[], slot[]) costs
+        ** more than the rest of the loop, and those are filled before use. */
+        c->draw = NULL;
         c->block = bi;
         c->nnbr = neighbourhood(&g, bl, bi, c->nbr);
         c->voxels = w->voxels ? w->voxels : nvox;
         c->samples = w->samples;
         memcpy(fr, w->frags_per_chip, sizeof *fr * (size_t)nchips);
         c->frags = fr;
+        c->fragments = 0;
         for (int k = 0; k < nchips; k++)
             c->fragments += fr[k];
         c->compressed = bl->action[bi] == VX_RENDER_COMPRESSED;
-        c->read_bytes = read_bytes(&g, bi, d->dma_bytes[bi], m->vol_p.halo_voxels);
+        c->read_bytes = read_bytes(&g, &b->ext[bi], d->dma_bytes[bi], m->vol_p.halo_voxels);
+        c->reserved = c->finished = false;
+        c->nmiss = 0;
         fi->blocks_processed++;
         fi->voxels_processed += c->voxels;
         fi->samples += c->samples;
@@ -475,9 +528,9 @@ static VXenum drv_draw_volume(vx_backend *vb, const vx_state *s, const vx_block_
     }
     d->ncmds = nc;
     /* The LUT goes down only when what the board holds is stale. */
-    if (!lut_held(b, s)) {
+    if (!lut_held(b, s, lut_unchanged)) {
         d->lut_bytes = lutmem_download_bytes((uint64_t)s->lut_size, m->prec.lut_bits);
-        b->lut_valid = lut_keep(b, s);
+        b->lut_valid = lut_keep(b, s, lut_unchanged, lut_hash);
     }
     d->state_bytes = m->drv.state_bytes;
     d->host_scan_ps = scan_ps;

@@ -56,22 +56,32 @@ void drv_empty_destroy(drv_empty_cache *c)
     free(c);
 }
 
-uint64_t drv_empty_class_hash(const vx_state *s)
+uint64_t drv_empty_lut_hash(const float *lut, int lut_size)
+{
+    uint64_t h = mix(0x3c6ef372fe94f82bull, (uint64_t)lut_size);
+    /* Only transparency matters: 64 entries per word of alpha==0 bits. */
+    for (int base = 0; base < lut_size; base += 64) {
+        int end = lut_size - base < 64 ? lut_size : base + 64;
+        uint64_t word = 0;
+        for (int i = base; lut && i < end; i++)
+            word |= (uint64_t)(lut[4 * (size_t)i + 3] > 0) << (i - base);
+        h = mix(h, word);
+    }
+    return h;
+}
+
+uint64_t drv_empty_class_hash_lut(const vx_state *s, uint64_t lut_hash)
 {
     uint64_t h = mix(0x6a09e667f3bcc908ull, (uint64_t)s->bits);
     h = mix(h, (uint64_t)s->has_index);
     for (int f = 0; f < 3; f++)
         h = mix(h, ((uint64_t)(uint32_t)s->field[f].width << 32) | (uint32_t)s->field[f].shift);
-    h = mix(h, (uint64_t)s->lut_size);
-    /* Only transparency matters: 64 entries per word of alpha==0 bits. */
-    for (int base = 0; base < s->lut_size; base += 64) {
-        int end = s->lut_size - base < 64 ? s->lut_size : base + 64;
-        uint64_t word = 0;
-        for (int i = base; s->lut && i < end; i++)
-            word |= (uint64_t)(s->lut[4 * (size_t)i + 3] > 0) << (i - base);
-        h = mix(h, word);
-    }
-    return h;
+    return mix(h, lut_hash);
+}
+
+uint64_t drv_empty_class_hash(const vx_state *s)
+{
+    return drv_empty_class_hash_lut(s, drv_empty_lut_hash(s->lut, s->lut_size));
 }
 
 uint64_t drv_empty_data_hash(const vx_state *s, const vx_block_list *bl)
@@ -99,18 +109,16 @@ static uint32_t field_bits(uint32_t v, int from_bits, const vx_field *f)
     return q << f->shift;
 }
 
-/* Has any of the 8 bytes at p a value >= t (1 <= t <= 255)? Per byte b, with
-** no carry between bytes: t <= 128: b >= 128 or (b & 127) + (128 - t) >= 128;
-** t > 128: b >= 128 and (b & 127) + (256 - t) >= 128. */
-static bool any_at_least(const uint8_t *p, uint32_t t)
+/* Smallest and largest of the 64 bytes at p; branch-free, so it vectorises. */
+static void minmax64(const uint8_t *p, uint8_t *mn, uint8_t *mx)
 {
-    const uint64_t lo7 = 0x7f7f7f7f7f7f7f7full, hi = 0x8080808080808080ull;
-    const uint64_t ones = 0x0101010101010101ull;
-    uint64_t w;
-    memcpy(&w, p, 8);
-    if (t <= 128)
-        return ((w | ((w & lo7) + (128 - t) * ones)) & hi) != 0;
-    return ((w & ((w & lo7) + (256 - t) * ones)) & hi) != 0;
+    uint8_t lo = 255, hi = 0;
+    for (int j = 0; j < 64; j++) {
+        lo = p[j] < lo ? p[j] : lo;
+        hi = p[j] > hi ? p[j] : hi;
+    }
+    *mn = lo;
+    *mx = hi;
 }
 
 /* Scan every block into l->empty. */
@@ -155,18 +163,12 @@ static bool scan(drv_empty_list *l, const vx_state *s, const vx_block_list *bl,
     }
     for (uint32_t r = 0; r < nraw; r++)
         visr[r] = vis[(qi[r] | qx[0]) & lmask];
-    /* 8-bit raw values visible exactly from thr up (the usual transfer function):
-    ** eight at a time by word arithmetic. 0: not of that form. */
-    uint32_t thr = 0;
-    if (nraw == 256) {
-        while (thr < 256 && !visr[thr])
-            thr++;
-        for (uint32_t r = thr; r < 256 && thr > 0; r++)
-            if (!visr[r])
-                thr = 0;
-        if (thr >= 256)
-            thr = 0;
-    }
+    /* 8-bit raw values: nvis[r] visible values below r, so a run of voxels with
+    ** values in [lo, hi] can hold a visible one only if nvis[hi + 1] > nvis[lo]. */
+    uint16_t nvis[257];
+    nvis[0] = 0;
+    for (uint32_t r = 0; r < 256; r++)
+        nvis[r + 1] = (uint16_t)(nvis[r] + (r < nraw && visr[r] ? 1 : 0));
     bool ok = true;
     vx_voxel_reader *rd = vx_reader_create(s, bl, 1, err, errlen);
     if (!rd)
@@ -191,21 +193,25 @@ static bool scan(drv_empty_list *l, const vx_state *s, const vx_block_list *bl,
         const uint8_t *ix = s->has_index ? p + n * (size_t)vb : NULL;
         size_t v = 0;
         bool visible = false;
-        if (!ix && vb == 1) {
-            /* eight voxels a step while all are invisible, then the exact first */
-            if (thr > 0)
-                while (v + 8 <= n && !any_at_least(p + v, thr))
-                    v += 8;
-            else
-                while (v + 8 <= n && !(visr[p[v]] | visr[p[v + 1]] | visr[p[v + 2]] |
-                                       visr[p[v + 3]] | visr[p[v + 4]] | visr[p[v + 5]] |
-                                       visr[p[v + 6]] | visr[p[v + 7]]))
-                    v += 8;
-            while (v < n && !visr[p[v]])
-                v++;
-            visible = v < n;
-            if (visible)
-                v++;
+        if (!ix && vb == 1 && nraw == 256) {
+            /* 64 voxels a step while none can be visible (by their range), then
+            ** voxel by voxel through a run that may hold one: the exact first. */
+            while (v < n && !visible) {
+                while (v + 64 <= n) {
+                    uint8_t lo, hi;
+                    minmax64(p + v, &lo, &hi);
+                    if (nvis[hi + 1] != nvis[lo])
+                        break;
+                    v += 64;
+                }
+                size_t end = v + 64 <= n ? v + 64 : n;
+                while (v < end && !visr[p[v]])
+                    v++;
+                if (v < end) {
+                    visible = true;
+                    v++;
+                }
+            }
         } else {
             for (; v < n && !visible; v++) {
                 uint32_t raw;
@@ -234,7 +240,14 @@ const drv_empty_list *drv_empty_get(drv_empty_cache *c, const vx_state *s,
                                     const vx_block_list *bl, bool *computed,
                                     char *err, size_t errlen)
 {
-    uint64_t ch = drv_empty_class_hash(s), dh = drv_empty_data_hash(s, bl);
+    return drv_empty_get_class(c, s, drv_empty_class_hash(s), bl, computed, err, errlen);
+}
+
+const drv_empty_list *drv_empty_get_class(drv_empty_cache *c, const vx_state *s, uint64_t ch,
+                                          const vx_block_list *bl, bool *computed,
+                                          char *err, size_t errlen)
+{
+    uint64_t dh = drv_empty_data_hash(s, bl);
     if (computed)
         *computed = false;
     c->tick++;

@@ -40,6 +40,11 @@ drv_empty_cache *drv_empty_create(int max_entries);
 void             drv_empty_destroy(drv_empty_cache *c);
 
 uint64_t drv_empty_class_hash(const vx_state *s);
+/* The class hash in two parts, so a caller that knows the LUT is unchanged can
+** keep its part: drv_empty_class_hash(s) ==
+** drv_empty_class_hash_lut(s, drv_empty_lut_hash(s->lut, s->lut_size)). */
+uint64_t drv_empty_lut_hash(const float *lut, int lut_size);
+uint64_t drv_empty_class_hash_lut(const vx_state *s, uint64_t lut_hash);
 uint64_t drv_empty_data_hash(const vx_state *s, const vx_block_list *bl);
 
 /* The list for this draw, computed (and *computed set) when not cached. NULL with
@@ -48,6 +53,12 @@ uint64_t drv_empty_data_hash(const vx_state *s, const vx_block_list *bl);
 const drv_empty_list *drv_empty_get(drv_empty_cache *c, const vx_state *s,
                                     const vx_block_list *bl, bool *computed,
                                     char *err, size_t errlen);
+
+/* As drv_empty_get, with the class hash given (drv_empty_class_hash(s) or its
+** two-part form). */
+const drv_empty_list *drv_empty_get_class(drv_empty_cache *c, const vx_state *s, uint64_t class_hash,
+                                          const vx_block_list *bl, bool *computed,
+                                          char *err, size_t errlen);
 
 /* Lookups answered from the cache, and lists computed. */
 uint64_t drv_empty_hits(const drv_empty_cache *c);

@@ -15,8 +15,7 @@ void sim_comp_init(sim_component *c, const char *name, const char *kind, uint64_
     /* Longer names are cut to fit (47 characters). */
     snprintf(c->name, sizeof c->name, "%s", name ? name : "");
     c->kind = kind ? kind : "";
-    c->clock.name = c->kind;
-    c->clock.hz = hz;
+    sim_clock_init(&c->clock, c->kind, hz);
     c->state = SIM_IDLE;
 }
 

@@ -29,7 +29,7 @@ struct stats_hist {
 };
 
 typedef struct st_entry {
-    char       *name;
+    char       *name;   /* one allocation: name, then unit and doc (until replaced) */
     st_kind     kind;
     uint64_t    u;
     double      f;
@@ -37,32 +37,41 @@ typedef struct st_entry {
     stats_hist *h;
     char       *unit;   /* NULL: none */
     char       *doc;
+    bool        unit_own, doc_own;  /* allocated apart (replaced by a later set) */
     bool        noted;  /* non-finite value already reported */
 } st_entry;
 
-/* Open-addressing string map to size_t; keys owned. */
+/* Open-addressing string map to size_t, keyed by (bytes, length) with the hash
+** kept beside each key. Keys are owned (copied) when own is set; otherwise they
+** point into entry names, which live as long as the registry. */
 typedef struct st_map {
-    char  **key;
-    size_t *val;
-    size_t  cap, count;
+    const char **key;
+    uint32_t    *klen;
+    uint64_t    *khash;
+    size_t      *val;
+    size_t       cap, count;
+    bool         own;
 } st_map;
 
 struct stats {
     st_entry *e;
     size_t    n, cap;
-    st_map    names;        /* name -> index in e */
+    st_map    names;        /* name -> index in e (keys: the entries' names) */
     st_map    groups;       /* every proper prefix of a name ("a", "a.b" of "a.b.c") */
-    st_map    refused;      /* names already complained about, to say it once */
+    st_map    refused;      /* names already complained about, to say it once (owned keys) */
 };
 
 /* ------------------------------------------------------------------ map */
 
+#define FNV_BASIS 1469598103934665603ull
+#define FNV_PRIME 1099511628211ull
+
 static uint64_t hash_str(const char *s, size_t len)
 {
-    uint64_t h = 1469598103934665603ull;    /* FNV-1a */
+    uint64_t h = FNV_BASIS;                 /* FNV-1a */
     for (size_t k = 0; k < len; k++) {
         h ^= (unsigned char)s[k];
-        h *= 1099511628211ull;
+        h *= FNV_PRIME;
     }
     return h;
 }
@@ -82,19 +91,19 @@ static char *dup_str(const char *s)
     return s ? dup_n(s, strlen(s)) : NULL;
 }
 
-static size_t map_slot(const st_map *m, const char *key, size_t len)
+static size_t map_slot(const st_map *m, const char *key, size_t len, uint64_t h)
 {
-    size_t i = (size_t)hash_str(key, len) & (m->cap - 1);
-    while (m->key[i] && !(strlen(m->key[i]) == len && memcmp(m->key[i], key, len) == 0))
+    size_t i = (size_t)h & (m->cap - 1);
+    while (m->key[i] && !(m->khash[i] == h && m->klen[i] == len && memcmp(m->key[i], key, len) == 0))
         i = (i + 1) & (m->cap - 1);
     return i;
 }
 
-static bool map_get(const st_map *m, const char *key, size_t len, size_t *val)
+static bool map_get(const st_map *m, const char *key, size_t len, uint64_t h, size_t *val)
 {
     if (m->cap == 0)
         return false;
-    size_t i = map_slot(m, key, len);
+    size_t i = map_slot(m, key, len, h);
     if (!m->key[i])
         return false;
     if (val)
@@ -105,32 +114,43 @@ static bool map_get(const st_map *m, const char *key, size_t len, size_t *val)
 static bool map_grow(st_map *m)
 {
     size_t ncap = m->cap ? m->cap * 2 : 64;
-    st_map n = { calloc(ncap, sizeof(char *)), calloc(ncap, sizeof(size_t)), ncap, m->count };
-    if (!n.key || !n.val) {
+    st_map n = { calloc(ncap, sizeof(char *)), calloc(ncap, sizeof(uint32_t)),
+                 calloc(ncap, sizeof(uint64_t)), calloc(ncap, sizeof(size_t)), ncap, m->count, m->own };
+    if (!n.key || !n.klen || !n.khash || !n.val) {
         free(n.key);
+        free(n.klen);
+        free(n.khash);
         free(n.val);
         return false;
     }
     for (size_t k = 0; k < m->cap; k++)
         if (m->key[k]) {
-            size_t i = map_slot(&n, m->key[k], strlen(m->key[k]));
+            size_t i = map_slot(&n, m->key[k], m->klen[k], m->khash[k]);
             n.key[i] = m->key[k];
+            n.klen[i] = m->klen[k];
+            n.khash[i] = m->khash[k];
             n.val[i] = m->val[k];
         }
     free(m->key);
+    free(m->klen);
+    free(m->khash);
     free(m->val);
     *m = n;
     return true;
 }
 
-static bool map_put(st_map *m, const char *key, size_t len, size_t val)
+/* key[0..len) (len < 2^32) with hash h = hash_str(key, len). */
+static bool map_put(st_map *m, const char *key, size_t len, uint64_t h, size_t val)
 {
     if ((m->count + 1) * 10 > m->cap * 7 && !map_grow(m))
         return false;
-    size_t i = map_slot(m, key, len);
+    size_t i = map_slot(m, key, len, h);
     if (!m->key[i]) {
-        if (!(m->key[i] = dup_n(key, len)))
+        if (m->own && !(key = dup_n(key, len)))
             return false;
+        m->key[i] = key;
+        m->klen[i] = (uint32_t)len;
+        m->khash[i] = h;
         m->count++;
     }
     m->val[i] = val;
@@ -139,9 +159,12 @@ static bool map_put(st_map *m, const char *key, size_t len, size_t val)
 
 static void map_free(st_map *m)
 {
-    for (size_t k = 0; k < m->cap; k++)
-        free(m->key[k]);
+    if (m->own)
+        for (size_t k = 0; k < m->cap; k++)
+            free((char *)m->key[k]);
     free(m->key);
+    free(m->klen);
+    free(m->khash);
     free(m->val);
 }
 
@@ -149,7 +172,38 @@ static void map_free(st_map *m)
 
 stats *stats_create(void)
 {
-    return calloc(1, sizeof(stats));
+    stats *s = calloc(1, sizeof(stats));
+    if (s)
+        s->refused.own = true;
+    return s;
+}
+
+/* Room for a whole report at once: the maps at their final size (load <= 0.7),
+** so a registry rebuilt every frame never grows and rehashes on the way. */
+static bool map_reserve(st_map *m, size_t n)
+{
+    while ((n + 1) * 10 > m->cap * 7)
+        if (!map_grow(m))
+            return false;
+    return true;
+}
+
+stats *stats_create_sized(size_t entries)
+{
+    stats *s = stats_create();
+    if (!s || entries == 0)
+        return s;
+    if (entries > ((size_t)1 << 24))
+        entries = (size_t)1 << 24;
+    /* Best effort: without memory the registry simply grows as it goes. */
+    st_entry *e = malloc(entries * sizeof *e);
+    if (e) {
+        s->e = e;
+        s->cap = entries;
+    }
+    map_reserve(&s->names, entries);
+    map_reserve(&s->groups, entries / 2);
+    return s;
 }
 
 void stats_destroy(stats *s)
@@ -160,8 +214,10 @@ void stats_destroy(stats *s)
         st_entry *e = &s->e[k];
         free(e->name);
         free(e->str);
-        free(e->unit);
-        free(e->doc);
+        if (e->unit_own)
+            free(e->unit);
+        if (e->doc_own)
+            free(e->doc);
         if (e->h)
             free(e->h->bucket);
         free(e->h);
@@ -183,9 +239,10 @@ static void refuse(stats *s, const char *name, const char *why)
         memcpy(key, name, ln);
         key[ln] = '\n';            /* never part of a valid name */
         memcpy(key + ln + 1, why, lw + 1);
-        bool seen = map_get(&s->refused, key, ln + lw + 1, NULL);
+        uint64_t h = hash_str(key, ln + lw + 1);
+        bool seen = map_get(&s->refused, key, ln + lw + 1, h, NULL);
         if (!seen)
-            map_put(&s->refused, key, ln + lw + 1, 0);
+            map_put(&s->refused, key, ln + lw + 1, h, 0);
         free(key);
         if (seen)
             return;
@@ -215,8 +272,11 @@ static bool valid_name(const char *name)
 
 static st_entry *find(const stats *s, const char *name)
 {
-    size_t i;
-    if (!s || !name || !map_get(&s->names, name, strlen(name), &i))
+    size_t i, len;
+    if (!s || !name)
+        return NULL;
+    len = strlen(name);
+    if (!map_get(&s->names, name, len, hash_str(name, len), &i))
         return NULL;
     return &s->e[i];
 }
@@ -233,22 +293,32 @@ static st_entry *get_or_create(stats *s, const char *name, st_kind kind, const c
         fprintf(stderr, "stats: NULL name refused\n");
         return NULL;
     }
-    st_entry *e = find(s, name);
-    if (e)
-        return e;
-    size_t len = strlen(name);
+    /* One FNV-1a pass gives the name's hash and, at each '.', its prefix's
+    ** (the hash of a prefix is the running state there). */
+    size_t len = strlen(name), ndots = 0;
+    uint64_t h = FNV_BASIS, pre[STATS_NAME_MAX / 2 + 1];
+    for (size_t k = 0; k < len; k++) {
+        if (name[k] == '.' && ndots < sizeof pre / sizeof pre[0])
+            pre[ndots++] = h;
+        h ^= (unsigned char)name[k];
+        h *= FNV_PRIME;
+    }
+    size_t idx;
+    if (map_get(&s->names, name, len, h, &idx))
+        return &s->e[idx];
     char why[STATS_NAME_MAX + 128];
     if (!valid_name(name)) {
         refuse(s, name, "names are segments of [a-z0-9_] joined by '.' (at most 255 chars)");
         return NULL;
     }
-    if (map_get(&s->groups, name, len, NULL)) {
+    /* A valid name has at most 127 dots, so every prefix hash was kept. */
+    if (map_get(&s->groups, name, len, h, NULL)) {
         snprintf(why, sizeof why, "already a group of other entries (\"%s.*\"); the first kept", name);
         refuse(s, name, why);
         return NULL;
     }
-    for (size_t k = 0; k < len; k++)
-        if (name[k] == '.' && map_get(&s->names, name, k, NULL)) {
+    for (size_t k = 0, d = 0; k < len; k++)
+        if (name[k] == '.' && map_get(&s->names, name, k, pre[d++], NULL)) {
             snprintf(why, sizeof why, "\"%.*s\" is already a value, so it cannot be a group; the first kept",
                      (int)k, name);
             refuse(s, name, why);
@@ -262,21 +332,28 @@ static st_entry *get_or_create(stats *s, const char *name, st_kind kind, const c
         s->e = ne;
         s->cap = ncap;
     }
-    e = &s->e[s->n];
+    /* Name, unit and doc in one allocation: most entries never change them. */
+    size_t lu = unit && *unit ? strlen(unit) + 1 : 0, ld = strlen(doc ? doc : "") + 1;
+    char *blk = malloc(len + 1 + lu + ld);
+    if (!blk)
+        return NULL;
+    memcpy(blk, name, len + 1);
+    if (lu)
+        memcpy(blk + len + 1, unit, lu);
+    memcpy(blk + len + 1 + lu, doc ? doc : "", ld);
+    st_entry *e = &s->e[s->n];
     memset(e, 0, sizeof *e);
     e->kind = kind;
-    e->name = dup_n(name, len);
-    e->unit = unit && *unit ? dup_str(unit) : NULL;
-    e->doc = dup_str(doc ? doc : "");
-    if (!e->name || !e->doc || !map_put(&s->names, name, len, s->n)) {
-        free(e->name);
-        free(e->unit);
-        free(e->doc);
+    e->name = blk;
+    e->unit = lu ? blk + len + 1 : NULL;
+    e->doc = blk + len + 1 + lu;
+    if (!map_put(&s->names, e->name, len, h, s->n)) {
+        free(blk);
         return NULL;
     }
-    for (size_t k = 0; k < len; k++)
+    for (size_t k = 0, d = 0; k < len; k++)
         if (name[k] == '.')
-            map_put(&s->groups, name, k, 0);
+            map_put(&s->groups, e->name, k, pre[d++], 0);
     s->n++;
     *created = true;
     return e;
@@ -288,15 +365,19 @@ static void update_meta(st_entry *e, const char *unit, const char *doc)
     if (unit && *unit && (!e->unit || strcmp(e->unit, unit) != 0)) {
         char *u = dup_str(unit);
         if (u) {
-            free(e->unit);
+            if (e->unit_own)
+                free(e->unit);
             e->unit = u;
+            e->unit_own = true;
         }
     }
     if (doc && *doc && strcmp(e->doc, doc) != 0) {
         char *d = dup_str(doc);
         if (d) {
-            free(e->doc);
+            if (e->doc_own)
+                free(e->doc);
             e->doc = d;
+            e->doc_own = true;
         }
     }
 }
@@ -401,9 +482,9 @@ void stats_component(stats *s, const char *prefix, const struct sim_component *c
 {
     if (!s || !c)
         return;
-    char base[STATS_NAME_MAX + 1], name[STATS_NAME_MAX + 32];
-    int n = snprintf(base, sizeof base, "%s%.*s", prefix ? prefix : "", (int)sizeof c->name, c->name);
-    if (n < 0 || (size_t)n >= sizeof base) {
+    char name[STATS_NAME_MAX + 32];
+    int n = snprintf(name, STATS_NAME_MAX + 1, "%s%.*s", prefix ? prefix : "", (int)sizeof c->name, c->name);
+    if (n < 0 || n >= STATS_NAME_MAX + 1) {
         fprintf(stderr, "stats: component name \"%s%.*s\" too long\n", prefix ? prefix : "",
                 (int)sizeof c->name, c->name);
         return;
@@ -415,13 +496,15 @@ void stats_component(stats *s, const char *prefix, const struct sim_component *c
         busy = (double)c->busy_ps / (double)span_ps;
         stalled = (double)c->stalled_ps / (double)span_ps;
     }
-    snprintf(name, sizeof name, "%s.busy_frac", base);
+    /* The suffixes go after the base in place (it leaves 31 bytes for them). */
+    char *sfx = name + n;
+    memcpy(sfx, ".busy_frac", sizeof ".busy_frac");
     stats_set_f64(s, name, busy, "fraction", "fraction of the run spent busy");
-    snprintf(name, sizeof name, "%s.stalled_frac", base);
+    memcpy(sfx, ".stalled_frac", sizeof ".stalled_frac");
     stats_set_f64(s, name, stalled, "fraction", "fraction of the run spent stalled (waiting on another part)");
-    snprintf(name, sizeof name, "%s.idle_frac", base);
+    memcpy(sfx, ".idle_frac", sizeof ".idle_frac");
     stats_set_f64(s, name, 1.0 - busy - stalled, "fraction", "fraction of the run spent idle");
-    snprintf(name, sizeof name, "%s.work_items", base);
+    memcpy(sfx, ".work_items", sizeof ".work_items");
     stats_set_u64(s, name, c->work_items, "count", "transactions completed");
 }
 

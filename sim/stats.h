@@ -25,6 +25,8 @@ struct sim_component;
 ** - JSON numbers are doubles: u64 values above 2^53 lose their low bits there (the
 **   table and CSV print them exactly). */
 stats *stats_create(void);
+/* The same, with room for `entries` entries made at once (a hint: more still fit). */
+stats *stats_create_sized(size_t entries);
 void   stats_destroy(stats *s);
 
 /* Set (create or overwrite) a scalar. Names are dotted paths; the JSON nests them

@@ -164,7 +164,7 @@ static double wall_now(void)
 typedef struct run_out {
     const opts *o;
     cJSON      *frames;         /* array of per-frame reports */
-    cJSON      *last;           /* last frame's report (owned copy) */
+    cJSON      *last;           /* last frame's report (in frames, not owned) */
     FILE       *csv, *json;     /* opened before the run, so a bad path fails first */
     int         nframes;
     double      sim_s, wall_s, voxels;
@@ -246,11 +246,15 @@ static void out_frame(void *arg, uint64_t frame_no, const stats *st)
         stats_print_table(st, stdout);
         printf("\n");
     } else if (!r->o->quiet) print_compact(st, frame);
-    cJSON *j = stats_to_json(st);
-    cJSON_AddNumberToObject(j, "frame", frame);
-    cJSON_AddItemToArray(r->frames, cJSON_Duplicate(j, 1));
-    cJSON_Delete(r->last);
-    r->last = j;
+    if (r->o->stats_path) {
+        /* Only the JSON output uses the reports; the last is copied once, at the end. */
+        cJSON *j = stats_to_json(st);
+        cJSON_AddNumberToObject(j, "frame", frame);
+        if (j && cJSON_AddItemToArray(r->frames, j))
+            r->last = j;
+        else
+            cJSON_Delete(j);
+    }
     if (r->csv) {
         char *buf = NULL;
         size_t len = 0;
@@ -288,7 +292,9 @@ static int out_close(run_out *r, vx_backend *be, const stats *last_stats, double
            r->nframes, r->nframes == 1 ? "" : "s", r->sim_s, r->sim_s > 0 ? r->voxels / r->sim_s / 1e6 : 0,
            r->wall_s, r->wall_s > 0 ? r->sim_s / r->wall_s : 0);
     if (r->o->stats_path) {
-        cJSON *root = r->last ? r->last : cJSON_CreateObject();
+        cJSON *root = r->last ? cJSON_Duplicate(r->last, 1) : NULL;
+        if (!root)
+            root = cJSON_CreateObject();
         r->last = NULL;
         cJSON *run = cJSON_CreateObject();
         cJSON_AddStringToObject(run, "command", r->o->cmd);
@@ -322,7 +328,7 @@ static int out_close(run_out *r, vx_backend *be, const stats *last_stats, double
     }
     if (r->json) fclose(r->json);
     cJSON_Delete(r->frames);
-    cJSON_Delete(r->last);
+    r->last = NULL;
     return rc;
 }
 

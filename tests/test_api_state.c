@@ -335,6 +335,74 @@ static void test_clamps_and_conversions(void **state)
     vxDestroyContext(ctx);
 }
 
+/* A whole 2^16-entry table through the vectorised check: a re-sent table is
+** kept, a one-bit change (even 0.0 -> -0.0) is taken, and a bad entry anywhere
+** is refused with the table untouched and the first bad entry named. */
+static void test_lut_large(void **state)
+{
+    (void)state;
+    VXcontext *ctx = ref_context(8, 8);
+    VXint n = 0;
+    vxGetIntegerv(VX_LUT_SIZE, &n);
+    assert_int_equal(n, 65536);
+    size_t cnt = (size_t)n * 4;
+    float *a = malloc(cnt * sizeof *a), *b = malloc(cnt * sizeof *b), *out = malloc(cnt * sizeof *out);
+    assert_non_null(a); assert_non_null(b); assert_non_null(out);
+    for (size_t k = 0; k < cnt; k++)
+        a[k] = (float)((k * 2654435761u) % 1001) / 1000.0f;
+    a[0] = 0.0f;
+    a[cnt - 1] = 1.0f;
+    vxLookupTable(n, VX_FLOAT, a);
+    assert_int_equal(vxGetError(), VX_NO_ERROR);
+    vxGetLookupTable(n, out);
+    assert_memory_equal(out, a, cnt * sizeof *a);
+    vxLookupTable(n, VX_FLOAT, a);                  /* the same table again */
+    assert_int_equal(vxGetError(), VX_NO_ERROR);
+    vxGetLookupTable(n, out);
+    assert_memory_equal(out, a, cnt * sizeof *a);
+    memcpy(b, a, cnt * sizeof *a);
+    b[0] = -0.0f;                                   /* in [0,1], and other bits */
+    b[4 * 40000 + 2] = 0.125f;
+    vxLookupTable(n, VX_FLOAT, b);
+    assert_int_equal(vxGetError(), VX_NO_ERROR);
+    vxGetLookupTable(n, out);
+    assert_memory_equal(out, b, cnt * sizeof *b);
+    /* Bad entries in the vector part, the tail, and two at once (the first is named). */
+    static const struct { size_t at; float v; const char *want; } bad[] = {
+        { 4 * 50000 + 1, 1.5f, "entry 50000 channel 1 is 1.5" },
+        { 4 * 65535 + 3, -0.25f, "entry 65535 channel 3 is -0.25" },
+        { 4 * 17 + 0, 1.0000001f, "entry 17 channel 0 is 1" },
+    };
+    for (size_t i = 0; i < sizeof bad / sizeof bad[0]; i++) {
+        memcpy(a, b, cnt * sizeof *a);
+        a[bad[i].at] = bad[i].v;
+        if (bad[i].at + 5 < cnt)
+            a[bad[i].at + 5] = NAN;                 /* a later one: not the one named */
+        vxLookupTable(n, VX_FLOAT, a);
+        assert_int_equal(vxGetError(), VX_INVALID_VALUE);
+        const char *d = vxuErrorDetail();
+        printf("    bad entry %zu: \"%s\" (expected to contain \"%s\")\n", i, d, bad[i].want);
+        assert_non_null(strstr(d, bad[i].want));
+        vxGetLookupTable(n, out);
+        assert_memory_equal(out, b, cnt * sizeof *b);
+    }
+    /* A table whose length is not a multiple of the 64-float runs. */
+    for (size_t k = 0; k < 4 * 21; k++)
+        a[k] = 0.75f;
+    a[4 * 20 + 1] = NAN;
+    vxLookupTable(21, VX_FLOAT, a);
+    assert_int_equal(vxGetError(), VX_INVALID_VALUE);
+    assert_non_null(strstr(vxuErrorDetail(), "entry 20 channel 1 is nan"));
+    a[4 * 20 + 1] = 0.5f;
+    vxLookupTable(21, VX_FLOAT, a);
+    assert_int_equal(vxGetError(), VX_NO_ERROR);
+    vxGetLookupTable(22, out);
+    assert_memory_equal(out, a, 4 * 21 * sizeof *a);
+    assert_memory_equal(out + 4 * 21, b + 4 * 21, 4 * sizeof *b);
+    free(a); free(b); free(out);
+    vxDestroyContext(ctx);
+}
+
 /* ---- matrices ---- */
 
 static void test_matrix_stack(void **state)
@@ -839,6 +907,7 @@ int main(void)
         cmocka_unit_test(test_create_errors),
         cmocka_unit_test(test_setters),
         cmocka_unit_test(test_clamps_and_conversions),
+        cmocka_unit_test(test_lut_large),
         cmocka_unit_test(test_matrix_stack),
         cmocka_unit_test(test_vx_math),
         cmocka_unit_test(test_contexts),

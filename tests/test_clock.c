@@ -12,9 +12,11 @@
 
 #include "sim/clock.h"
 
-static const sim_clock c40 = { "bus", 40000000 };
-static const sim_clock c100 = { "chip", 100000000 };
-static const sim_clock c180 = { "host", 180000000 };
+/* Built field by field, these take the general 128-bit path; test_reduced_form
+** checks that sim_clock_init's 64-bit form gives the same answers. */
+static const sim_clock c40 = { .name = "bus", .hz = 40000000 };
+static const sim_clock c100 = { .name = "chip", .hz = 100000000 };
+static const sim_clock c180 = { .name = "host", .hz = 180000000 };
 
 static void test_no_drift_180mhz(void **state)
 {
@@ -93,7 +95,7 @@ static void test_edges_and_charging(void **state)
 static void test_saturation(void **state)
 {
     (void)state;
-    const sim_clock slow = { "1Hz", 1 };
+    const sim_clock slow = { .name = "1Hz", .hz = 1 };
     assert_int_equal(sim_clock_cycle_start(&slow, UINT64_MAX), SIM_TIME_MAX);
     assert_int_equal(sim_clock_cycle_start(&slow, 18446744), 18446744000000000000ull);
     assert_int_equal(sim_clock_cycle_start(&slow, 18446745), SIM_TIME_MAX);
@@ -102,7 +104,7 @@ static void test_saturation(void **state)
     assert_int_equal(sim_clock_cycles_ps(&slow, UINT64_MAX), SIM_TIME_MAX);
     assert_int_equal(sim_clock_cycle_at(&c180, SIM_TIME_MAX), 3320413933267719ull);
     /* A clock faster than 1 THz puts several cycles in one ps. */
-    const sim_clock fast = { "3THz", 3000000000000ull };
+    const sim_clock fast = { .name = "3THz", .hz = 3000000000000ull };
     assert_int_equal(sim_clock_cycle_at(&fast, 0), 2);
     assert_int_equal(sim_clock_next_edge(&fast, 0), 0);
     assert_int_equal(sim_clock_after(&fast, 0, 3), 1);
@@ -112,7 +114,7 @@ static void test_saturation(void **state)
 static void test_degenerate_clocks(void **state)
 {
     (void)state;
-    const sim_clock dead = { "off", 0 };
+    const sim_clock dead = { .name = "off", .hz = 0 };
     assert_int_equal(sim_clock_cycle_start(&dead, 0), 0);
     assert_int_equal(sim_clock_cycle_start(&dead, 5), SIM_TIME_MAX);
     assert_int_equal(sim_clock_cycle_at(&dead, 12345), 0);
@@ -125,6 +127,89 @@ static void test_degenerate_clocks(void **state)
     assert_int_equal(sim_clock_cycle_start(NULL, 3), SIM_TIME_MAX);
     assert_int_equal(sim_clock_cycle_at(NULL, 3), 0);
     assert_int_equal(sim_clock_after(NULL, 1, 1), SIM_TIME_MAX);
+    /* The edge index agrees with next_edge/after on dead and missing clocks too. */
+    for (sim_time t = 0; t < 3; t++)
+        for (uint64_t k = 0; k < 3; k++) {
+            uint64_t n = sim_clock_edge_index(&dead, t), m = sim_clock_edge_index(NULL, t);
+            assert_int_equal(sim_clock_next_edge(&dead, t), sim_clock_cycle_start(&dead, n));
+            assert_int_equal(sim_clock_after(&dead, t, k), sim_clock_cycle_start(&dead, n + k));
+            assert_int_equal(sim_clock_next_edge(NULL, t), sim_clock_cycle_start(NULL, m));
+            assert_int_equal(sim_clock_after(NULL, t, k), sim_clock_cycle_start(NULL, m + k));
+        }
+}
+
+static uint64_t next_rand(uint64_t *x)
+{
+    *x ^= *x << 13;
+    *x ^= *x >> 7;
+    *x ^= *x << 17;
+    return *x;
+}
+
+/* The reduced form (sim_clock_init) against the general path, call by call:
+** small and huge arguments, values near cycle boundaries and the overflow edges. */
+static void check_same(const sim_clock *r, const sim_clock *g, uint64_t v, uint64_t cycles)
+{
+    assert_int_equal(sim_clock_cycle_start(r, v), sim_clock_cycle_start(g, v));
+    assert_int_equal(sim_clock_cycle_at(r, v), sim_clock_cycle_at(g, v));
+    assert_int_equal(sim_clock_next_edge(r, v), sim_clock_next_edge(g, v));
+    assert_int_equal(sim_clock_after(r, v, cycles), sim_clock_after(g, v, cycles));
+    /* The edge index gives both, for either form. */
+    const sim_clock *both[2] = { r, g };
+    for (int i = 0; i < 2; i++) {
+        uint64_t n = sim_clock_edge_index(both[i], v);
+        assert_int_equal(sim_clock_next_edge(g, v), n == UINT64_MAX ? SIM_TIME_MAX : sim_clock_cycle_start(g, n));
+        assert_int_equal(sim_clock_after(g, v, cycles), n == UINT64_MAX || cycles > UINT64_MAX - n
+                         ? SIM_TIME_MAX : sim_clock_cycle_start(g, n + cycles));
+    }
+}
+
+static void test_reduced_form(void **state)
+{
+    (void)state;
+    static const uint64_t hz[] = { 1, 3, 7, 40000000, 50000000, 80000000, 100000000, 120000000,
+                                   180000000, 240000000, 333333333, 999999937, 1000000000000ull,
+                                   3000000000000ull, 7000000000001ull, UINT64_MAX };
+    uint64_t seed = 0x9e3779b97f4a7c15ull, checked = 0;
+    for (size_t i = 0; i < sizeof hz / sizeof hz[0]; i++) {
+        sim_clock r, g = { .name = "general", .hz = hz[i] };
+        sim_clock_init(&r, "reduced", hz[i]);
+        assert_int_equal(r.hz, hz[i]);
+        assert_true(r.num > 0 && r.den > 0);
+        for (uint64_t v = 0; v < 3000; v++, checked++)
+            check_same(&r, &g, v, v % 7);
+        for (int k = 0; k < 20000; k++, checked++) {
+            uint64_t x = next_rand(&seed), sh = next_rand(&seed) % 64;
+            uint64_t v = x >> sh;
+            check_same(&r, &g, v, x % 100000);
+            sim_time s = sim_clock_cycle_start(&g, v);
+            if (s < SIM_TIME_MAX) {     /* around a cycle boundary */
+                check_same(&r, &g, s, 1);
+                check_same(&r, &g, s - (s > 0), 2);
+                check_same(&r, &g, s + 1, 3);
+            }
+        }
+        static const uint64_t edge[] = { UINT64_MAX, UINT64_MAX - 1, UINT64_MAX / 2,
+                                         UINT64_MAX / 10000, UINT64_MAX / 10000 + 1,
+                                         18446744, 18446745 };
+        for (size_t e = 0; e < sizeof edge / sizeof edge[0]; e++, checked++) {
+            check_same(&r, &g, edge[e], 0);
+            check_same(&r, &g, edge[e], UINT64_MAX);
+            check_same(&r, &g, 0, edge[e]);
+        }
+    }
+    /* A clock whose hz changed after init falls back to the general path. */
+    sim_clock r, g = { .name = "general", .hz = 180000000 };
+    sim_clock_init(&r, "reduced", 100000000);
+    r.hz = 180000000;
+    for (uint64_t v = 0; v < 100000; v += 7)
+        check_same(&r, &g, v, 3);
+    sim_clock z;
+    sim_clock_init(&z, "off", 0);
+    assert_int_equal(z.num, 0);
+    assert_int_equal(sim_clock_cycle_start(&z, 5), SIM_TIME_MAX);
+    printf("    sim_clock_init's 64-bit form equals the 128-bit path at %llu points x 4 calls"
+           " (expected: all)\n", (unsigned long long)checked);
 }
 
 int main(void)
@@ -135,6 +220,7 @@ int main(void)
         cmocka_unit_test(test_edges_and_charging),
         cmocka_unit_test(test_saturation),
         cmocka_unit_test(test_degenerate_clocks),
+        cmocka_unit_test(test_reduced_form),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

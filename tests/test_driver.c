@@ -208,6 +208,17 @@ static void test_ini_file(void **st)
     remove(path);
 }
 
+/* The ball with the high corner block (block 7) all zero. */
+static uint8_t *make_data_corner_empty(void)
+{
+    uint8_t *d = make_data(true);
+    for (int k = 32; k < N; k++)
+        for (int j = 32; j < N; j++)
+            for (int i = 32; i < N; i++)
+                d[i + N * (j + N * k)] = 0;
+    return d;
+}
+
 /* Render the scene at a chip count / timing setting; returns the image. */
 static uint8_t *render(const char *const *settings, const uint8_t *d, int frames, char **json)
 {
@@ -289,12 +300,7 @@ static void test_empty_and_skipped_blocks(void **st)
     (void)st;
     /* The ball: every block holds some of it. Shrink it so the corner blocks
     ** are all zero: data < 0 beyond r = 40. */
-    uint8_t *d = make_data(true);
-    for (int k = 0; k < N; k++)
-        for (int j = 0; j < N; j++)
-            for (int i = 0; i < N; i++)
-                if (i >= 32 && j >= 32 && k >= 32)
-                    d[i + N * (j + N * k)] = 0;      /* block 7 is empty */
+    uint8_t *d = make_data_corner_empty();    /* block 7 (the high corner) is all zero */
     VXcontext *c = ctx_new(NULL);
     setup_view();
     VXUblocks b;
@@ -377,6 +383,58 @@ static void test_cache_warm_and_lut(void **st)
     double f0 = -1;
     assert_true(stats_get_f64(drv_frame_stats_at(be(), 0), "summary.frame", &f0));
     assert_true(f0 == 0);
+    vxuFreeBlocks(&b);
+    ctx_free(c);
+    free(d);
+}
+
+/* The driver compares the LUT with what the board holds once per draw and keeps
+** the transparency hash of the empty-block lists with it: a colour change is a
+** download without a scan, an alpha change a download and (new classes) a scan,
+** and a table seen before finds its list again. Repeated from a second,
+** equal table at another address, so nothing rests on pointers. */
+static void test_lut_and_empty_lists(void **st)
+{
+    (void)st;
+    uint8_t *d = make_data_corner_empty();    /* block 7 (the high corner) is all zero */
+    VXcontext *c = ctx_new(NULL);
+    setup_view();
+    VXUblocks b;
+    build(&b, d);
+    float lut[256 * 4], lut2[256 * 4];
+    for (int i = 0; i < 256; i++)
+        for (int ch = 0; ch < 4; ch++)
+            lut[4 * i + ch] = (float)i / 255.0f;    /* entry 0 (raw 0) transparent */
+    static const struct { int entry, ch; float v; int downloads, scans, empty; const char *what; } step[] = {
+        { -1, 0, 0, 1, 1, 1, "first table" },
+        { -1, 0, 0, 0, 0, 1, "same table" },
+        { 0, 0, 0.5f, 1, 0, 1, "colour of entry 0" },
+        { 0, 3, 0.25f, 1, 1, 0, "alpha of entry 0 > 0" },
+        { 0, 3, 0.0f, 1, 0, 1, "alpha of entry 0 back to 0" },
+        { 5, 3, 0.0f, 1, 1, 1, "alpha of an unused entry to 0" },
+        { 5, 3, 5 / 255.0f, 1, 0, 1, "and back" },
+        { -1, 0, 0, 0, 0, 1, "same table" },
+    };
+    float first[256 * 4];
+    memcpy(first, lut, sizeof lut);
+    for (int rep = 0; rep < 2; rep++) {
+        memcpy(lut, first, sizeof lut);     /* round 2 starts over: a download, no scans */
+        for (size_t i = 0; i < sizeof step / sizeof step[0]; i++) {
+            if (step[i].entry >= 0)
+                lut[4 * step[i].entry + step[i].ch] = step[i].v;
+            memcpy(lut2, lut, sizeof lut);
+            vxLookupTable(256, VX_FLOAT, rep ? lut2 : lut);
+            frame(&b);
+            int want_scans = rep ? 0 : step[i].scans;   /* round 2: every class (3 <= 4 lists) seen */
+            int want_dl = step[i].downloads;
+            printf("  round %d, %-30s downloads %.0f (expected %d), scans %.0f (%d), empty blocks %.0f (%d)\n",
+                   rep, step[i].what, stat("host.lut_downloads"), want_dl, stat("host.empty_scans"),
+                   want_scans, stat("summary.blocks_empty"), step[i].empty);
+            assert_true(stat("host.lut_downloads") == want_dl);
+            assert_true(stat("host.empty_scans") == want_scans);
+            assert_true(stat("summary.blocks_empty") == step[i].empty);
+        }
+    }
     vxuFreeBlocks(&b);
     ctx_free(c);
     free(d);
@@ -814,6 +872,7 @@ int main(void)
         cmocka_unit_test(test_timing_only_same_stats),
         cmocka_unit_test(test_empty_and_skipped_blocks),
         cmocka_unit_test(test_cache_warm_and_lut),
+        cmocka_unit_test(test_lut_and_empty_lists),
         cmocka_unit_test(test_compressed_blocks),
         cmocka_unit_test(test_accumulation_path),
         cmocka_unit_test(test_geometry_and_clear),

@@ -275,6 +275,116 @@ static void test_compressed(void **st)
     drv_empty_destroy(c);
 }
 
+static uint32_t rnd32(uint32_t *x)
+{
+    *x ^= *x << 13;
+    *x ^= *x >> 17;
+    *x ^= *x << 5;
+    return *x;
+}
+
+/* The 8-bit scan (64 voxels a step by their value range) against a plain
+** voxel-by-voxel reference: which blocks are empty and how many voxels the host
+** examined (a block stops at its first visible voxel; that count is host time).
+** Odd volume sizes give edge blocks whose voxel count is no multiple of 64, and
+** the visible voxels sit anywhere, chunk edges included. */
+static void test_scan_exact(void **st)
+{
+    (void)st;
+    static const int dims[][3] = { { 64, 64, 64 }, { 70, 45, 33 }, { 31, 97, 40 }, { 5, 3, 7 } };
+    uint32_t x = 2463534242u;
+    int cases = 0;
+    for (size_t di = 0; di < sizeof dims / sizeof dims[0]; di++)
+        for (int kind = 0; kind < 6; kind++) {
+            int nx = dims[di][0], ny = dims[di][1], nz = dims[di][2];
+            /* Transfer functions: threshold, band, two bands, sparse set, none, all. */
+            bool visr[256];
+            int lo = 1 + (int)(rnd32(&x) % 200), hi = lo + (int)(rnd32(&x) % 40);
+            for (int r = 0; r < 256; r++)
+                visr[r] = kind == 0 ? r >= lo : kind == 1 ? (r >= lo && r <= hi)
+                        : kind == 2 ? ((r >= 45 && r < 135) || r >= 170)
+                        : kind == 3 ? rnd32(&x) % 17 == 0 : kind == 5;
+            memset(lut, 0, sizeof lut);
+            for (int r = 0; r < 256; r++)
+                if (visr[r])
+                    lut[4 * (r << 8) + 3] = 0.5f;
+            vx_state s;
+            memset(&s, 0, sizeof s);
+            s.nx = nx; s.ny = ny; s.nz = nz;
+            s.block = 32;
+            s.format = VX_INTENSITY8;
+            s.bits = 8;
+            s.field[VX_FIELD_INTENSITY].width = 16;
+            s.lut_size = LUTN;
+            s.lut = lut;
+            vx_block_geom g;
+            assert_true(vx_block_geom_init(&g, nx, ny, nz, 32));
+            const void **ptr = calloc((size_t)g.count, sizeof *ptr);
+            VXenum *act = calloc((size_t)g.count, sizeof *act);
+            uint8_t **blk = calloc((size_t)g.count, sizeof *blk);
+            uint64_t want_scanned = 0;
+            int want_empty = 0;
+            uint8_t *want = calloc((size_t)g.count, 1);
+            assert_non_null(ptr); assert_non_null(act); assert_non_null(blk); assert_non_null(want);
+            for (int b = 0; b < g.count; b++) {
+                int l0[3], dim[3];
+                vx_block_extent(&g, b, l0, dim);
+                size_t n = (size_t)dim[0] * dim[1] * dim[2];
+                blk[b] = malloc(n);
+                assert_non_null(blk[b]);
+                /* Mostly invisible values (some in the range's gaps), then 0..3 visible
+                ** voxels at random places, or none. */
+                for (size_t i = 0; i < n; i++) {
+                    uint8_t v = (uint8_t)(rnd32(&x) % 4 ? 0 : rnd32(&x) % 256);
+                    blk[b][i] = visr[v] ? 0 : v;
+                }
+                if (!visr[0] && kind != 4) {
+                    int spots = (int)(rnd32(&x) % 4);
+                    for (int k = 0; k < spots; k++) {
+                        int r;
+                        do r = (int)(rnd32(&x) % 256); while (!visr[r]);
+                        size_t at = rnd32(&x) % 3 ? rnd32(&x) % n : (n - 1 - (rnd32(&x) % 2) * 63) % n;
+                        blk[b][at] = (uint8_t)r;
+                    }
+                }
+                size_t v = 0;
+                while (v < n && !visr[blk[b][v]])
+                    v++;
+                want[b] = v == n;
+                want_empty += v == n;
+                want_scanned += v < n ? v + 1 : n;
+                ptr[b] = blk[b];
+                act[b] = rnd32(&x) % 10 ? VX_RENDER_UNCOMPRESSED : VX_SKIP;
+                if (act[b] == VX_SKIP) {
+                    want_scanned -= v < n ? v + 1 : n;
+                    want_empty -= v == n;
+                    want[b] = 0;
+                }
+            }
+            vx_block_list bl = { g.count, (const void *const *)ptr, act, NULL };
+            drv_empty_cache *c = drv_empty_create(1);
+            char err[256] = "";
+            bool computed = false;
+            const drv_empty_list *l = drv_empty_get(c, &s, &bl, &computed, err, sizeof err);
+            if (!l)
+                printf("  drv_empty_get: %s\n", err);
+            assert_non_null(l);
+            assert_true(computed);
+            for (int b = 0; b < g.count; b++)
+                assert_int_equal(l->empty[b], want[b]);
+            assert_int_equal(l->nempty, want_empty);
+            assert_int_equal(l->scanned_voxels, want_scanned);
+            cases++;
+            drv_empty_destroy(c);
+            for (int b = 0; b < g.count; b++)
+                free(blk[b]);
+            free(blk); free(ptr); free(act); free(want);
+        }
+    printf("  8-bit scan equals the voxel-by-voxel reference in %d volumes x transfer functions"
+           " (expected 24)\n", cases);
+    assert_int_equal(cases, 24);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -283,6 +393,7 @@ int main(void)
         cmocka_unit_test(test_gradient_conservative),
         cmocka_unit_test(test_index_and_wide),
         cmocka_unit_test(test_compressed),
+        cmocka_unit_test(test_scan_exact),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -113,6 +113,58 @@ static void noop(sim_kernel *k, void *ctx, uint64_t arg)
 
 /* ---- parameters and errors ---------------------------------------------- */
 
+/* The cost formula written out with plain division, for sizes that are powers
+** of two and sizes that are not (the model divides by shifts when it can). */
+static uint64_t ref_span(uint64_t a, uint64_t n, uint64_t u) { return (a + n - 1) / u - a / u + 1; }
+
+static uint64_t ref_edges(const gsc_params *p, const gsc_xfer *x)
+{
+    uint64_t word = p->width_bits / 8, per_word = 2 / p->edges;
+    uint64_t over = 2 * p->addr_cycles + 2 * p->turnaround_cycles + 2 * p->target_wait_cycles
+                  + (p->edges == 2 ? p->ddr_preamble_edges : 0);
+    uint64_t size, pages = 0;
+    if (x->master == GSC_PIO) {
+        size = x->dir == GSC_READ ? p->pio_read_bytes : p->pio_write_bytes;
+        if (x->dir == GSC_READ)
+            over += 2 * p->read_latency_cycles;
+    } else {
+        size = p->dma_burst_bytes;
+        pages = ref_span(x->addr, x->bytes, p->page_bytes);
+    }
+    return ref_span(x->addr, x->bytes, size) * over + ref_span(x->addr, x->bytes, word) * per_word
+         + pages * 2 * p->dma_page_cycles;
+}
+
+static void test_edges_any_sizes(void **state)
+{
+    (void)state;
+    gsc_params odd = params_2x();
+    odd.width_bits = 24;                /* 3-byte words */
+    odd.dma_burst_bytes = 48;
+    odd.page_bytes = 4800;
+    odd.dma_tenure_bytes = 960;
+    odd.pio_write_bytes = 12;
+    odd.pio_read_bytes = 3;
+    odd.pio_tenure_bytes = 1200;
+    gsc_params odd1 = odd;
+    odd1.edges = 1;
+    const gsc_params *ps[3] = { &odd, &odd1, NULL };
+    gsc_params def = params_2x();
+    ps[2] = &def;
+    uint64_t x = 88172645463325252ull, checked = 0;
+    for (int k = 0; k < 3; k++) {
+        assert_true(gsc_params_check(ps[k], NULL, 0));
+        for (int i = 0; i < 20000; i++, checked++) {
+            x ^= x << 13; x ^= x >> 7; x ^= x << 17;
+            gsc_xfer t = { (gsc_master)(x % 3), (gsc_dir)((x >> 8) % 2), (x >> 16) % 100000,
+                           1 + (x >> 40) % 20000, NULL, NULL, 0 };
+            assert_int_equal(gsc_xfer_edges(ps[k], &t), ref_edges(ps[k], &t));
+        }
+    }
+    printf("  transfer edges equal the plain-division formula for %llu transfers, 3- and 4-byte"
+           " words, 48/64-byte bursts, 4800/4096-byte pages (expected: all)\n", (unsigned long long)checked);
+}
+
 static void test_defaults(void **state)
 {
     (void)state;
@@ -866,6 +918,7 @@ int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_defaults),
+        cmocka_unit_test(test_edges_any_sizes),
         cmocka_unit_test(test_param_errors),
         cmocka_unit_test(test_create_errors),
         cmocka_unit_test(test_submit_errors),

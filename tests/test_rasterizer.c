@@ -121,6 +121,39 @@ static void test_interleave(void **state)
     assert_int_equal(seen_col, 0x3ff);
 }
 
+/* raster_chip_of's multiply-shift remainder against the plain definition, for
+** every chip count, several interleave steps and coordinates of both signs. */
+static void test_interleave_exact(void **state)
+{
+    fixture *f = *state;
+    static const int64_t ys[] = { 0, 1, 3, 7, 63, 1023 };
+    static const int coord[] = { 0, 1, 2, 9, 10, 255, 4095, 65535, 1 << 20, 2147483647, -1, -10, -4096,
+                                 -2147483647 - 1 };
+    uint64_t checked = 0;
+    for (int n = 1; n <= RASTER_MAX_CHIPS; n++)
+        for (size_t s = 0; s < sizeof ys / sizeof ys[0]; s++) {
+            raster_params p = f->p;
+            char err[200];
+            p.chips = (uint64_t)n;
+            p.y_step = (uint64_t)ys[s];
+            raster_array *r = raster_create(f->k, &p, err, sizeof err);
+            assert_non_null(r);
+            for (size_t i = 0; i < sizeof coord / sizeof coord[0]; i++)
+                for (size_t j = 0; j < sizeof coord / sizeof coord[0]; j++) {
+                    int x = coord[i], y = coord[j];
+                    int64_t v = ((int64_t)x + ys[s] * (int64_t)y) % n;
+                    assert_int_equal(raster_chip_of(r, x, y), (int)(v < 0 ? v + n : v));
+                    checked++;
+                }
+            for (int y = 0; y < 20; y++)
+                for (int x = 0; x < 200; x++, checked++)
+                    assert_int_equal(raster_chip_of(r, x, y), (int)(((int64_t)x + ys[s] * y) % n));
+            raster_destroy(r);
+        }
+    printf("    chip_of equals (x + y_step y) mod chips at %llu points (expected: all)\n",
+           (unsigned long long)checked);
+}
+
 static void test_count_rect(void **state)
 {
     fixture *f = *state;
@@ -441,6 +474,7 @@ int main(void)
         cmocka_unit_test_setup_teardown(test_defaults, setup, teardown),
         cmocka_unit_test_setup_teardown(test_bad_params, setup, teardown),
         cmocka_unit_test_setup_teardown(test_interleave, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_interleave_exact, setup, teardown),
         cmocka_unit_test_setup_teardown(test_count_rect, setup, teardown),
         cmocka_unit_test_setup_teardown(test_op_costs, setup, teardown),
         cmocka_unit_test_setup_teardown(test_throughput, setup, teardown),

@@ -599,9 +599,10 @@ static void test_null_and_determinism(void **state)
     assert_false(stats_get_f64(NULL, "a", NULL));
 
     /* Many entries (the hash table grows) keep creation order; same input, same bytes. */
-    char *out[2];
-    for (int r = 0; r < 2; r++) {
-        stats *s = stats_create();
+    char *out[4];
+    for (int r = 0; r < 4; r++) {
+        /* unsized twice, then sized below and above the count: the same bytes */
+        stats *s = r < 2 ? stats_create() : stats_create_sized(r == 2 ? 100 : 20000);
         char name[64];
         for (int k = 0; k < 5000; k++) {
             snprintf(name, sizeof name, "g%d.e%d", k % 7, k);
@@ -621,9 +622,56 @@ static void test_null_and_determinism(void **state)
         cJSON_Delete(j);
         stats_destroy(s);
     }
-    assert_string_equal(out[0], out[1]);
-    free(out[0]);
-    free(out[1]);
+    for (int r = 1; r < 4; r++)
+        assert_string_equal(out[0], out[r]);
+    for (int r = 0; r < 4; r++)
+        free(out[r]);
+}
+
+/* Names at the limits: 127 dots in 255 characters (every prefix a group, the
+** prefix hashes of one pass all used), one character more refused, a thousand
+** dots refused without overrunning anything; units and docs replaced and kept. */
+static void test_long_names_and_meta(void **state)
+{
+    (void)state;
+    stats *s = stats_create_sized(4);
+    char name[1100];
+    for (int k = 0; k < 255; k++)
+        name[k] = k % 2 ? '.' : 'a';
+    name[255] = '\0';
+    assert_int_equal(strlen(name), 255);
+    stats_set_u64(s, name, 7, "u", "d");
+    uint64_t v = 0;
+    assert_true(stats_get_u64(s, name, &v) && v == 7);
+    /* every prefix is now a group, so as a value it is refused; longer names are invalid */
+    name[253] = '\0';
+    stats_set_u64(s, name, 1, NULL, NULL);
+    assert_false(stats_get_u64(s, name, &v));
+    name[253] = '.';
+    char longer[1200];
+    snprintf(longer, sizeof longer, "%s.b", name);
+    stats_set_u64(s, longer, 1, NULL, NULL);
+    assert_false(stats_get_u64(s, longer, &v));
+    snprintf(longer, sizeof longer, "%sa", name);          /* 256 characters */
+    stats_set_u64(s, longer, 1, NULL, NULL);
+    assert_false(stats_get_u64(s, longer, &v));
+    for (int k = 0; k < 1099; k++)
+        name[k] = k % 2 ? '.' : 'b';
+    name[1099] = '\0';
+    stats_set_f64(s, name, 1, NULL, NULL);
+    assert_int_equal(stats_count(s), 1);
+    /* meta: a later set replaces unit and doc, an empty one keeps them */
+    stats_set_f64(s, "m.x", 1.5, "s", "first doc");
+    stats_set_f64(s, "m.x", 2.5, "ms", "second doc");
+    stats_set_f64(s, "m.x", 3.5, "", "");
+    stats_set_f64(s, "m.x", 4.5, "ms", "second doc");
+    stats_set_str(s, "m.y", "text", "a string");
+    stats_set_u64(s, "m.y", 3, "count", "now a number");
+    char *csv = render(s, stats_write_csv);
+    printf("  %s", strstr(csv, "m.x"));
+    assert_non_null(strstr(csv, "m.x,4.5,ms\nm.y,3,count\n"));
+    free(csv);
+    stats_destroy(s);
 }
 
 int main(void)
@@ -638,6 +686,7 @@ int main(void)
         cmocka_unit_test(test_json_shape),
         cmocka_unit_test(test_csv_round_trip),
         cmocka_unit_test(test_table),
+        cmocka_unit_test(test_long_names_and_meta),
         cmocka_unit_test(test_null_and_determinism),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);

@@ -332,6 +332,104 @@ static void test_param_errors(void **st)
     cfg_destroy(c);
 }
 
+static uint64_t rnd(uint64_t *x)
+{
+    *x ^= *x << 13;
+    *x ^= *x >> 7;
+    *x ^= *x << 17;
+    return *x;
+}
+
+/* Slot handles against tags: two identical caches driven by the same random
+** commands (overlapping neighbourhoods, duplicates, negative blocks, releases
+** out of order), one by tag and one by texchip_reserve_slots with guesses that
+** are right, stale, out of range or garbage. Every answer and state must agree. */
+static void test_slot_handles(void **st)
+{
+    (void)st;
+    for (int policy = TEX_LRU; policy <= TEX_RANDOM; policy++) {
+        sim_kernel *k = sim_create();
+        texchip *a = small_cache(k, policy, 7), *b = small_cache(k, policy, 7);
+        enum { CMDS = 8, N = 9 };
+        texchip_tag tg_cmd[CMDS][N];
+        int32_t slot[CMDS][N], last[NB];
+        int ntag[CMDS], late[CMDS][N], nlate[CMDS];
+        bool held[CMDS] = { false };
+        uint64_t x = 0x1234567ull + (uint64_t)policy, ops = 0, guessed = 0;
+        for (int i = 0; i < NB; i++)
+            last[i] = -1;
+        for (int step = 0; step < 4000; step++, ops++) {
+            int c = (int)(rnd(&x) % CMDS);
+            if (held[c]) {
+                /* finish: all resident agrees (before and after the late loads), then release */
+                assert_int_equal(texchip_all_resident(a, tg_cmd[c], ntag[c]),
+                                 texchip_slots_resident(b, slot[c], ntag[c]));
+                for (int i = 0; i < nlate[c]; i++) {
+                    texchip_loaded(a, tg_cmd[c][late[c][i]], 2048);
+                    texchip_loaded(b, tg_cmd[c][late[c][i]], 2048);
+                }
+                assert_int_equal(texchip_all_resident(a, tg_cmd[c], ntag[c]),
+                                 texchip_slots_resident(b, slot[c], ntag[c]));
+                texchip_release(a, tg_cmd[c], ntag[c]);
+                texchip_release_slots(b, slot[c], ntag[c]);
+                held[c] = false;
+                continue;
+            }
+            int n = 1 + (int)(rnd(&x) % N), base = (int)(rnd(&x) % NB);
+            for (int i = 0; i < n; i++) {
+                int blk = (base + (int)(rnd(&x) % 12)) % NB;
+                tg_cmd[c][i] = rnd(&x) % 50 == 0 ? (texchip_tag){ NULL, -1 } : tg(blk);
+                uint64_t r = rnd(&x) % 8;
+                slot[c][i] = r < 5 && tg_cmd[c][i].block >= 0 ? last[tg_cmd[c][i].block]
+                           : r == 5 ? (int32_t)(rnd(&x) % 40) : r == 6 ? -7 : 1 << 30;
+                guessed += r < 5;
+            }
+            ntag[c] = n;
+            int ma[N], mb[N], na = -1, nb = -1;
+            bool oka = texchip_reserve(a, tg_cmd[c], n, ma, &na);
+            bool okb = texchip_reserve_slots(b, tg_cmd[c], n, slot[c], mb, &nb);
+            assert_int_equal(oka, okb);
+            assert_int_equal(na, nb);
+            for (int i = 0; i < na; i++)
+                assert_int_equal(ma[i], mb[i]);
+            if (!oka)
+                continue;
+            held[c] = true;
+            for (int i = 0; i < n; i++) {
+                if (tg_cmd[c][i].block < 0) {
+                    assert_int_equal(slot[c][i], -1);
+                    continue;
+                }
+                /* -1: no victim was left (a miss evicted a block this command had
+                ** found but not yet pinned); the by-tag cache then agrees above. */
+                assert_true(slot[c][i] >= -1 && slot[c][i] < 32);
+                if (slot[c][i] >= 0)
+                    last[tg_cmd[c][i].block] = slot[c][i];
+            }
+            nlate[c] = 0;
+            for (int i = 0; i < na; i++)
+                if (rnd(&x) % 2) {
+                    texchip_loaded(a, tg_cmd[c][ma[i]], 2048);
+                    texchip_loaded(b, tg_cmd[c][mb[i]], 2048);
+                } else {
+                    late[c][nlate[c]++] = ma[i];
+                }
+            for (int blk = 0; blk < NB; blk++)
+                assert_int_equal(texchip_block_state(a, tg(blk)), texchip_block_state(b, tg(blk)));
+            assert_int_equal(texchip_pinned(a), texchip_pinned(b));
+        }
+        texchip_counts ca = texchip_get_counts(a), cb = texchip_get_counts(b);
+        assert_memory_equal(&ca, &cb, sizeof ca);
+        printf("    policy %d: %llu operations, %llu right or stale guesses: both caches agree"
+               " (hits %llu, misses %llu, refused %llu)\n", policy, (unsigned long long)ops,
+               (unsigned long long)guessed, (unsigned long long)ca.hits, (unsigned long long)ca.misses,
+               (unsigned long long)ca.refused);
+        texchip_destroy(a);
+        texchip_destroy(b);
+        sim_destroy(k);
+    }
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -342,6 +440,7 @@ int main(void)
         cmocka_unit_test(test_tags),
         cmocka_unit_test(test_ram_bandwidth),
         cmocka_unit_test(test_param_errors),
+        cmocka_unit_test(test_slot_handles),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
