@@ -74,6 +74,9 @@ typedef struct drv_backend {
     int             *order;
     size_t           order_cap;
     drv_extent      *ext;           /* per block, in index order (order_cap of them) */
+    /* timing only, pipelined: the last draw's host run is deferred to the next
+    ** call, so it overlaps the next draw's counting (flush_settle) */
+    bool             settle_pending;
 } drv_backend;
 
 static const vx_backend_ops drv_ops;
@@ -289,6 +292,16 @@ static VXenum settle(drv_backend *b)
     return VX_NO_ERROR;
 }
 
+/* Run the host work a draw deferred (drv_draw_volume), before anything else
+** touches the models: the kernel sees the calls in the same order either way. */
+static void flush_settle(drv_backend *b)
+{
+    if (b->settle_pending) {
+        b->settle_pending = false;
+        settle(b);
+    }
+}
+
 /* ---- the backend operations ---- */
 
 static void drv_destroy(vx_backend *vb)
@@ -296,6 +309,7 @@ static void drv_destroy(vx_backend *vb)
     drv_backend *b = (drv_backend *)vb;
     if (!b)
         return;
+    flush_settle(b);
     for (size_t i = 0; i < b->nframes; i++)
         stats_destroy(b->frames[i]);
     free(b->frames);
@@ -327,6 +341,7 @@ static void drv_caps(vx_backend *vb, vx_caps *out)
 static VXenum drv_clear(vx_backend *vb, const vx_state *s, VXbitfield mask)
 {
     drv_backend *b = (drv_backend *)vb;
+    flush_settle(b);
     double t = wall_now();
     b->msg[0] = '\0';
     if (b->m->run.image) {
@@ -406,18 +421,29 @@ static VXenum drv_draw_volume(vx_backend *vb, const vx_state *s, const vx_block_
                  (unsigned long long)m->drv.block);
         return VX_INVALID_OPERATION;
     }
-    /* The LUT compared once with what the board was sent (first, while the API's
-    ** check has it in cache); an unchanged one keeps its transparency hash too. */
-    bool lut_unchanged = lut_same(b, s);
-    uint64_t lut_hash = lut_unchanged ? b->lut_hash : drv_empty_lut_hash(s->lut, s->lut_size);
     /* Functional: the image (or the counts alone), in API order. */
     dp_options opt;
     memset(&opt, 0, sizeof opt);
     opt.path = m->vol_p.fragment_path == VOLCHIP_PATH_ACCUMULATION ? DP_PATH_ACCUMULATION
                                                                     : DP_PATH_RASTERIZER;
     opt.interleave = &b->il;
-    VXenum e = m->run.image ? dp_render_volume(b->fb, s, bl, &m->prec, &opt, &b->work, err, sizeof err)
-                            : dp_count_work(s, bl, &opt, &b->work, err, sizeof err);
+    VXenum e;
+    dp_count_job *job = NULL;
+    if (m->run.image) {
+        flush_settle(b);
+        e = dp_render_volume(b->fb, s, bl, &m->prec, &opt, &b->work, err, sizeof err);
+    } else {
+        /* counting starts on the worker; this thread meanwhile runs the previous
+        ** draw's deferred host work and the LUT comparison below */
+        e = dp_count_begin(s, bl, &opt, &job, err, sizeof err);
+        flush_settle(b);
+    }
+    /* The LUT compared once with what the board was sent; an unchanged one keeps
+    ** its transparency hash too. */
+    bool lut_unchanged = lut_same(b, s);
+    uint64_t lut_hash = lut_unchanged ? b->lut_hash : drv_empty_lut_hash(s->lut, s->lut_size);
+    if (job)
+        e = dp_count_end(job, &b->work, err, sizeof err);
     if (e != VX_NO_ERROR) {
         snprintf(b->msg, sizeof b->msg, "vis48xp: %s", err);
         return e;
@@ -540,7 +566,12 @@ static VXenum drv_draw_volume(vx_backend *vb, const vx_state *s, const vx_block_
     fi->empty_scans += scanned;
     f->outstanding++;
     drv_stream_submit(b->st, t, d);
-    e = settle(b);
+    if (!m->run.image && m->drv.pipeline) {
+        b->settle_pending = true;   /* settle cannot fail when pipelined */
+        e = VX_NO_ERROR;
+    } else {
+        e = settle(b);
+    }
     if (e != VX_NO_ERROR)
         b->lut_valid = false;
     issuing(b)->fi.wall_s += wall_now() - t_start;
@@ -550,6 +581,7 @@ static VXenum drv_draw_volume(vx_backend *vb, const vx_state *s, const vx_block_
 static VXenum drv_draw_triangles(vx_backend *vb, const vx_state *s, const vx_tri_batch *t)
 {
     drv_backend *b = (drv_backend *)vb;
+    flush_settle(b);
     double t0 = wall_now();
     b->msg[0] = '\0';
     if (b->m->run.image) {
@@ -575,12 +607,14 @@ static void drv_read_pixels(vx_backend *vb, int x, int y, int w, int h, VXenum f
                             VXenum type, void *out)
 {
     drv_backend *b = (drv_backend *)vb;
+    flush_settle(b);
     rfb_read_pixels(b->fb, x, y, w, h, format, type, out);
 }
 
 static void drv_end_frame(vx_backend *vb)
 {
     drv_backend *b = (drv_backend *)vb;
+    flush_settle(b);
     double t0 = wall_now();
     frame_rec *f = issuing(b);
     f->swapped = true;
@@ -594,6 +628,7 @@ static void drv_finish(vx_backend *vb)
 {
     /* Everything issued runs to completion; complete frames close on the way. */
     drv_backend *b = (drv_backend *)vb;
+    flush_settle(b);
     sim_run(b->m->k, SIM_TIME_MAX);
     try_close(b);
 }
@@ -677,17 +712,24 @@ bool drv_is_backend(const vx_backend *b)
     return b && b->ops == &drv_ops;
 }
 
+/* The accessors catch up on a deferred host run first, so what they show
+** never depends on the deferral. */
 const stats *drv_frame_stats(vx_backend *vb)
 {
     if (!drv_is_backend(vb))
         return NULL;
     drv_backend *b = (drv_backend *)vb;
+    flush_settle(b);
     return b->nframes ? b->frames[b->nframes - 1] : NULL;
 }
 
 size_t drv_frame_count(vx_backend *vb)
 {
-    return drv_is_backend(vb) ? ((drv_backend *)vb)->nframes : 0;
+    if (!drv_is_backend(vb))
+        return 0;
+    drv_backend *b = (drv_backend *)vb;
+    flush_settle(b);
+    return b->nframes;
 }
 
 const stats *drv_frame_stats_at(vx_backend *vb, size_t i)
@@ -695,6 +737,7 @@ const stats *drv_frame_stats_at(vx_backend *vb, size_t i)
     if (!drv_is_backend(vb))
         return NULL;
     drv_backend *b = (drv_backend *)vb;
+    flush_settle(b);
     return i < b->nframes ? b->frames[i] : NULL;
 }
 
@@ -703,6 +746,7 @@ void drv_set_frame_callback(vx_backend *vb, drv_frame_fn fn, void *ctx)
     if (!drv_is_backend(vb))
         return;
     drv_backend *b = (drv_backend *)vb;
+    flush_settle(b);
     b->cb = fn;
     b->cb_ctx = ctx;
 }
