@@ -256,7 +256,7 @@ typedef struct dp_thread {
     uint64_t *lit_e;
     int64_t  *lit_n;
     uint64_t *bsamples;             /* per block */
-    uint32_t *bfrags;               /* per block per chip */
+    uint64_t *bfrags;               /* per block per chip (64 bits: checked when collected) */
     uint64_t  terminated;
     uint64_t  rays_hit;
     uint64_t  ortho_rays, ortho_refetched;  /* counting: see dp_work */
@@ -1989,7 +1989,7 @@ static int ray_block(dp_ctx *x, dp_thread *t, size_t pix, const dp_qbuf *q)
     uint64_t n = (uint64_t)(x->step > 0 ? kb - ka + 1 : ka - kb + 1);
     t->bsamples[b] += n;
     if (x->opt.path == DP_PATH_RASTERIZER)
-        t->bfrags[(size_t)b * (size_t)x->nchips + (size_t)pixel_chip(x, pix)] += (uint32_t)n;
+        t->bfrags[(size_t)b * (size_t)x->nchips + (size_t)pixel_chip(x, pix)] += n;
     if (x->render && q && (x->flags[pix] & DP_F_LIVE) &&
         !(q->zero && (x->acc ? x->ops_acc.zero_noop : x->ops.zero_noop))) {
         dp_segctx sc = { x, t, q, pix, x->tx0 + (int)(pix % (size_t)x->tw),
@@ -2260,7 +2260,7 @@ void count_loop_t(const dp_ctx *x, dp_thread *t, dp_cax *ax, size_t b, long k0, 
     const size_t nch = (size_t)x->nchips;
     const int path = x->opt.path;
     uint64_t *const bsamples = t->bsamples;
-    uint32_t *const bfrags = t->bfrags;
+    uint64_t *const bfrags = t->bfrags;
     const long stride[3] = { 1, x->g.nbx, (long)x->g.nbx * x->g.nby };
     long kc = k0;
     /* the block of the first sample: the last one on a falling walk */
@@ -2271,7 +2271,7 @@ void count_loop_t(const dp_ctx *x, dp_thread *t, dp_cax *ax, size_t b, long k0, 
         uint64_t n = (uint64_t)(e - kc);
         bsamples[b] += n;
         if (path == DP_PATH_RASTERIZER)
-            bfrags[b * nch + (size_t)chip] += (uint32_t)n;
+            bfrags[b * nch + (size_t)chip] += n;
         if (e > k1) {
             if (path == DP_PATH_ACCUMULATION)
                 bfrags[(x->step > 0 ? b : bfirst) * nch + (size_t)chip]++;
@@ -2962,7 +2962,10 @@ static void tile_chipmap(dp_ctx *x)
 }
 
 /* Sum the threads' counters into the work record. */
-static void collect_work(dp_ctx *x, dp_work *w)
+/* The counts into w; false (err set) when a block's fragments for one chip do
+** not fit the timing model's 32-bit count: a sample distance absurdly small for
+** the view, never silently wrapped. */
+static bool collect_work(dp_ctx *x, dp_work *w, char *err, size_t errlen)
 {
     for (int b = 0; b < x->g.count; b++) {
         dp_block_work *bw = &w->blocks[b];
@@ -2970,14 +2973,22 @@ static void collect_work(dp_ctx *x, dp_work *w)
         vx_block_extent(&x->g, b, lo, dim);
         bw->voxels = x->bl->action[b] == VX_SKIP ? 0 : (uint64_t)dim[0] * dim[1] * dim[2];
         w->voxels += bw->voxels;
-        for (int t = 0; t < DP_MAX_THREADS; t++) {
-            bw->samples += x->thr[t].bsamples[b];
-            for (int c = 0; c < x->nchips; c++)
-                bw->frags_per_chip[c] += x->thr[t].bfrags[(size_t)b * (size_t)x->nchips + (size_t)c];
+        for (int c = 0; c < x->nchips; c++) {
+            uint64_t f = 0;
+            for (int t = 0; t < DP_MAX_THREADS; t++)
+                f += x->thr[t].bfrags[(size_t)b * (size_t)x->nchips + (size_t)c];
+            if (f > UINT32_MAX) {
+                set_err(err, errlen, "volchip: block %d sends %llu fragments to rasterizer chip %d, "
+                        "more than the 2^32 - 1 a block's count holds (sample distance %g too small "
+                        "for this view)", b, (unsigned long long)f, c, x->rs.d);
+                return false;
+            }
+            bw->frags_per_chip[c] = (uint32_t)f;
+            w->fragments += f;
         }
+        for (int t = 0; t < DP_MAX_THREADS; t++)
+            bw->samples += x->thr[t].bsamples[b];
         w->samples += bw->samples;
-        for (int c = 0; c < x->nchips; c++)
-            w->fragments += bw->frags_per_chip[c];
     }
     for (int t = 0; t < DP_MAX_THREADS; t++) {
         w->rays += x->thr[t].rays_hit;
@@ -2987,6 +2998,7 @@ static void collect_work(dp_ctx *x, dp_work *w)
     }
     w->classified_blocks = x->classified;
     w->fallback_rays = x->fallback;
+    return true;
 }
 
 /* The pixels a draw visits: the viewport clipped to the drawable. */
@@ -3224,8 +3236,8 @@ VXenum dp_render_volume(raster_fb *fb, const vx_state *s, const vx_block_list *b
         if (x->oom)
             goto oom;
     }
-    if (work)
-        collect_work(x, work);
+    if (work && !collect_work(x, work, err, errlen))
+        e = VX_INVALID_VALUE;
     goto done;
 oom:
     e = VX_OUT_OF_MEMORY;
@@ -3299,8 +3311,8 @@ VXenum dp_count_end(dp_count_job *job, dp_work *work, char *err, size_t errlen)
     if (work && !work_reset(work, x->g.count, x->nchips)) {
         set_err(err, errlen, "volchip: out of memory for the work counts");
         e = VX_OUT_OF_MEMORY;
-    } else if (work) {
-        collect_work(x, work);
+    } else if (work && !collect_work(x, work, err, errlen)) {
+        e = VX_INVALID_VALUE;
     }
     ctx_free(x);
     free(x);

@@ -107,7 +107,10 @@ VXenum dp_render_volume(raster_fb *fb, const vx_state *s, const vx_block_list *b
                         const dp_precision *p, const dp_options *opt, dp_work *work,
                         char *err, size_t errlen);
 /* The same counts without computing colours or reading voxel data (timing-only
-** mode). Validates the state and the block list's structure only. */
+** mode). Validates the state and the block list's structure only. Both calls
+** return VX_INVALID_VALUE, naming the block, when one block's fragments for
+** one chip exceed the 2^32 - 1 its count holds (dp_render_volume has drawn the
+** image then). */
 VXenum dp_count_work(const vx_state *s, const vx_block_list *bl, const dp_options *opt,
                      dp_work *work, char *err, size_t errlen);
 /* The same in two halves, so the caller can work while the second host thread

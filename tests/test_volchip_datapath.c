@@ -552,6 +552,49 @@ static void test_ortho_face_on_near_point(void **st)
     vxDestroyContext(c);
 }
 
+/* More than 2^32 - 1 fragments of one block for one chip (a 1024^2 view of one
+** block at sample distance 0.001): an error naming it, never a wrapped count. */
+static void test_fragment_count_limit(void **st)
+{
+    (void)st;
+    static const char *const cfg[] = { "reference.block=32", NULL };
+    VXcontext *c = vxCreateContext(NULL, 1024, 1024, cfg);
+    assert_non_null(c);
+    vxMakeCurrent(c);
+    vxVolumeFormat(VX_INTENSITY8);
+    vxVolumeSize(32, 32, 32);
+    vxClassifyField(VX_INTENSITY, 8, 0);
+    static float lut[256 * 4];
+    vxLookupTable(256, VX_FLOAT, lut);
+    vxMatrixMode(VX_PROJECTION);
+    vxLoadIdentity();
+    vxOrtho(-16, 16, -16, 16, 0, 100);
+    vxMatrixMode(VX_MODELVIEW);
+    vxLoadIdentity();
+    vxTranslated(0, 0, -50);
+    vxRotated(30, 1, 1, 0);
+    vxTranslated(-15.5, -15.5, -15.5);
+    static const void *ptr[1];
+    static VXenum act[1] = { VX_SKIP };
+    vx_block_list bl = { 1, ptr, act, NULL };
+    dp_options o = { DP_PATH_RASTERIZER, 0, NULL, false, false, false, false };
+    dp_work w;
+    memset(&w, 0, sizeof w);
+    char err[256];
+    vxSampleDistance(0.01);                     /* 2.75e9 fragments: fits */
+    assert_int_equal(dp_count_work(vx_context_state(c), &bl, &o, &w, err, sizeof err), VX_NO_ERROR);
+    assert_int_equal(w.fragments, w.blocks[0].frags_per_chip[0]);
+    uint64_t fits = w.fragments;
+    vxSampleDistance(0.001);                    /* 2.75e10: does not */
+    assert_int_equal(dp_count_work(vx_context_state(c), &bl, &o, &w, err, sizeof err), VX_INVALID_VALUE);
+    printf("    one block, one chip: %llu fragments at d = 0.01; at d = 0.001: %s\n",
+           (unsigned long long)fits, err);
+    assert_non_null(strstr(err, "block 0"));
+    assert_non_null(strstr(err, "2^32"));
+    dp_work_free(&w);
+    vxDestroyContext(c);
+}
+
 /* dp_count_begin / dp_count_end: the counts of dp_count_work, with the caller
 ** busy in between, for one and two threads; errors leave no job. */
 static void test_count_begin_end(void **st)
@@ -1041,6 +1084,7 @@ int main(void)
         cmocka_unit_test(test_proven_exits_equal_evaluated),
         cmocka_unit_test(test_ortho_counts_random),
         cmocka_unit_test(test_ortho_face_on_near_point),
+        cmocka_unit_test(test_fragment_count_limit),
         cmocka_unit_test(test_count_begin_end),
         cmocka_unit_test(test_concurrent_counts),
         cmocka_unit_test(test_out_of_order_path),
