@@ -122,10 +122,12 @@ texchip *texchip_create(sim_kernel *k, const texchip_params *p, uint64_t block_b
         return NULL;
     uint64_t cap = texchip_slots(p, block_bytes);
     if (cap < TEXCHIP_MIN_SLOTS) {
-        fail(err, errlen, "texchip: %llu B of RAM / %llu copies holds %llu blocks of %llu B;"
-             " at least %d (a block and its 26 neighbours) are needed",
+        /* A command's neighbourhood could never be held at once: say what would do. */
+        fail(err, errlen, "texchip.ram = %llu B / texchip.copies = %llu holds %llu blocks of %llu B;"
+             " a block and its 26 neighbours need %d, i.e. texchip.ram >= %llu B",
              (unsigned long long)p->ram_bytes, (unsigned long long)p->copies,
-             (unsigned long long)cap, (unsigned long long)block_bytes, TEXCHIP_MIN_SLOTS);
+             (unsigned long long)cap, (unsigned long long)block_bytes, TEXCHIP_MIN_SLOTS,
+             (unsigned long long)(TEXCHIP_MIN_SLOTS * block_bytes * p->copies));
         return NULL;
     }
     if (cap > (1u << 26)) {
@@ -407,8 +409,11 @@ bool texchip_reserve_slots(texchip *t, const texchip_tag *tags, int n, int32_t *
 {
     /* All or nothing: a command holds its whole neighbourhood or none of it, so
     ** it is refused once more blocks are absent than slots could be freed (known
-    ** at the first one too many: a queue waiting on a full cache asks often). */
-    uint64_t absent = 0, avail = evictable_count(t, UINT64_MAX);
+    ** at the first one too many: a queue waiting on a full cache asks often).
+    ** Blocks it found unpinned are evictable now but are about to be its own, so
+    ** they are no room: a miss must never evict a block of the same command. */
+    int absent = 0;
+    uint64_t own = 0, avail = evictable_count(t, UINT64_MAX);
     for (int i = 0; i < n; i++) {
         /* A guess that holds the tag is its slot (tags are unique in the table). */
         int32_t g = slots ? slots[i] : -1;
@@ -416,43 +421,53 @@ bool texchip_reserve_slots(texchip *t, const texchip_tag *tags, int n, int32_t *
                  ? (long)g : find_slot(t, tags[i]);
         if (slots)
             slots[i] = (int32_t)v;
-        if (v < 0 && ++absent > avail) {
-            t->n.refused++;
-            *nmissing = 0;
-            return false;
+        if (v >= 0) {
+            own += ev_member(t, (int32_t)v);
+        } else if (tags[i].block >= 0) {
+            missing[absent++] = i;      /* room for n; rewritten below */
+            if ((uint64_t)absent > avail)
+                break;
         }
     }
-    int m = 0;
-    bool changed = false;       /* has this pass inserted or evicted yet? */
-    for (int i = 0; i < n; i++) {
-        if (tags[i].block < 0)
-            continue;
-        /* The first pass's slot while the table is as it saw it; after a miss,
-        ** the slot only if it still holds the tag (an eviction may have taken
-        ** it, or a duplicate tag been inserted): the table is the truth. */
-        long have;
-        if (slots && slots[i] >= 0 && (!changed || tag_eq(&t->slot[slots[i]], tags[i])))
-            have = slots[i];
-        else if (slots && !changed)
-            have = -1;
-        else
-            have = find_slot(t, tags[i]);
-        if (have >= 0) {
-            tex_slot *s = &t->slot[have];
-            if (s->pins++ == 0) {
-                t->pinned++;
-                ev_sync(t, have);
-            }
-            t->n.hits++;
-            if (slots)
-                slots[i] = (int32_t)have;
+    if ((uint64_t)absent + own > avail) {
+        t->n.refused++;
+        *nmissing = 0;
+        return false;
+    }
+    /* Pin what was found before choosing any victim, so victims come from other
+    ** commands' blocks only (lru/fifo: the victims the interleaved order picked
+    ** whenever none of them was this command's). */
+    for (int i = 0, a = 0; i < n; i++) {
+        if (a < absent && missing[a] == i) {
+            a++;
             continue;
         }
-        changed = true;
-        long v = pick_victim(t);
+        if (tags[i].block < 0)
+            continue;
+        long have = slots ? slots[i] : find_slot(t, tags[i]);
+        tex_slot *s = &t->slot[have];
+        if (s->pins++ == 0) {
+            t->pinned++;
+            ev_sync(t, have);
+        }
+        t->n.hits++;
+    }
+    int m = 0;
+    for (int a = 0; a < absent; a++) {
+        int i = missing[a];
+        /* A duplicate of a tag inserted just now is a hit on it. */
+        long v = m > 0 ? find_slot(t, tags[i]) : -1;
+        if (v >= 0) {
+            t->slot[v].pins++;
+            t->n.hits++;
+            if (slots)
+                slots[i] = (int32_t)v;
+            continue;
+        }
+        v = pick_victim(t);     /* never -1: the count above left room for every miss */
         if (slots)
             slots[i] = (int32_t)v;
-        if (v < 0)      /* cannot happen after the count above */
+        if (v < 0)
             continue;
         tex_slot *s = &t->slot[v];
         if (s->tag_block >= 0) {

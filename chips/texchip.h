@@ -79,8 +79,9 @@ typedef struct texchip_tag {
 texchip_state texchip_block_state(const texchip *t, texchip_tag tag);
 /* Pin tags[0..n-1] (distinct). On success every one is pinned, the absent ones
 ** are now LOADING and their positions in tags[] are listed in missing[0..*nmissing-1]
-** (room for n). False, nothing changed, when fewer evictable slots exist than
-** absent blocks. */
+** (room for n). False, nothing changed, when the free and evictable slots,
+** not counting the ones holding tags[] (never evicted for their own command),
+** are fewer than the absent blocks. */
 bool texchip_reserve(texchip *t, const texchip_tag *tags, int n, int *missing, int *nmissing);
 /* As texchip_reserve, and slots[i] (room for n; may be NULL) receives the slot
 ** tags[i] is pinned in (-1 for a negative block; after a refusal slots[] holds

@@ -642,6 +642,56 @@ static void test_cache_too_small(void **st)
     free(d);
 }
 
+/* Regression: a texture cache that holds a few neighbourhoods but not the volume
+** (32 or 64 slots for 125 blocks) closes every frame, in lock step and pipelined.
+** A reservation once evicted blocks it had found but not yet pinned, so a block
+** was left unpinned and never loaded and the stream stopped with frames open. */
+static void test_small_cache_closes_frames(void **st)
+{
+    (void)st;
+    enum { E = 160 };
+    uint8_t *d = malloc((size_t)E * E * E);
+    assert_non_null(d);
+    for (int k = 0; k < E; k++)
+        for (int j = 0; j < E; j++)
+            for (int i = 0; i < E; i++)
+                d[i + E * (j + E * k)] = (uint8_t)(40 + (i + 2 * j + 3 * k) % 100);
+    const char *rams[] = { "texchip.ram=2MiB", "texchip.ram=4MiB" };
+    const char *pipes[] = { "driver.pipeline=false", "driver.pipeline=true" };
+    for (int r = 0; r < 2; r++)
+        for (int p = 0; p < 2; p++) {
+            const char *set[] = { rams[r], pipes[p], "run.image=false", NULL };
+            VXcontext *c = ctx_new(set);
+            setup_view();
+            vxVolumeSize(E, E, E);
+            vxMatrixMode(VX_MODELVIEW);
+            vxLoadIdentity();
+            vxRotated(25, 1, 0.5, 0);
+            vxTranslated(-79.5, -79.5, -79.5);
+            vxMatrixMode(VX_PROJECTION);
+            vxLoadIdentity();
+            vxOrtho(-120, 120, -120, 120, -400, 400);
+            VXUblocks b;
+            assert_int_equal(vxuBuildBlocks(VX_INTENSITY8, E, E, E, d, NULL, 32, &b), VX_NO_ERROR);
+            for (int f = 0; f < 3; f++) {
+                vxClear(VX_COLOR_BUFFER_BIT | VX_DEPTH_BUFFER_BIT);
+                draw(&b);
+                vxSwapBuffers();
+                assert_int_equal(vxGetError(), VX_NO_ERROR);
+            }
+            vxFinish();
+            size_t closed = drv_frame_count(be());
+            double refused = stat("texchip.refused"), misses = stat("texchip.misses");
+            printf("  %s, %s: %zu of 3 frames closed (expected 3); last frame %.0f misses,"
+                   " %.0f refusals\n", rams[r], pipes[p], closed, misses, refused);
+            assert_int_equal(closed, 3);
+            assert_true(misses > 0);
+            vxuFreeBlocks(&b);
+            ctx_free(c);
+        }
+    free(d);
+}
+
 /* Three frames; returns the sum of their simulated times. */
 static double three_frames(const char *const *settings, size_t *closed_after_swap)
 {
@@ -879,6 +929,7 @@ int main(void)
         cmocka_unit_test(test_frames_and_report),
         cmocka_unit_test(test_perspective_inside),
         cmocka_unit_test(test_cache_too_small),
+        cmocka_unit_test(test_small_cache_closes_frames),
         cmocka_unit_test(test_pipelining),
         cmocka_unit_test(test_stats_documented),
         cmocka_unit_test(test_bottleneck_rule),

@@ -315,6 +315,7 @@ static void test_param_errors(void **st)
     assert_null(texchip_create(k, &p, 32768, err, sizeof err));
     printf("  %s\n", err);
     assert_non_null(strstr(err, "26 neighbours"));
+    assert_non_null(strstr(err, "texchip.ram >= 1769472 B"));   /* 27 x 32 KiB x 2 copies */
     p.ram_bytes = 0;
     assert_null(texchip_create(k, &p, 32768, err, sizeof err));
     sim_destroy(k);
@@ -430,6 +431,97 @@ static void test_slot_handles(void **st)
     }
 }
 
+/* Regression: a miss must never evict a block the same reservation found (it was
+** evictable, not yet pinned). Old code evicted it, missed on it again and, with
+** too few other slots, ran out and left a block neither pinned nor loading
+** (the driver then waited for it forever). */
+static void test_own_blocks_not_evicted(void **st)
+{
+    (void)st;
+    for (int policy = TEX_LRU; policy <= TEX_RANDOM; policy++) {
+        for (int with_slots = 0; with_slots < 2; with_slots++) {
+            sim_kernel *k = sim_create();
+            texchip *t = small_cache(k, policy, 7);
+            for (int b = 0; b < 32; b++)
+                touch(t, b);        /* full; block 0 least recently used */
+            /* One absent block ahead of 26 found ones: only one slot may change. */
+            texchip_tag g[27];
+            int32_t sl[27];
+            int miss[27], nm = -1;
+            g[0] = tg(40);
+            for (int i = 1; i < 27; i++)
+                g[i] = tg(i - 1);
+            for (int i = 0; i < 27; i++)
+                sl[i] = -1;
+            texchip_counts c0 = texchip_get_counts(t);
+            assert_true(with_slots ? texchip_reserve_slots(t, g, 27, sl, miss, &nm)
+                                   : texchip_reserve(t, g, 27, miss, &nm));
+            texchip_counts c1 = texchip_get_counts(t);
+            printf("    policy %d%s: 1 absent of 27: %d missing, %llu evicted (expected 1, 1)\n",
+                   policy, with_slots ? " (slots)" : "", nm,
+                   (unsigned long long)(c1.evictions - c0.evictions));
+            assert_int_equal(nm, 1);
+            assert_int_equal(miss[0], 0);
+            assert_int_equal(c1.evictions - c0.evictions, 1);
+            assert_int_equal(c1.hits - c0.hits, 26);
+            assert_int_equal(texchip_pinned(t), 27);
+            for (int i = 1; i < 27; i++)
+                assert_int_equal(texchip_block_state(t, g[i]), TEX_RESIDENT);
+            assert_int_equal(texchip_block_state(t, g[0]), TEX_LOADING);
+            if (with_slots)
+                for (int i = 0; i < 27; i++)
+                    assert_true(sl[i] >= 0);
+            texchip_loaded(t, g[0], 2048);
+            assert_true(texchip_all_resident(t, g, 27));
+            texchip_release(t, g, 27);
+            assert_int_equal(texchip_pinned(t), 0);
+
+            /* 10 slots pinned by another command, 22 evictable, all of them found by
+            ** this one with 2 more absent: 24 blocks do not fit in 22, so refuse. */
+            texchip_tag o[10], h[24];
+            int om[10], on = -1;
+            for (int i = 0; i < 10; i++)
+                o[i] = tg(i + 10);
+            assert_true(texchip_reserve(t, o, 10, om, &on));
+            int others[22], nothers = 0;
+            for (int b = 0; b < 41 && nothers < 22; b++)
+                if ((b < 10 || b >= 20) && texchip_block_state(t, tg(b)) == TEX_RESIDENT)
+                    others[nothers++] = b;
+            assert_int_equal(nothers, 22);
+            h[0] = tg(41);
+            h[1] = tg(42);
+            for (int i = 0; i < 22; i++)
+                h[i + 2] = tg(others[i]);
+            for (int i = 0; i < 24; i++)
+                sl[i] = -1;
+            c0 = texchip_get_counts(t);
+            assert_false(with_slots ? texchip_reserve_slots(t, h, 24, sl, miss, &nm)
+                                    : texchip_reserve(t, h, 24, miss, &nm));
+            c1 = texchip_get_counts(t);
+            assert_int_equal(nm, 0);
+            assert_int_equal(c1.refused - c0.refused, 1);
+            assert_int_equal(c1.evictions, c0.evictions);
+            assert_int_equal(texchip_pinned(t), 10);
+            assert_int_equal(texchip_block_state(t, h[0]), TEX_ABSENT);
+            /* The other command finishes: now it fits, and loads in full. */
+            texchip_release(t, o, 10);
+            assert_true(with_slots ? texchip_reserve_slots(t, h, 24, sl, miss, &nm)
+                                   : texchip_reserve(t, h, 24, miss, &nm));
+            assert_int_equal(nm, 2);
+            assert_int_equal(texchip_pinned(t), 24);
+            for (int i = 0; i < nm; i++)
+                texchip_loaded(t, h[miss[i]], 2048);
+            assert_true(texchip_all_resident(t, h, 24));
+            if (with_slots)
+                assert_true(texchip_slots_resident(t, sl, 24));
+            texchip_release(t, h, 24);
+            assert_int_equal(texchip_pinned(t), 0);
+            texchip_destroy(t);
+            sim_destroy(k);
+        }
+    }
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -441,6 +533,7 @@ int main(void)
         cmocka_unit_test(test_ram_bandwidth),
         cmocka_unit_test(test_param_errors),
         cmocka_unit_test(test_slot_handles),
+        cmocka_unit_test(test_own_blocks_not_evicted),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
