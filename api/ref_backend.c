@@ -79,6 +79,12 @@ static void rb_nothing(vx_backend *b)
     (void)b;    /* the reference draws synchronously: frames and finish are no-ops */
 }
 
+static VXenum rb_finish(vx_backend *b)
+{
+    rb_nothing(b);
+    return VX_NO_ERROR;
+}
+
 static const char *rb_last_message(vx_backend *b)
 {
     return ((ref_backend *)b)->msg;
@@ -93,7 +99,7 @@ static const vx_backend_ops ref_ops = {
     .draw_triangles = rb_draw_triangles,
     .read_pixels = rb_read_pixels,
     .end_frame = rb_nothing,
-    .finish = rb_nothing,
+    .finish = rb_finish,
     .last_message = rb_last_message,
 };
 

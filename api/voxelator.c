@@ -482,8 +482,11 @@ void vxFinish(void)
     struct vx_context *c = vx_cur;
     if (vx_capture)
         rec_i(VX_OP_FINISH, 0, 0, 0, 0);
-    if (c && c->be->ops->finish)
-        c->be->ops->finish(c->be);
+    if (!c || !c->be->ops->finish)
+        return;
+    VXenum e = c->be->ops->finish(c->be);
+    if (e != VX_NO_ERROR)
+        vx_error(c, e, "vxFinish", "%s", c->be->ops->last_message ? c->be->ops->last_message(c->be) : "backend error");
 }
 
 /* ---- enable / disable ---- */

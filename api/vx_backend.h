@@ -25,7 +25,7 @@ typedef struct vx_backend_ops {
     void   (*read_pixels)(vx_backend *b, int x, int y, int w, int h, VXenum format,
                           VXenum type, void *out);
     void   (*end_frame)(vx_backend *b);     /* vxSwapBuffers */
-    void   (*finish)(vx_backend *b);        /* vxFinish */
+    VXenum (*finish)(vx_backend *b);        /* vxFinish: all issued work completes, else an error */
     const char *(*last_message)(vx_backend *b);  /* detail of the last error, or "" */
 } vx_backend_ops;
 

@@ -624,13 +624,20 @@ static void drv_end_frame(vx_backend *vb)
     try_close(b);
 }
 
-static void drv_finish(vx_backend *vb)
+static VXenum drv_finish(vx_backend *vb)
 {
-    /* Everything issued runs to completion; complete frames close on the way. */
+    /* Everything issued runs to completion; complete frames close on the way. A
+    ** stream that stalls with work left is an error, never frames silently open. */
     drv_backend *b = (drv_backend *)vb;
     flush_settle(b);
     sim_run(b->m->k, SIM_TIME_MAX);
     try_close(b);
+    char err[400];
+    if (!drv_stream_check_idle(b->st, err, sizeof err)) {
+        snprintf(b->msg, sizeof b->msg, "vis48xp: %s", err);
+        return VX_INVALID_OPERATION;
+    }
+    return VX_NO_ERROR;
 }
 
 static const char *drv_last_message(vx_backend *vb)

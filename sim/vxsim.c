@@ -389,6 +389,14 @@ static int cmd_run(const opts *o)
     }
     vxFinish();                     /* closes every swapped frame */
     double wall = wall_now() - t0;
+    if (rc == 0 && vxGetError() != VX_NO_ERROR) {
+        fprintf(stderr, "vxsim: finishing: %s\n", vxuErrorDetail());
+        rc = 1;
+    }
+    if (rc == 0 && r.nframes != nframes) {
+        fprintf(stderr, "vxsim: %d of %d frames closed\n", r.nframes, nframes);
+        rc = 1;
+    }
     if (rc == 0 && o->compare) {
         /* The same last frame on the float64 reference, for the image error. */
         int w = info->width, h = info->height;
@@ -465,6 +473,10 @@ static int cmd_replay(const opts *o)
     if (rc.last_ctx) {
         vxMakeCurrent(rc.last_ctx);
         vxFinish();                 /* closes every swapped frame */
+        if (r == 0 && vxGetError() != VX_NO_ERROR) {
+            fprintf(stderr, "vxsim: finishing: %s\n", vxuErrorDetail());
+            r = 1;
+        }
     }
     double wall = wall_now() - t0;
     if (r == 0 && o->image && rc.last_ctx) r = write_image(o->image, rc.w, rc.h);

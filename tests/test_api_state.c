@@ -635,7 +635,7 @@ static void fk_read(vx_backend *b, int x, int y, int w, int h, VXenum format, VX
     memset(out, 0x5a, (size_t)w * h);
 }
 static void fk_end(vx_backend *b) { fb_of(b)->frames++; }
-static void fk_finish(vx_backend *b) { fb_of(b)->finishes++; }
+static VXenum fk_finish(vx_backend *b) { fb_of(b)->finishes++; return VX_NO_ERROR; }
 static const char *fk_msg(vx_backend *b) { (void)b; return "fake: no memory for the test"; }
 
 static const vx_backend_ops k_fake_ops = {
@@ -900,6 +900,43 @@ static void test_create_errors(void **state)
     printf("reference with a bad setting: %s\n", vxCreateError());
 }
 
+/* A backend whose vxFinish cannot complete (a stalled stream): vxFinish
+** reports its error and message, as any call does. */
+static VXenum stalled_finish(vx_backend *b)
+{
+    (void)b;
+    return VX_INVALID_OPERATION;
+}
+
+static const char *stalled_message(vx_backend *b)
+{
+    (void)b;
+    return "stream stalled: 3 commands awaiting cache slots";
+}
+
+static void test_finish_error(void **st)
+{
+    (void)st;
+    VXcontext *c = vxCreateContext("reference", 8, 8, NULL);
+    assert_non_null(c);
+    vxMakeCurrent(c);
+    vxFinish();
+    assert_int_equal(vxGetError(), VX_NO_ERROR);
+    vx_backend *be = vx_context_backend(c);
+    const vx_backend_ops *saved = be->ops;
+    vx_backend_ops stalled = *saved;
+    stalled.finish = stalled_finish;
+    stalled.last_message = stalled_message;
+    be->ops = &stalled;
+    vxFinish();
+    assert_int_equal(vxGetError(), VX_INVALID_OPERATION);
+    printf("    vxFinish on a stalled backend: %s\n", vxuErrorDetail());
+    assert_non_null(strstr(vxuErrorDetail(), "vxFinish"));
+    assert_non_null(strstr(vxuErrorDetail(), "stalled"));
+    be->ops = saved;
+    vxDestroyContext(c);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -913,6 +950,7 @@ int main(void)
         cmocka_unit_test(test_contexts),
         cmocka_unit_test(test_backend_dispatch),
         cmocka_unit_test(test_capture_hooks),
+        cmocka_unit_test(test_finish_error),
     };
     return cmocka_run_group_tests_name("api_state", tests, NULL, NULL);
 }

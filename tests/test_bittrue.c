@@ -99,13 +99,19 @@ static void du_nop(vx_backend *b)
     (void)b;
 }
 
+static VXenum du_finish(vx_backend *b)
+{
+    (void)b;
+    return VX_NO_ERROR;
+}
+
 static const char *du_msg(vx_backend *b)
 {
     return ((dual *)b)->msg;
 }
 
 static const vx_backend_ops du_ops = {
-    "dual", du_destroy, du_caps, du_clear, du_volume, du_tris, du_read, du_nop, du_nop, du_msg
+    "dual", du_destroy, du_caps, du_clear, du_volume, du_tris, du_read, du_nop, du_finish, du_msg
 };
 
 static dual *dual_new(int w, int h, int block, const dp_precision *p, VXcontext **ctx)

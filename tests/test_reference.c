@@ -1656,7 +1656,7 @@ static void test_backend_ops(void **st)
     t.mode = VX_TRIANGLES;
     assert_int_equal(b->ops->draw_triangles(b, &s, &t), VX_NO_ERROR);
     b->ops->end_frame(b);
-    b->ops->finish(b);
+    assert_int_equal(b->ops->finish(b), VX_NO_ERROR);
     float depth[24];
     b->ops->read_pixels(b, 0, 0, 6, 4, VX_DEPTH_COMPONENT, VX_FLOAT, depth);
     assert_true(depth[0] == 1.0f);
