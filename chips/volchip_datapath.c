@@ -2435,7 +2435,7 @@ static inline int count_chip(const rfb_interleave *il, int px, int py)
 ** further than that from the faces and block edges of the axis behaves as one
 ** parallel to them (no crossing, one block), whatever its exact dir_c. */
 typedef struct dp_ortho {
-    double m0[3], m4[3], m8n[3], m12[3], m8[3];  /* inv_mvp as unproject2 uses it */
+    double m0[3], m4[3], m8n[3], m12[3];   /* inv_mvp as unproject2 uses it */
     double w, rw;                   /* every pixel's w (within 2^-40 of 1) and 1/w */
     double ea;                      /* a = na rw is within ea |a| of na / w (0 when w is 1) */
     double dir0[3], inv[3], kb[3], bh[3];
@@ -2482,7 +2482,6 @@ static void ortho_init(dp_ctx *x)
         o->m0[c] = m[c];
         o->m4[c] = m[4 + c];
         o->m8n[c] = m[8 + c] * -1.0;
-        o->m8[c] = m[8 + c] * 1.0;
         o->m12[c] = m[12 + c] * 1.0;
         S[c] = fabs(m[c]) + fabs(m[4 + c]) + fabs(m[8 + c]) + fabs(m[12 + c]);
         emax = fmax(emax, 24.0 * u * S[c]);    /* 20u S_c, and the divisions by w */
