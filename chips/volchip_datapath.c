@@ -16,7 +16,8 @@
 **      views) is finished afterwards, ray by ray, with a small LRU of classified
 **      blocks: per-pixel fragment order is always the sample order.
 ** The segments are a pure function of the ray, so dp_count_work (ray by ray, no
-** colours) produces the same per-block counts.
+** colours: chips/volchip_count.c) produces the same per-block counts. The draw
+** context both share is chips/volchip_ctx.h.
 **
 ** Threads: at most 2. Classification splits a block's slices, the ray phase
 ** splits the block's queue; a pixel is only ever touched by its own ray, and Q is
@@ -34,32 +35,10 @@
 #ifdef __SSE2__
 #include <emmintrin.h>
 #endif
-#include "chips/volchip_datapath.h"
+#include "chips/volchip_ctx.h"
 #include "api/vx_blocks.h"
 #include "api/vx_math.h"
 #include "api/vx_rays.h"
-
-#define DP_MAX_THREADS   2
-#define DP_SPEC_BITS     12         /* specular table: 2^12 intervals of N.H */
-#define DP_SPEC_FRAC     8          /* interpolation fraction bits inside an interval */
-#define DP_TILE          512        /* image tiles of at most 512x512 pixels */
-#define DP_LRU_MAX       8          /* classified blocks kept for out-of-order rays */
-#define DP_LRU_BYTES     (64u << 20)
-#define DP_DECODE_BYTES  (64u << 20)/* decoded compressed blocks kept for halos */
-#define DP_CHUNK         32         /* rays per work item in the ray phase */
-#define DP_SLICES        4          /* block slices per work item in classification */
-#define DP_KSAT          256.0      /* lighting sums saturate at +-256 (in units of 1.0) */
-
-enum { DP_I_NEAREST = 0, DP_I_TRILINEAR = 1 };
-enum { DP_M_UNDER = 0, DP_M_OVER = 1, DP_M_MAX = 2, DP_M_GENERIC = 3 };
-enum { DP_Z_NONE = 0, DP_Z_TEST = 1, DP_Z_TRACK = 2 };
-enum { DP_L_NONE = 0, DP_L_FAST = 1, DP_L_GENERAL = 2 };
-enum { DP_G_NONE = 0, DP_G_EXACT = 1, DP_G_QUANT = 2 };
-
-/* ray flags */
-#define DP_F_LIVE   1u              /* still compositing (not terminated) */
-#define DP_F_DONE   2u              /* walked past its last sample */
-#define DP_F_ZSET   4u              /* accumulation: zfirst holds a contributing sample's z */
 
 static const uint64_t DP_LANES = 0x0000FFFF0000FFFFull;
 
@@ -102,10 +81,7 @@ const cfg_section dp_precision_section = {
     dp_prec_table, sizeof dp_prec_table / sizeof dp_prec_table[0], sizeof(dp_precision)
 };
 
-static void set_err(char *err, size_t errlen, const char *fmt, ...)
-    __attribute__((format(printf, 3, 4)));
-
-static void set_err(char *err, size_t errlen, const char *fmt, ...)
+void dp_set_err(char *err, size_t errlen, const char *fmt, ...)
 {
     if (!err || errlen == 0)
         return;
@@ -126,14 +102,14 @@ void dp_precision_default(dp_precision *p)
 bool dp_precision_check(const dp_precision *p, char *err, size_t errlen)
 {
     if (!p) {
-        set_err(err, errlen, "precision: NULL");
+        dp_set_err(err, errlen, "precision: NULL");
         return false;
     }
     for (size_t i = 0; i < dp_precision_section.nparams; i++) {
         const cfg_param *q = &dp_prec_table[i];
         uint64_t v = *(const uint64_t *)((const char *)p + q->offset);
         if ((double)v < q->min || (double)v > q->max) {
-            set_err(err, errlen, "precision.%s = %llu bits outside %g..%g", q->key,
+            dp_set_err(err, errlen, "precision.%s = %llu bits outside %g..%g", q->key,
                     (unsigned long long)v, q->min, q->max);
             return false;
         }
@@ -212,165 +188,6 @@ static int64_t sat_i64(int64_t v, int64_t lim)
     return v > lim ? lim : v < -lim ? -lim : v;
 }
 
-/* ======================= draw context ======================= */
-
-typedef struct dp_ray {
-    double a[3], dir[3];            /* as vx_ray */
-    long   k0, k1;
-} dp_ray;
-
-/* Walk state of a ray: the next sample, its block, and per axis the first k (in
-** walk order) at which the cell index leaves the current block. */
-typedef struct dp_walk {
-    long kcur;
-    long xk[3];
-    int  bc[3];
-} dp_walk;
-
-/* A classified block: Q (packed RGBA, 16 bits a channel, at color_bits) of the
-** block and its halo. */
-typedef struct dp_qbuf {
-    int       b;
-    int       lo[3], qd[3];
-    size_t    sy, sz;
-    bool      zero;                 /* every Q is (0,0,0,0) */
-    uint64_t *q;
-    uint64_t  use;
-} dp_qbuf;
-
-typedef struct dp_light_fx {
-    bool    positional;
-    int64_t L[3], H[3];             /* directional, infinite viewer: quantized (normal_bits) */
-    int64_t amb[3], dif[3], spc[3]; /* light_bits fractions; spc includes mat_specular */
-    double  pos[4], att[3];
-    double  Ld[3];                  /* directional: unit L in double */
-} dp_light_fx;
-
-typedef struct dp_thread {
-    int       tid;
-    uint16_t *raw;                  /* gather buffer (intensity, voxel_bits values) */
-    uint8_t  *idx;                  /* gather buffer (labels) */
-    uint8_t  *mrow;                 /* one row's visible-and-not-skipped flags */
-    int      *lit_i;                /* one row's voxels to light: offset, gradient, |g|, LUT entry */
-    double   *lit_g, *lit_gm;
-    uint64_t *lit_e;
-    int64_t  *lit_n;
-    uint64_t *bsamples;             /* per block */
-    uint64_t *bfrags;               /* per block per chip (64 bits: checked when collected) */
-    uint64_t  terminated;
-    uint64_t  rays_hit;
-    uint64_t  ortho_rays, ortho_refetched;  /* counting: see dp_work */
-    uint64_t  qany;                 /* OR of the Q this thread classified for the block */
-} dp_thread;
-
-typedef struct dp_decoded {
-    int      b;
-    uint8_t *buf;
-    uint64_t use;
-} dp_decoded;
-
-typedef struct dp_ctx dp_ctx;
-
-/* One worker thread: phases are published by bumping gen; each side spins briefly
-** (phases are short and frequent) and then sleeps on a condition variable, so a
-** waiting thread never takes the CPU from a working one on a loaded machine. */
-typedef struct dp_pool {
-    pthread_t       th;
-    bool            started;
-    atomic_uint     gen, done;
-    atomic_bool     quit;
-    pthread_mutex_t mu;
-    pthread_cond_t  go, fin;
-    void          (*fn)(dp_ctx *x, int tid);
-    dp_ctx         *x;
-} dp_pool;
-
-struct dp_ctx {
-    const vx_state      *s;
-    const vx_block_list *bl;
-    vx_block_geom        g;
-    vx_ray_setup         rs;
-    dp_precision         p;
-    dp_options           opt;
-    raster_fb           *fb;            /* NULL: counting only */
-    bool                 render;
-    int                  nt;            /* threads */
-    int                  nchips;
-    /* geometry of sampling */
-    int                  n[3];
-    double               sp[3];
-    double               sprec[3];      /* 1/sp: exact when every spacing is a power of two */
-    int                  umul;
-    int                  cmaxi[3];      /* largest cell index per axis */
-    bool                 trilinear;
-    bool                 count_fast;    /* counting may prove exits from estimates (count_bound) */
-    double               ccon[3];       /* count_bound's constant per axis */
-    struct dp_ortho     *orth;          /* counting's fast set-up of orthographic views, or NULL */
-    int                  rect[4];       /* counting: the pixels drawn (draw_rect) */
-    unsigned             count_gen;     /* counting: the worker's run (phase_begin), 0: none */
-    int                  step;          /* +1 front to back, -1 back to front */
-    /* traversal */
-    int                 *order, *opos;
-    /* tile */
-    int                  tx0, ty0, tw, th;
-    size_t               np;
-    dp_ray              *rays;
-    dp_walk             *walk;
-    uint8_t             *flags;
-    int32_t             *qnext;
-    uint16_t            *chipmap;
-    uint32_t            *zfirst;
-    int32_t             *qhead, *qtail;
-    int32_t             *rlist, *rnext; /* current block's rays and their next block */
-    int                  nr;
-    atomic_int           chunk;
-    /* classification (render only) */
-    int                  vb, in_shift;  /* voxel_bits used; raw >> in_shift */
-    uint16_t             vmask;
-    double               maxval;
-    double              *ftab;
-    uint64_t            *lutq;          /* straight rgb + corrected alpha, lut_bits */
-    uint8_t             *int_zero;      /* per intensity code: every reachable entry transparent */
-    uint32_t             int_zero_mask; /* table size - 1 (0: one entry, 0 = never skip) */
-    uint8_t             *zero_row;      /* labels of a format without an index plane */
-    int                  fi_rs, fi_ls, fi_sh, fg_w, fg_sh, fx_rs, fx_ls, fx_sh;
-    int                  gmode, lmode;
-    int                  grad_drop;
-    double               gscale, geps, gtop;
-    double               nm[9];
-    int64_t              SC, SF;        /* colours: 2^bits - 1 is 1.0 */
-    int                  lb, nb2;       /* lighting 1.0 = 2^lb; normals 1.0 = 2^nb2 */
-    int64_t              SL, SN;
-    double               inv_SC2, inv_SC, dSN;
-    uint32_t            *spec;
-    int                  nlights;
-    dp_light_fx          lt[VX_NUM_LIGHTS];
-    int64_t              em[3], lma[3];
-    int64_t              kad0[3];       /* fast path: lma + sum of light ambients, light_bits^2 */
-    bool                 same_bits;     /* lut_bits == color_bits: Q = rdiv(c*a, 2^F-1) by shifts */
-    /* fragments */
-    rfb_ops              ops, ops_acc, ops_final;
-    raster_fb           *acc;           /* accumulation path */
-    int                  mode, zmode, zle;
-    uint32_t             WS;            /* 1 << weight_bits */
-    /* buffers */
-    dp_qbuf              cur;
-    dp_qbuf              lru[DP_LRU_MAX];
-    int                  nlru;
-    uint64_t             tick;
-    dp_decoded          *dec;
-    int                  ndec;
-    int32_t             *decslot;
-    size_t               block_raw_max;
-    dp_thread            thr[DP_MAX_THREADS];
-    dp_pool              pool;
-    int                  phase_b;       /* block of the running phase */
-    dp_qbuf             *phase_q;
-    /* results */
-    uint64_t             rays_hit, classified, fallback;
-    bool                 oom;
-};
-
 /* ======================= the two-thread pool ======================= */
 
 /* Spins before sleeping: the serial work between two phases (decode, queueing) outlasts
@@ -422,7 +239,7 @@ static void *pool_main(void *arg)
 
 /* Run fn on every thread (tid 0 here) and wait for all. */
 /* Hand fn to the worker (thread 1) and return at once; 0 when there is none. */
-static unsigned phase_begin(dp_ctx *x, void (*fn)(dp_ctx *x, int tid))
+unsigned dp_phase_begin(dp_ctx *x, void (*fn)(dp_ctx *x, int tid))
 {
     if (x->nt < 2 || !x->pool.started)
         return 0;
@@ -437,8 +254,8 @@ static unsigned phase_begin(dp_ctx *x, void (*fn)(dp_ctx *x, int tid))
     return g;
 }
 
-/* Run fn as thread 0, then wait for the worker's run g (phase_begin's). */
-static void phase_join(dp_ctx *x, void (*fn)(dp_ctx *x, int tid), unsigned g)
+/* Run fn as thread 0, then wait for the worker's run g (dp_phase_begin's). */
+void dp_phase_join(dp_ctx *x, void (*fn)(dp_ctx *x, int tid), unsigned g)
 {
     fn(x, 0);
     if (g)
@@ -447,10 +264,10 @@ static void phase_join(dp_ctx *x, void (*fn)(dp_ctx *x, int tid), unsigned g)
 
 static void run_phase(dp_ctx *x, void (*fn)(dp_ctx *x, int tid))
 {
-    phase_join(x, fn, phase_begin(x, fn));
+    dp_phase_join(x, fn, dp_phase_begin(x, fn));
 }
 
-static void pool_start(dp_ctx *x)
+void dp_pool_start(dp_ctx *x)
 {
     dp_pool *p = &x->pool;
     atomic_init(&p->gen, 0);
@@ -507,7 +324,7 @@ static bool state_valid(const vx_state *s, char *err, size_t errlen)
     if (!vx_volume_state_check(s, "volchip", err, errlen))
         return false;
     if (s->width < 1 || s->height < 1 || s->width > RFB_MAX_DIM || s->height > RFB_MAX_DIM) {
-        set_err(err, errlen, "volchip: drawable %dx%d outside 1..%d", s->width, s->height,
+        dp_set_err(err, errlen, "volchip: drawable %dx%d outside 1..%d", s->width, s->height,
                 RFB_MAX_DIM);
         return false;
     }
@@ -520,18 +337,18 @@ static bool blocks_valid(const vx_state *s, const vx_block_geom *g, const vx_blo
     return vx_block_list_check(g, s->format, bl, "volchip", err, errlen);
 }
 
-static bool options_valid(const dp_options *o, char *err, size_t errlen)
+bool dp_options_valid(const dp_options *o, char *err, size_t errlen)
 {
     if (o->path != DP_PATH_RASTERIZER && o->path != DP_PATH_ACCUMULATION) {
-        set_err(err, errlen, "volchip: unknown fragment path %d", (int)o->path);
+        dp_set_err(err, errlen, "volchip: unknown fragment path %d", (int)o->path);
         return false;
     }
     if (o->threads < 0 || o->threads > DP_MAX_THREADS) {
-        set_err(err, errlen, "volchip: threads %d outside 0..%d", o->threads, DP_MAX_THREADS);
+        dp_set_err(err, errlen, "volchip: threads %d outside 0..%d", o->threads, DP_MAX_THREADS);
         return false;
     }
     if (o->interleave && (o->interleave->nchips < 1 || o->interleave->nchips > 65535)) {
-        set_err(err, errlen, "volchip: interleave of %d chips outside 1..65535",
+        dp_set_err(err, errlen, "volchip: interleave of %d chips outside 1..65535",
                 o->interleave->nchips);
         return false;
     }
@@ -549,7 +366,7 @@ void dp_work_free(dp_work *w)
     memset(w, 0, sizeof *w);
 }
 
-static bool work_reset(dp_work *w, int nblocks, int nchips)
+bool dp_work_reset(dp_work *w, int nblocks, int nchips)
 {
     if (w->nblocks != nblocks || w->nchips != nchips || !w->blocks) {
         dp_work_free(w);
@@ -659,11 +476,6 @@ static long axis_exit(const dp_ctx *x, const dp_ray *r, int c, long kcur, long k
 static inline long walk_end(const dp_ctx *x, const dp_ray *r)
 {
     return x->step > 0 ? r->k1 : r->k0;
-}
-
-static int block_of(const dp_ctx *x, const int bc[3])
-{
-    return bc[0] + x->g.nbx * (bc[1] + x->g.nby * bc[2]);
 }
 
 static void block_range(const dp_ctx *x, int c, int bcoord, int *blo, int *bhi)
@@ -799,7 +611,7 @@ static bool compute_order(dp_ctx *x)
                 bc[mid] = seq[mid][m];
                 for (int f = 0; f < nb[fast]; f++) {
                     bc[fast] = seq[fast][f];
-                    x->order[o++] = block_of(x, bc);
+                    x->order[o++] = dp_block_of(x, bc);
                 }
             }
         }
@@ -998,7 +810,7 @@ static bool build_tables(dp_ctx *x, char *err, size_t errlen)
     }
     return true;
 oom:
-    set_err(err, errlen, "volchip: out of memory for the classification tables");
+    dp_set_err(err, errlen, "volchip: out of memory for the classification tables");
     return false;
 }
 
@@ -1240,7 +1052,7 @@ static bool decode_neighbours(dp_ctx *x, int b)
                 int c[3] = { bc[0] + dx, bc[1] + dy, bc[2] + dz };
                 if (c[0] < 0 || c[1] < 0 || c[2] < 0 || c[0] >= nb[0] || c[1] >= nb[1] || c[2] >= nb[2])
                     continue;
-                int q = block_of(x, c);
+                int q = dp_block_of(x, c);
                 if (x->bl->action[q] == VX_RENDER_COMPRESSED)
                     want[nw++] = q;
             }
@@ -1303,7 +1115,7 @@ static void gather(dp_ctx *x, dp_thread *t, const int r0[3], const int r1[3], co
         for (int by = r0[1] / B; by <= (r1[1] - 1) / B; by++)
             for (int bx = r0[0] / B; bx <= (r1[0] - 1) / B; bx++) {
                 int bc[3] = { bx, by, bz };
-                int q = block_of(x, bc);
+                int q = dp_block_of(x, bc);
                 int lo[3], dim[3];
                 vx_block_extent(&x->g, q, lo, dim);
                 int o0[3], o1[3];
@@ -1602,10 +1414,10 @@ static void classify_slices(dp_ctx *x, dp_thread *t, dp_qbuf *q, int z0, int z1)
             /* m: skipped blocks classify to 0; visibility mask bit */
             int by = j / B, bz = k / B;
             int bc0[3] = { bxo, by, bz };
-            bool skip0 = x->bl->action[block_of(x, bc0)] == VX_SKIP, skip1 = skip0;
+            bool skip0 = x->bl->action[dp_block_of(x, bc0)] == VX_SKIP, skip1 = skip0;
             if (bxo + 1 < x->g.nbx) {
                 int bc1[3] = { bxo + 1, by, bz };
-                skip1 = x->bl->action[block_of(x, bc1)] == VX_SKIP;
+                skip1 = x->bl->action[dp_block_of(x, bc1)] == VX_SKIP;
             }
             int xsplit = (bxo + 1) * B;         /* first voxel of the x-neighbour (halo) */
             for (int ii = 0; ii < q->qd[0]; ii++) {
@@ -1983,7 +1795,7 @@ static int ray_block(dp_ctx *x, dp_thread *t, size_t pix, const dp_qbuf *q)
 {
     const dp_ray *r = &x->rays[pix];
     dp_walk *w = &x->walk[pix];
-    int b = block_of(x, w->bc);
+    int b = dp_block_of(x, w->bc);
     long kexit = walk_exit(x, w);
     long ka = w->kcur, kb = kexit - x->step;
     uint64_t n = (uint64_t)(x->step > 0 ? kb - ka + 1 : ka - kb + 1);
@@ -2000,7 +1812,7 @@ static int ray_block(dp_ctx *x, dp_thread *t, size_t pix, const dp_qbuf *q)
         ray_finished(x, t, pix, b);
         return -1;
     }
-    return block_of(x, w->bc);
+    return dp_block_of(x, w->bc);
 }
 
 static void phase_segments(dp_ctx *x, int tid)
@@ -2040,697 +1852,6 @@ static void phase_setup(dp_ctx *x, int tid)
             t->rays_hit++;
             walk_start(x, r, &x->walk[pix]);
         }
-}
-
-/* ---- counting mode: each ray walked whole, on its own, no colours ---- */
-
-/* Counts do not depend on the walk direction: a block's samples are the k of
-** the ray whose cells lie in it, and the segments are the maximal runs of k
-** with one block, so the ray is always walked with k rising. Along axis c the
-** cell index is i(k) = min(v(k) >= 0 ? (int)v(k) : 0, cmax) with v = u
-** (trilinear) or u + 0.5 (nearest), exactly as cell_index computes it; i is
-** monotone in k, so the ray leaves a block along c at the first k where
-** v >= T (index rising) or v < T (falling), T the block's bound.
-** The walk is branch-light: the ray's signs are folded into per-axis constants
-** (bound offset, last block, out test as (v >= T) != neg), the next axis is an
-** argmin by conditional moves and the block index is kept running. */
-typedef struct dp_cax {
-    double a, dir;                  /* as the ray's */
-    double sc;                      /* 1/spacing (exact: a power of two) or the spacing */
-    double kb, ka;                  /* estimate of the k where v = T: T * kb + ka */
-    double ka1;                     /* ka + 1, for the estimate of the exit */
-    double del;                     /* bound on the estimate's and v's errors, in k */
-    double T, Tstep;                /* the proven walk: bound of the block after bc, its step */
-    double vx, vn;                  /* v at the exit xk, at the next exit xn */
-    long   xk;                      /* the exit from block bc */
-    long   xn;                      /* the exit from block bc + bstep, entered at xk */
-    int    neg;                     /* 1: index falling with k, so out is v < T */
-    int    toff;                    /* T = bc * B + toff: B rising, 0 falling */
-    int    bend;                    /* block coordinate with no exit along the axis */
-    int    bstep;                   /* +1 rising, -1 falling */
-    int    bc;                      /* the current block coordinate */
-    int    cmax;
-    struct dp_src *src;             /* non-NULL: a and dir approximate (count_ortho_t) */
-} dp_cax;
-
-/* Where an approximate ray's exact a and dir come from when a proof fails. */
-typedef struct dp_src {
-    const vx_ray_setup *rs;
-    int                 px, py;
-    dp_cax             *ax;         /* the ray's three axes */
-    uint64_t           *refetched;  /* counts the rays this replaced */
-} dp_src;
-
-/* Replace the approximate ray by the exact one (vx_ray_for_pixel). */
-static __attribute__((noinline)) void count_materialize(dp_src *src)
-{
-    vx_ray vr;
-    vx_ray_for_pixel(src->rs, src->px, src->py, &vr);
-    (*src->refetched)++;
-    for (int c = 0; c < 3; c++) {
-        src->ax[c].a = vr.a[c];
-        src->ax[c].dir = vr.dir[c];
-        src->ax[c].src = NULL;
-    }
-}
-
-static inline __attribute__((always_inline))
-double count_v(const dp_cax *ax, double d, long k, const int tri, const int umul)
-{
-    double t = (double)k * d;
-    double p = ax->a + t * ax->dir;
-    double u = umul ? p * ax->sc : p / ax->sc;      /* p * 2^-e == p / 2^e exactly */
-    return tri ? u : u + 0.5;
-}
-
-static inline int count_index(const dp_cax *ax, double v)
-{
-    int i = v >= 0 ? (int)v : 0;
-    return i > ax->cmax ? ax->cmax : i;
-}
-
-static inline __attribute__((always_inline))
-bool count_out(const dp_cax *ax, double T, double v)
-{
-    return (v >= T) != ax->neg;
-}
-
-/* Smallest k in [lo, hi] with out(k) against bound T, hi + 1 if none, out false
-** at lo - 1 and monotone: galloping from the estimate e, then bisection. Rarely
-** taken, so kept out of line to keep the walk small. */
-static __attribute__((noinline))
-long count_search(const dp_cax *ax, double T, double d, long lo, long hi, long e, const int tri,
-                  const int umul)
-{
-    e = e < lo ? lo : e > hi ? hi : e;
-    long a, b;                      /* answer in [a, b] */
-    if (count_out(ax, T, count_v(ax, d, e, tri, umul))) {
-        b = e;
-        a = lo;
-        for (long st = 1; e - st >= lo; st *= 2) {
-            if (!count_out(ax, T, count_v(ax, d, e - st, tri, umul))) {
-                a = e - st + 1;
-                break;
-            }
-            b = e - st;
-        }
-    } else {
-        a = e + 1;
-        b = hi + 1;
-        for (long st = 1; e + st <= hi; st *= 2) {
-            if (count_out(ax, T, count_v(ax, d, e + st, tri, umul))) {
-                b = e + st;
-                break;
-            }
-            a = e + st + 1;
-        }
-    }
-    while (a < b) {
-        long m = a + (b - a) / 2;
-        if (count_out(ax, T, count_v(ax, d, m, tri, umul)))
-            b = m;
-        else
-            a = m + 1;
-    }
-    return a;
-}
-
-/* The first k in (kc, k1] where the ray, in block coordinate bc along the axis
-** from kc on, leaves it, k1 + 1 if it does not; *vout gets v there. The
-** estimate is proven by out at it and not just before it; else the search
-** decides. Any kc from the block's entry on gives the same k (out is monotone). */
-static inline __attribute__((always_inline))
-long count_exit(const dp_cax *ax, double d, int B, long kc, long k1, int bc, double *vout,
-                const int tri, const int umul)
-{
-    if (bc == ax->bend)
-        return k1 + 1;
-    double T = (double)(bc * B + ax->toff);
-    double est = T * ax->kb + ax->ka + 1.0;
-    long e = !(est >= (double)kc + 1.0) ? kc + 1 : est >= (double)k1 + 1.0 ? k1 + 1 : (long)est;
-    bool ok = true;
-    double ve = 0;
-    if (e <= k1) {
-        ve = count_v(ax, d, e, tri, umul);
-        ok = count_out(ax, T, ve);
-    }
-    if (ok && e - 1 > kc)
-        ok = !count_out(ax, T, count_v(ax, d, e - 1, tri, umul));
-    if (__builtin_expect(!ok, 0)) {
-        e = count_search(ax, T, d, kc + 1, k1, e, tri, umul);
-        if (e <= k1)
-            ve = count_v(ax, d, e, tri, umul);
-    }
-    *vout = ve;
-    return e;
-}
-
-/* ---- the proven-estimate walk ----
-** The exit k of a block along an axis is the first integer past the crossing
-** k* of v(k) = T. The estimate est of k* + 1 and the computed v(k) both carry
-** rounding errors with known bounds (docs/datapath.md, "How dp_count_work finds
-** a ray's segments"): when est's fraction stays further than their sum, del,
-** from an integer, floor(est) is the exit and no v need be evaluated. Otherwise
-** count_exit decides. */
-#define DP_U 1.1102230246251565e-16     /* 2^-53, the unit roundoff of double */
-
-/* count_exit's answer, proven from the estimate where it can be; T is the
-** block's bound along the axis (bc * B + toff), k1p2 is k1 + 2. */
-static inline __attribute__((always_inline))
-long count_exit_fast(const dp_cax *ax, double d, int B, long kc, long k1, double k1p2, int bc,
-                     double T, const int tri, const int umul)
-{
-    if (bc == ax->bend)
-        return k1 + 1;
-    double est = T * ax->kb + ax->ka1;
-    if (est < k1p2) {
-        if (est >= 1.0) {
-            long m = (long)est;                 /* est >= 1: truncation is floor */
-            double f = est - (double)m;         /* exact */
-            if (m > kc && f > ax->del && f < 1.0 - ax->del)
-                return m <= k1 ? m : k1 + 1;
-        }
-    } else if (est == est) {
-        return k1 + 1;                          /* the crossing is past k1 + 1 - del */
-    }
-    if (ax->src)
-        count_materialize(ax->src);             /* the search needs the exact v */
-    double v;
-    return count_exit(ax, d, B, kc, k1, bc, &v, tri, umul);
-}
-
-/* The bound del of axis q for a ray whose k stay below K, inv = 1 / (d dir);
-** false when it is too loose to prove anything (then the evaluating walk is
-** used). With u = 2^-53:
-**  - computed v(k) is within 7u (P/sp + 1) of the exact value, P = |a| + K d |dir|;
-**    in k units (v moves d |dir| / sp per sample) 7u (|a inv| + K + sp |inv|);
-**  - est = T kb + (ka + 1) is within 5.1u (|T kb| + |ka| + 1 + |est|) of k* + 1,
-**    with |T| <= cmax + 2B, |kb| <= sp |inv| (1 + 3u), |ka| <= (|a| + sp/2) |inv| (1 + 4u)
-**    and |est| <= K + 1 where it is used.
-** del = 16u (|inv| (2|a| + ccon) + 3K + 8), ccon = sp (cmax + 2B + 2), is more than
-** twice their sum. ctx_init's ranges of d and the spacing, with del < 2^-10, keep
-** every product of the walk clear of underflow and overflow, and no ray skips a
-** block in one sample (ctx_init). */
-static inline __attribute__((always_inline))
-bool count_bound(dp_cax *q, double inv, double ccon, double K)
-{
-    q->del = 16.0 * DP_U * (fabs(inv) * (2.0 * fabs(q->a) + ccon) + 3.0 * K + 8.0);
-    return q->bstep == 0 || q->del < 0x1p-10;   /* a constant axis has no exits to prove */
-}
-
-/* The exit from block bc of axis q, entered at kc: proven (T the block's bound)
-** or evaluated (*vout gets v there, for the block index after it). */
-static inline __attribute__((always_inline))
-long count_next(const dp_cax *q, double d, int B, long kc, long k1, double k1p2, int bc, double T,
-                double *vout, const int tri, const int umul, const int proven)
-{
-    return proven ? count_exit_fast(q, d, B, kc, k1, k1p2, bc, T, tri, umul)
-                  : count_exit(q, d, B, kc, k1, bc, vout, tri, umul);
-}
-
-/* The segments of a ray from its first block b (its axes' first two exits set). */
-static inline __attribute__((always_inline))
-void count_loop_t(const dp_ctx *x, dp_thread *t, dp_cax *ax, size_t b, long k0, long k1, int chip,
-                  const int tri, const int umul, const int proven)
-{
-    const int B = x->g.B;
-    const int bsh = (B & (B - 1)) == 0 ? __builtin_ctz((unsigned)B) : -1;
-    const double d = x->rs.d;
-    const double k1p2 = (double)k1 + 2.0;
-    const size_t nch = (size_t)x->nchips;
-    const int path = x->opt.path;
-    uint64_t *const bsamples = t->bsamples;
-    uint64_t *const bfrags = t->bfrags;
-    const long stride[3] = { 1, x->g.nbx, (long)x->g.nbx * x->g.nby };
-    long kc = k0;
-    /* the block of the first sample: the last one on a falling walk */
-    const size_t bfirst = b;
-    for (;;) {
-        long e = ax[1].xk < ax[0].xk ? ax[1].xk : ax[0].xk;
-        e = ax[2].xk < e ? ax[2].xk : e;
-        uint64_t n = (uint64_t)(e - kc);
-        bsamples[b] += n;
-        if (path == DP_PATH_RASTERIZER)
-            bfrags[b * nch + (size_t)chip] += n;
-        if (e > k1) {
-            if (path == DP_PATH_ACCUMULATION)
-                bfrags[(x->step > 0 ? b : bfirst) * nch + (size_t)chip]++;
-            return;
-        }
-#pragma GCC unroll 3
-        for (int c = 0; c < 3; c++) {
-            dp_cax *q = &ax[c];
-            if (q->xk != e)
-                continue;
-            int ob = q->bc, nb = ob + q->bstep;
-            if (!proven) {
-                int ie = count_index(q, q->vx);
-                nb = bsh >= 0 ? ie >> bsh : ie / B;
-            }
-            q->bc = nb;
-            q->T += q->Tstep;
-            b = (size_t)((long)b + (long)(nb - ob) * stride[c]);
-            if (__builtin_expect(nb == ob + q->bstep, 1)) {
-                q->xk = q->xn;
-                q->vx = q->vn;
-            } else {
-                q->xk = count_exit(q, d, B, e, k1, nb, &q->vx, tri, umul);
-            }
-            q->xn = q->xk <= k1 ? count_next(q, d, B, q->xk, k1, k1p2, nb + q->bstep, q->T, &q->vn,
-                                             tri, umul, proven)
-                                : k1 + 1;
-        }
-        kc = e;
-    }
-}
-
-/* Every segment of one ray: samples (and rasterizer fragments) per block, and
-** on the accumulation path one fragment at the block of the last sample.
-** Each axis keeps its next exit too, computed for the neighbouring block as
-** soon as the current exit is known: a ray only skips a block when it moves
-** more than B cells in a sample, which proven walks exclude (count_bound) and
-** the others check when the axis is taken. So the next segment need not wait
-** for the exit arithmetic (measured faster than a branch-free pick of the axis,
-** whose dependency chain costs more). */
-static inline __attribute__((always_inline))
-void count_walk_t(const dp_ctx *x, dp_thread *t, dp_cax *ax, const int bc0[3], long k0, long k1,
-                  int chip, const int tri, const int umul, const int proven)
-{
-    const int B = x->g.B;
-    const double d = x->rs.d;
-    const double k1p2 = (double)k1 + 2.0;
-    const long kc = k0;
-    for (int c = 0; c < 3; c++) {
-        dp_cax *q = &ax[c];
-        q->bc = bc0[c];
-        /* T: the bound of the block after the current one, for the next exit */
-        q->Tstep = (double)(q->bstep * B);
-        double T0 = (double)(q->bc * B + q->toff);
-        q->T = T0 + q->Tstep;
-        /* a constant axis is never left: it is only picked once e > k1 */
-        q->xk = q->bstep ? count_next(q, d, B, kc, k1, k1p2, q->bc, T0, &q->vx, tri, umul, proven)
-                         : k1 + 1;
-        q->xn = q->xk <= k1 ? count_next(q, d, B, q->xk, k1, k1p2, q->bc + q->bstep, q->T, &q->vn,
-                                         tri, umul, proven)
-                            : k1 + 1;
-    }
-    count_loop_t(x, t, ax, (size_t)block_of(x, bc0), k0, k1, chip, tri, umul, proven);
-}
-
-/* The constants of axis c of ray r (its sign folded in). */
-static inline __attribute__((always_inline))
-void count_axis(const dp_ctx *x, const dp_ray *r, int c, dp_cax *q, const int umul)
-{
-    const int B = x->g.B;
-    const int bsh = (B & (B - 1)) == 0 ? __builtin_ctz((unsigned)B) : -1;
-    int s = r->dir[c] > 0 ? 1 : r->dir[c] < 0 ? -1 : 0;
-    q->a = r->a[c];
-    q->dir = r->dir[c];
-    q->sc = umul ? x->sprec[c] : x->sp[c];
-    q->cmax = x->cmaxi[c];
-    q->neg = s < 0;
-    q->toff = s > 0 ? B : 0;
-    q->bstep = s;
-    /* rising: (bc + 1) * B > cmax exactly at the block of cmax; falling: bc * B <= 0 */
-    q->bend = s > 0 ? (bsh >= 0 ? q->cmax >> bsh : q->cmax / B) : 0;
-    q->Tstep = (double)(s * B);
-    q->src = NULL;
-}
-
-/* One ray: its axes set up, then the proven walk when every bound holds, else
-** the evaluating one. */
-static inline __attribute__((always_inline))
-void count_ray_t(const dp_ctx *x, dp_thread *t, const dp_ray *r, int chip, const int tri,
-                 const int umul)
-{
-    const int B = x->g.B;
-    const int bsh = (B & (B - 1)) == 0 ? __builtin_ctz((unsigned)B) : -1;
-    const double d = x->rs.d;
-    const long k0 = r->k0, k1 = r->k1;
-    const double K = (double)k1 + 2.0;
-    dp_cax ax[3];
-    int bc[3];
-    bool proven = x->count_fast;
-    for (int c = 0; c < 3; c++) {
-        dp_cax *q = &ax[c];
-        count_axis(x, r, c, q, umul);
-        /* v = T at k = ((T - h) * sp - a) / (d * dir) */
-        double inv = q->bstep ? 1.0 / (d * r->dir[c]) : 0.0;
-        q->kb = x->sp[c] * inv;
-        q->ka = -(r->a[c] + (tri ? 0.0 : 0.5 * x->sp[c])) * inv;
-        q->ka1 = q->ka + 1.0;
-        int i0 = count_index(q, count_v(q, d, k0, tri, umul));
-        bc[c] = bsh >= 0 ? i0 >> bsh : i0 / B;
-        proven &= count_bound(q, inv, x->ccon[c], K);
-        if (x->opt.wide_exit_margins)
-            q->del = 0.3;
-    }
-    if (proven)
-        count_walk_t(x, t, ax, bc, k0, k1, chip, tri, umul, 1);
-    else
-        count_walk_t(x, t, ax, bc, k0, k1, chip, tri, umul, 0);
-}
-
-static void count_ray(const dp_ctx *x, dp_thread *t, const dp_ray *r, int chip)
-{
-    switch ((x->trilinear ? 2 : 0) + (x->umul ? 1 : 0)) {
-    case 0: count_ray_t(x, t, r, chip, 0, 0); break;
-    case 1: count_ray_t(x, t, r, chip, 0, 1); break;
-    case 2: count_ray_t(x, t, r, chip, 1, 0); break;
-    default: count_ray_t(x, t, r, chip, 1, 1); break;
-    }
-}
-
-/* The rasterizer chip of pixel (px, py), as tile_chipmap: asked only for rays
-** with samples. */
-static inline int count_chip(const rfb_interleave *il, int px, int py)
-{
-    if (!il || !il->chip_of)
-        return 0;
-    int chip = il->chip_of(il->ctx, px, py);
-    return chip < 0 ? 0 : chip >= il->nchips ? il->nchips - 1 : chip;
-}
-
-/* ---- counting orthographic views without setting up exact rays ----
-** In an orthographic view every ray's direction is the same up to rounding, so
-** instead of vx_ray_for_pixel's unprojection, normalisation and searches per
-** pixel, the walk takes the exact origin a (three multiply-adds, the same
-** operations as unproject2) and one direction dir0 for the frame, within eps_d
-** of every ray's computed one. Each integer the count depends on (k0, k1, the
-** first block, every block exit) is then proven from its estimate with that
-** extra error in the bound (docs/datapath.md); where a proof fails the pixel
-** falls back to its exact ray. With u = 2^-53 and |n0|, |n1| < 1 in the viewport:
-**  - computed a and f (near and far points) are within 9u S_c of their real
-**    values, S_c = |m_c| + |m_4+c| + |m_8+c| + |m_12+c|; so dv = f - a is within
-**    e_c = 20u S_c of 2 m_8+c, and the ray's dir within 8 max(e)/len0 + 16u of
-**    dir0 = m_8/|m_8| (len0 = 2|m_8|), eps_d;
-**  - a crossing estimate (T - a) inv + 1 (inv = 1/(d dir0)) is within
-**    (|T| + |a|) |inv| 1.01 eps_d/|dir0| of the exact ray's crossing + 1, plus
-**    5u (|T| + |a|) |inv| + u |x| of rounding; the coordinate itself within
-**    4u (|a| + K d |dir|) (4u (|a inv| + K) in k units);
-**  - the first sample's v differs by at most K d eps_d / sp + 14u (P/sp + 1).
-** Every margin is twice (or more) the sum of its terms, as c |a| + c'. A
-** direction component too small for those bounds (a rotation by a multiple of
-** 90 degrees leaves 1e-17 in inv_mvp) moves a ray by at most K d |dir_c|: a ray
-** further than that from the faces and block edges of the axis behaves as one
-** parallel to them (no crossing, one block), whatever its exact dir_c. */
-typedef struct dp_ortho {
-    double m0[3], m4[3], m8n[3], m12[3];   /* inv_mvp as unproject2 uses it */
-    double w, rw;                   /* every pixel's w (within 2^-40 of 1) and 1/w */
-    double ea;                      /* a = na rw is within ea |a| of na / w (0 when w is 1) */
-    double dir0[3], inv[3], kb[3], bh[3];
-    int    flat[3];                 /* 1: m_8+c == 0, every ray's dir[c] is exactly 0;
-                                       2: so small that a ray moves at most qm[c] along c */
-    double qm[3];                   /* flat 2: twice that movement (the margin) */
-    double c1[3], c2[3];            /* the box crossings' margin: c1 |a| + c2, in k */
-    double c4[3], c5[3];            /* block exits: c4 |a| + c5, in k */
-    double c6[3], c7[3];            /* the first block: c6 |a| + c7, in v */
-    double len_lo;                  /* every ray's length is above it */
-    double bend[3];                 /* block coordinate of cmax */
-    double *n0;                     /* per column of the drawn rectangle, as unproject2 */
-} dp_ortho;
-
-/* Set up x->orth for the frame, or leave it NULL (any condition of the model
-** not met: perspective, a tiny direction component, huge or degenerate values). */
-static void ortho_init(dp_ctx *x)
-{
-    const int *rect = x->rect;
-    const vx_ray_setup *rs = &x->rs;
-    const double *m = rs->inv_mvp;
-    const double u = DP_U, d = rs->d, B = x->g.B;
-    /* orthographic: w = m_15 for every pixel (unproject2 divides by it unless it is 1) */
-    if (!x->count_fast || !rs->ok || m[3] != 0.0 || m[7] != 0.0 || m[11] != 0.0 ||
-        !(fabs(m[15] - 1.0) < 0x1p-40) || (x->g.B & (x->g.B - 1)) != 0)
-        return;
-    dp_ortho *o = calloc(1, sizeof *o);
-    double *n0 = malloc(sizeof *n0 * (size_t)(rect[2] - rect[0]));
-    if (!o || !n0) {
-        free(o);
-        free(n0);
-        return;                     /* the exact set-up: same counts, slower */
-    }
-    o->n0 = n0;
-    for (int px = rect[0]; px < rect[2]; px++) {
-        double wx = px + 0.5;
-        n0[px - rect[0]] = 2.0 * (wx - rs->vp[0]) / rs->vp[2] - 1.0;
-    }
-    double S[3], emax = 0, n8 = 0;
-    o->w = m[15];
-    o->rw = 1.0 / m[15];
-    o->ea = m[15] == 1.0 ? 0.0 : 4.0 * u;
-    for (int c = 0; c < 3; c++) {
-        o->m0[c] = m[c];
-        o->m4[c] = m[4 + c];
-        o->m8n[c] = m[8 + c] * -1.0;
-        o->m12[c] = m[12 + c] * 1.0;
-        S[c] = fabs(m[c]) + fabs(m[4 + c]) + fabs(m[8 + c]) + fabs(m[12 + c]);
-        emax = fmax(emax, 24.0 * u * S[c]);    /* 20u S_c, and the divisions by w */
-        n8 += m[8 + c] * m[8 + c];
-    }
-    double len0 = 2.0 * sqrt(n8);
-    double epsd = 8.0 * emax / len0 + 16.0 * u;
-    double K = len0 * (1.0 + 0x1p-20) / d + 8.0;
-    bool ok = isfinite(len0) && len0 > 0 && isfinite(epsd) && K < 0x1p40 && 4.0 * emax < 0x1p-20 * len0;
-    o->len_lo = len0 * (1.0 - 0x1p-20);
-    for (int c = 0; c < 3 && ok; c++) {
-        ok = S[c] < 0x1p500;
-        o->flat[c] = m[8 + c] == 0.0;
-        o->dir0[c] = o->flat[c] ? 0.0 : 2.0 * m[8 + c] / len0;
-        o->bh[c] = rs->box_hi[c];
-        o->bend[c] = (double)(x->cmaxi[c] / x->g.B);
-        double ad = fabs(o->dir0[c]);
-        if (!o->flat[c] && ad <= 1e-6) {
-            /* |dir_c| <= (2 |m_8+c| + e_c) / len_lo; the coordinate's rounding is in
-            ** count_ortho_t's margin */
-            o->flat[c] = 2;
-            o->qm[c] = 2.02 * K * d * (2.0 * fabs(m[8 + c]) + 24.0 * u * S[c]) / o->len_lo;
-            ok = ok && o->qm[c] < 1e-3;
-        }
-        if (o->flat[c])
-            continue;
-        ok = ok && epsd < 1e-3 * ad;
-        o->inv[c] = 1.0 / (d * o->dir0[c]);
-        o->kb[c] = x->sp[c] * o->inv[c];
-        double ai = fabs(o->inv[c]), rel = 1.01 * epsd / ad, sp = x->sp[c], sr = x->sprec[c];
-        double bh = fabs(o->bh[c]), Tsp = ((double)x->cmaxi[c] + 2.0 * B) * sp;
-        o->c1[c] = 2.2 * ai * (rel + 9.1 * u + o->ea);
-        o->c2[c] = 2.2 * (bh * ai * (rel + 5.0 * u) + 5.0 * u * K + 2.0 * u);
-        /* count_bound's bound, plus the direction's share */
-        o->c4[c] = 32.0 * u * ai + 2.2 * ai * (rel + o->ea);
-        o->c5[c] = 16.0 * u * (ai * x->ccon[c] + 3.0 * K + 8.0) + 2.2 * (Tsp + sp) * ai * rel;
-        o->c6[c] = 2.2 * (14.0 * u + o->ea) * sr;
-        o->c7[c] = 2.2 * (14.0 * u * (K * d * 1.01 * sr + 1.0) + K * d * epsd * sr);
-        ok = ok && isfinite(o->c1[c] + o->c2[c] + o->c4[c] + o->c5[c] + o->c6[c] + o->c7[c]);
-    }
-    if (ok) {
-        x->orth = o;
-    } else {
-        free(o->n0);
-        free(o);
-    }
-}
-
-/* floor(x) is proven to be the first integer past the crossing x estimates
-** (x = crossing + 1) when x >= 1 and its fraction is further than del from an
-** integer; *out gets it. */
-static inline bool ortho_prove(double x, double del, double kcap, long *out)
-{
-    if (!(x >= 1.0 && x < kcap))
-        return false;
-    long m = (long)x;
-    double f = x - (double)m;
-    *out = m;
-    return f > del && f < 1.0 - del;
-}
-
-/* Count pixel (px, py) of an orthographic view: na its unprojected near point,
-** a = na / w within ea |a| (exact when w is 1). 1 when done (a ray without
-** samples too), 0 when a proof failed before the walk (then the caller walks
-** the exact ray). */
-static inline __attribute__((always_inline))
-int count_ortho_t(const dp_ctx *x, dp_thread *t, int px, int py, const double na[3],
-                  const double a[3], const int tri, const int umul)
-{
-    const dp_ortho *o = x->orth;
-    const int B = x->g.B;
-    const double d = x->rs.d, kcap = 0x1p40;
-    long k0 = 0, k1 = LONG_MAX;
-    for (int c = 0; c < 3; c++) {
-        double ac = a[c], bh = o->bh[c];
-        if (o->flat[c] == 1) {
-            ac = o->w == 1.0 ? na[c] : na[c] / o->w;       /* exact, as unproject2 */
-            if (!(ac >= 0.0 && ac <= bh))
-                return 1;           /* parallel to the faces, outside the slab */
-            continue;
-        }
-        if (o->flat[c] == 2) {      /* inside the slab by more than the ray moves */
-            double qm = o->qm[c] + 2.0 * (4.0 * DP_U + o->ea) * (fabs(ac) + bh + 1.0);
-            if (!(ac > qm && ac < bh - qm))
-                return 0;
-            continue;
-        }
-        double del = o->c1[c] * fabs(ac) + o->c2[c];
-        double x0 = -ac * o->inv[c] + 1.0, xh = (bh - ac) * o->inv[c] + 1.0;
-        /* the first sample is the near point itself, so the face tests need the exact
-        ** ray's a = na / w: na * rw can be an ulp off, on the other side of bh (the sign
-        ** tests against 0 are safe: rounding keeps the sign) */
-        double ae = o->w == 1.0 ? ac : na[c] / o->w;
-        long lo, up;
-        if (o->dir0[c] > 0) {       /* rising: in from 0, out past bh */
-            if (ac >= 0.0) lo = 0;
-            else if (!ortho_prove(x0, del, kcap, &lo)) return 0;
-            if (ae > bh) return 1;
-            if (!ortho_prove(xh, del, kcap, &up)) return 0;
-        } else {                    /* falling: in from bh, out below 0 */
-            if (ae <= bh) lo = 0;
-            else if (!ortho_prove(xh, del, kcap, &lo)) return 0;
-            if (ac < 0.0) return 1;
-            if (!ortho_prove(x0, del, kcap, &up)) return 0;
-        }
-        up--;
-        k0 = lo > k0 ? lo : k0;
-        k1 = up < k1 ? up : k1;
-    }
-    if (k1 < k0)
-        return 1;
-    if (!((double)(k1 + 1) * d < o->len_lo))
-        return 0;                   /* the ray may end inside the box */
-    dp_cax ax[3];
-    dp_src src = { &x->rs, px, py, ax, &t->ortho_refetched };
-    int bc[3];
-    for (int c = 0; c < 3; c++) {
-        dp_cax *q = &ax[c];
-        int s = o->flat[c] ? 0 : o->dir0[c] > 0 ? 1 : -1;
-        q->a = o->flat[c] == 1 && o->w != 1.0 ? na[c] / o->w : a[c];
-        q->dir = o->flat[c] ? 0.0 : o->dir0[c];
-        q->sc = umul ? x->sprec[c] : x->sp[c];
-        q->cmax = x->cmaxi[c];
-        q->neg = s < 0;
-        q->toff = s > 0 ? B : 0;
-        q->bstep = s;
-        q->bend = s > 0 ? x->cmaxi[c] / B : 0;
-        q->Tstep = (double)(s * B);
-        q->src = &src;
-        double v = count_v(q, d, k0, tri, umul);
-        if (o->flat[c] == 1) {      /* dir is exactly 0 in the exact ray too: v is exact */
-            int i0 = count_index(q, v);
-            bc[c] = i0 / B;
-            continue;
-        }
-        if (o->flat[c] == 2) {      /* one block all along, if no edge jB is within reach */
-            double r = (o->qm[c] + 2.0 * (4.0 * DP_U + o->ea) * (fabs(a[c]) + 1.0)) * x->sprec[c] * 1.01 +
-                       32.0 * DP_U * (fabs(v) + 1.0);
-            double lo = (v - r) * (1.0 / B), hi = (v + r) * (1.0 / B);
-            if (!(hi < 0x1p30))
-                return 0;
-            long jl = lo < 1.0 ? 0 : (long)lo, jh = hi < 1.0 ? 0 : (long)hi;
-            if (jl != jh)
-                return 0;
-            bc[c] = jl < (long)o->bend[c] ? (int)jl : (int)o->bend[c];
-            continue;
-        }
-        /* the block of the first sample: it changes only at v = jB, j >= 1 */
-        double mv = o->c6[c] * fabs(a[c]) + o->c7[c];
-        if (v < (double)B - mv) {
-            bc[c] = 0;
-        } else {
-            double tb = v * (1.0 / B);
-            if (!(tb < 0x1p30))
-                return 0;
-            long j = (long)tb;
-            double f = tb - (double)j;
-            double mb = mv * (1.0 / B);
-            if (!(f > mb && f < 1.0 - mb))
-                return 0;
-            bc[c] = j < (long)o->bend[c] ? (int)j : (int)o->bend[c];
-        }
-        q->kb = o->kb[c];
-        q->ka = -(a[c] + (tri ? 0.0 : 0.5 * x->sp[c])) * o->inv[c];
-        q->ka1 = q->ka + 1.0;
-        q->del = o->c4[c] * fabs(a[c]) + o->c5[c];
-        if (!(q->del < 0x1p-10))
-            return 0;
-        if (x->opt.wide_exit_margins)
-            q->del = 0.3;
-    }
-    t->rays_hit++;
-    t->ortho_rays++;
-    count_walk_t(x, t, ax, bc, k0, k1, count_chip(x->opt.interleave, px, py), tri, umul, 1);
-    return 1;
-}
-
-static int count_ortho(const dp_ctx *x, dp_thread *t, int px, int py, const double na[3],
-                       const double a[3])
-{
-    switch ((x->trilinear ? 2 : 0) + (x->umul ? 1 : 0)) {
-    case 0: return count_ortho_t(x, t, px, py, na, a, 0, 0);
-    case 1: return count_ortho_t(x, t, px, py, na, a, 0, 1);
-    case 2: return count_ortho_t(x, t, px, py, na, a, 1, 0);
-    default: return count_ortho_t(x, t, px, py, na, a, 1, 1);
-    }
-}
-
-/* Counting mode: rows of the tile handed out a few at a time; the counts are
-** integer sums, so they do not depend on which thread took which row. */
-#define DP_COUNT_ROWS 4
-
-static void phase_count(dp_ctx *x, int tid)
-{
-    dp_thread *t = &x->thr[tid];
-    const rfb_interleave *il = x->opt.interleave;
-    const dp_ortho *o = x->orth;
-    const int *rect = x->rect;
-    const int nrows = rect[3] - rect[1];
-    vx_ray row[DP_TILE];            /* a row's rays, DP_TILE at a time */
-    for (;;) {
-        int y0 = atomic_fetch_add_explicit(&x->chunk, DP_COUNT_ROWS, memory_order_relaxed);
-        if (y0 >= nrows)
-            break;
-        int y1 = y0 + DP_COUNT_ROWS < nrows ? y0 + DP_COUNT_ROWS : nrows;
-        for (int ty = y0; ty < y1; ty++) {
-            int py = rect[1] + ty;
-            double t1[3] = { 0, 0, 0 };
-            if (o) {                /* as unproject2: s = m0 n0 + m4 n1 */
-                double n1 = 2.0 * ((py + 0.5) - x->rs.vp[1]) / x->rs.vp[3] - 1.0;
-                for (int c = 0; c < 3; c++)
-                    t1[c] = o->m4[c] * n1;
-            }
-            for (int sx = rect[0]; sx < rect[2]; sx += DP_TILE) {
-                int sw = rect[2] - sx < DP_TILE ? rect[2] - sx : DP_TILE;
-                bool exact = !o;    /* row[] holds the exact rays */
-                if (!o)
-                    vx_rays_for_row(&x->rs, sx, sw, py, row);
-                for (int i = 0; i < sw; i++) {
-                    int px = sx + i;
-                    if (o) {
-                        double na[3], a[3];
-                        const double n0 = o->n0[px - rect[0]];
-                        for (int c = 0; c < 3; c++) {
-                            na[c] = ((o->m0[c] * n0 + t1[c]) + o->m8n[c]) + o->m12[c];
-                            a[c] = na[c] * o->rw;
-                        }
-                        if (count_ortho(x, t, px, py, na, a))
-                            continue;
-                        if (!exact) {   /* a proof failed: these exact rays, once */
-                            vx_rays_for_row(&x->rs, sx, sw, py, row);
-                            exact = true;
-                        }
-                    }
-                    const vx_ray vr = row[i];
-                    if (vr.k1 < vr.k0)
-                        continue;
-                    t->rays_hit++;
-                    int chip = count_chip(il, px, py);
-                    dp_ray r;
-                    memcpy(r.a, vr.a, sizeof r.a);
-                    memcpy(r.dir, vr.dir, sizeof r.dir);
-                    r.k0 = vr.k0;
-                    r.k1 = vr.k1;
-                    count_ray(x, t, &r, chip);
-                }
-            }
-        }
-    }
 }
 
 static void enqueue(dp_ctx *x, int b, int32_t pix)
@@ -2780,7 +1901,7 @@ static void render_tile(dp_ctx *x, int32_t *defer)
         x->qhead[b] = x->qtail[b] = -1;
     for (size_t pix = 0; pix < x->np; pix++)
         if (!(x->flags[pix] & DP_F_DONE))
-            enqueue(x, block_of(x, x->walk[pix].bc), (int32_t)pix);
+            enqueue(x, dp_block_of(x, x->walk[pix].bc), (int32_t)pix);
     int ndefer = 0;
     for (int oi = 0; oi < x->g.count && !x->oom; oi++) {
         int b = x->order[oi];
@@ -2818,7 +1939,7 @@ static void render_tile(dp_ctx *x, int32_t *defer)
         while (!(x->flags[pix] & DP_F_DONE)) {
             const dp_qbuf *q = NULL;
             if (x->flags[pix] & DP_F_LIVE)
-                q = lru_get(x, block_of(x, x->walk[pix].bc));
+                q = lru_get(x, dp_block_of(x, x->walk[pix].bc));
             ray_block(x, &x->thr[0], pix, q);
         }
     }
@@ -2826,12 +1947,10 @@ static void render_tile(dp_ctx *x, int32_t *defer)
 
 /* ======================= draw set-up and tear-down ======================= */
 
-static void ctx_free(dp_ctx *x)
+void dp_ctx_free(dp_ctx *x)
 {
     pool_stop(x);
-    if (x->orth)
-        free(x->orth->n0);
-    free(x->orth);
+    dp_ortho_free(x->orth);
     free(x->order);
     free(x->opos);
     free(x->rays);
@@ -2873,7 +1992,7 @@ static void ctx_free(dp_ctx *x)
 }
 
 /* Everything both modes need: geometry, rays, tile arrays, per-thread counters. */
-static VXenum ctx_init(dp_ctx *x, const vx_state *s, const vx_block_list *bl, const dp_options *o,
+VXenum dp_ctx_init(dp_ctx *x, const vx_state *s, const vx_block_list *bl, const dp_options *o,
                        char *err, size_t errlen)
 {
     x->s = s;
@@ -2884,7 +2003,7 @@ static VXenum ctx_init(dp_ctx *x, const vx_state *s, const vx_block_list *bl, co
     if (!state_valid(s, err, errlen))
         return VX_INVALID_OPERATION;
     if (!vx_block_geom_init(&x->g, s->nx, s->ny, s->nz, s->block)) {
-        set_err(err, errlen, "volchip: bad block geometry (%dx%dx%d, block edge %d)", s->nx, s->ny,
+        dp_set_err(err, errlen, "volchip: bad block geometry (%dx%dx%d, block edge %d)", s->nx, s->ny,
                 s->nz, s->block);
         return VX_INVALID_OPERATION;
     }
@@ -2928,7 +2047,7 @@ static VXenum ctx_init(dp_ctx *x, const vx_state *s, const vx_block_list *bl, co
         goto oom;
     return VX_NO_ERROR;
 oom:
-    set_err(err, errlen, "volchip: out of memory for %d blocks", nb);
+    dp_set_err(err, errlen, "volchip: out of memory for %d blocks", nb);
     return VX_OUT_OF_MEMORY;
 }
 
@@ -2964,7 +2083,7 @@ static void tile_chipmap(dp_ctx *x)
 /* The counts into w; false (err set) when a block's fragments for one chip do
 ** not fit the timing model's 32-bit count: a sample distance absurdly small for
 ** the view, never silently wrapped. */
-static bool collect_work(dp_ctx *x, dp_work *w, char *err, size_t errlen)
+bool dp_collect_work(dp_ctx *x, dp_work *w, char *err, size_t errlen)
 {
     for (int b = 0; b < x->g.count; b++) {
         dp_block_work *bw = &w->blocks[b];
@@ -2977,7 +2096,7 @@ static bool collect_work(dp_ctx *x, dp_work *w, char *err, size_t errlen)
             for (int t = 0; t < DP_MAX_THREADS; t++)
                 f += x->thr[t].bfrags[(size_t)b * (size_t)x->nchips + (size_t)c];
             if (f > UINT32_MAX) {
-                set_err(err, errlen, "volchip: block %d sends %llu fragments to rasterizer chip %d, "
+                dp_set_err(err, errlen, "volchip: block %d sends %llu fragments to rasterizer chip %d, "
                         "more than the 2^32 - 1 a block's count holds (sample distance %g too small "
                         "for this view)", b, (unsigned long long)f, c, x->rs.d);
                 return false;
@@ -3001,7 +2120,7 @@ static bool collect_work(dp_ctx *x, dp_work *w, char *err, size_t errlen)
 }
 
 /* The pixels a draw visits: the viewport clipped to the drawable. */
-static void draw_rect(const vx_state *s, int r[4])
+void dp_draw_rect(const vx_state *s, int r[4])
 {
     int64_t x0 = s->viewport[0], y0 = s->viewport[1];
     int64_t x1 = x0 + s->viewport[2], y1 = y0 + s->viewport[3];
@@ -3061,7 +2180,7 @@ static VXenum prepare_decode(dp_ctx *x, char *err, size_t errlen)
         size_t where = 0;
         if (!vx_codec_decompress(s->format, (size_t)dim[0] * dim[1] * dim[2], x->bl->ptr[b],
                                  (size_t)x->bl->size[b], tmp, &why, &where)) {
-            set_err(err, errlen, "volchip: block %d does not decode: %s at byte %zu", b,
+            dp_set_err(err, errlen, "volchip: block %d does not decode: %s at byte %zu", b,
                     why ? why : "?", where);
             free(tmp);
             return VX_INVALID_OPERATION;
@@ -3092,11 +2211,11 @@ static VXenum prepare_decode(dp_ctx *x, char *err, size_t errlen)
     }
     return VX_NO_ERROR;
 oom:
-    set_err(err, errlen, "volchip: out of memory for decoded blocks");
+    dp_set_err(err, errlen, "volchip: out of memory for decoded blocks");
     return VX_OUT_OF_MEMORY;
 }
 
-static const dp_options dp_default_options = { DP_PATH_RASTERIZER, 0, NULL, false, false, false, false };
+const dp_options dp_default_options = { DP_PATH_RASTERIZER, 0, NULL, false, false, false, false };
 
 VXenum dp_render_volume(raster_fb *fb, const vx_state *s, const vx_block_list *bl,
                         const dp_precision *p, const dp_options *opt, dp_work *work,
@@ -3105,50 +2224,50 @@ VXenum dp_render_volume(raster_fb *fb, const vx_state *s, const vx_block_list *b
     if (err && errlen)
         err[0] = '\0';
     if (!fb || !s || !bl || !p) {
-        set_err(err, errlen, "volchip: NULL frame buffer, state, block list or precision");
+        dp_set_err(err, errlen, "volchip: NULL frame buffer, state, block list or precision");
         return VX_INVALID_VALUE;
     }
     const dp_options *o = opt ? opt : &dp_default_options;
-    if (!dp_precision_check(p, err, errlen) || !options_valid(o, err, errlen))
+    if (!dp_precision_check(p, err, errlen) || !dp_options_valid(o, err, errlen))
         return VX_INVALID_VALUE;
     if (fb->color_bits != (int)p->color_bits || fb->z_bits != (int)p->z_bits) {
-        set_err(err, errlen, "volchip: frame buffer has %d colour / %d z bits, precision says"
+        dp_set_err(err, errlen, "volchip: frame buffer has %d colour / %d z bits, precision says"
                 " %d / %d", fb->color_bits, fb->z_bits, (int)p->color_bits, (int)p->z_bits);
         return VX_INVALID_VALUE;
     }
     dp_ctx *x = calloc(1, sizeof *x);
     if (!x) {
-        set_err(err, errlen, "volchip: out of memory");
+        dp_set_err(err, errlen, "volchip: out of memory");
         return VX_OUT_OF_MEMORY;
     }
     x->p = *p;
     x->fb = fb;
     x->render = true;
     x->cur.b = -1;
-    VXenum e = ctx_init(x, s, bl, o, err, errlen);
+    VXenum e = dp_ctx_init(x, s, bl, o, err, errlen);
     if (e == VX_NO_ERROR && (fb->w != s->width || fb->h != s->height)) {
-        set_err(err, errlen, "volchip: frame buffer %dx%d is not the drawable %dx%d", fb->w, fb->h,
+        dp_set_err(err, errlen, "volchip: frame buffer %dx%d is not the drawable %dx%d", fb->w, fb->h,
                 s->width, s->height);
         e = VX_INVALID_VALUE;
     }
     if (e == VX_NO_ERROR)
         e = prepare_decode(x, err, errlen);
-    if (e == VX_NO_ERROR && work && !work_reset(work, x->g.count, x->nchips)) {
-        set_err(err, errlen, "volchip: out of memory for the work counts");
+    if (e == VX_NO_ERROR && work && !dp_work_reset(work, x->g.count, x->nchips)) {
+        dp_set_err(err, errlen, "volchip: out of memory for the work counts");
         e = VX_OUT_OF_MEMORY;
     }
     if (e != VX_NO_ERROR) {
-        ctx_free(x);
+        dp_ctx_free(x);
         free(x);
         return e;
     }
     int rect[4];
-    draw_rect(s, rect);
+    dp_draw_rect(s, rect);
     bool any = x->rs.ok && rect[0] < rect[2] && rect[1] < rect[3];
     if (any) {
         if (!build_tables(x, err, errlen) || !compute_order(x)) {
             e = VX_OUT_OF_MEMORY;
-            set_err(err, errlen, "volchip: out of memory for the draw tables");
+            dp_set_err(err, errlen, "volchip: out of memory for the draw tables");
             goto done;
         }
         x->WS = 1u << p->weight_bits;
@@ -3164,7 +2283,7 @@ VXenum dp_render_volume(raster_fb *fb, const vx_state *s, const vx_block_list *b
             x->zfirst = malloc((size_t)tw * (size_t)th * sizeof *x->zfirst);
             if (!x->acc || !x->zfirst) {
                 e = VX_OUT_OF_MEMORY;
-                set_err(err, errlen, "volchip: out of memory for the accumulation buffer");
+                dp_set_err(err, errlen, "volchip: out of memory for the accumulation buffer");
                 goto done;
             }
             rfb_ops_init(&x->ops_acc, x->acc, &sa);
@@ -3215,7 +2334,7 @@ VXenum dp_render_volume(raster_fb *fb, const vx_state *s, const vx_block_list *b
         int32_t *defer = malloc((size_t)tw * (size_t)th * sizeof *defer);
         if (!defer)
             goto oom;
-        pool_start(x);
+        dp_pool_start(x);
         for (int y = rect[1]; y < rect[3] && !x->oom; y += DP_TILE)
             for (int xx = rect[0]; xx < rect[2] && !x->oom; xx += DP_TILE) {
                 x->tx0 = xx;
@@ -3235,101 +2354,14 @@ VXenum dp_render_volume(raster_fb *fb, const vx_state *s, const vx_block_list *b
         if (x->oom)
             goto oom;
     }
-    if (work && !collect_work(x, work, err, errlen))
+    if (work && !dp_collect_work(x, work, err, errlen))
         e = VX_INVALID_VALUE;
     goto done;
 oom:
     e = VX_OUT_OF_MEMORY;
-    set_err(err, errlen, "volchip: out of memory for the block buffers");
+    dp_set_err(err, errlen, "volchip: out of memory for the block buffers");
 done:
-    ctx_free(x);
+    dp_ctx_free(x);
     free(x);
     return e;
-}
-
-struct dp_count_job {
-    dp_ctx *x;
-};
-
-VXenum dp_count_begin(const vx_state *s, const vx_block_list *bl, const dp_options *opt,
-                      dp_count_job **job, char *err, size_t errlen)
-{
-    if (err && errlen)
-        err[0] = '\0';
-    if (job)
-        *job = NULL;
-    if (!s || !bl || !job) {
-        set_err(err, errlen, "volchip: NULL state, block list or job");
-        return VX_INVALID_VALUE;
-    }
-    const dp_options *o = opt ? opt : &dp_default_options;
-    if (!options_valid(o, err, errlen))
-        return VX_INVALID_VALUE;
-    dp_count_job *j = calloc(1, sizeof *j);
-    dp_ctx *x = calloc(1, sizeof *x);
-    if (!j || !x) {
-        free(j);
-        free(x);
-        set_err(err, errlen, "volchip: out of memory");
-        return VX_OUT_OF_MEMORY;
-    }
-    j->x = x;
-    dp_precision_default(&x->p);
-    x->render = false;
-    VXenum e = ctx_init(x, s, bl, o, err, errlen);
-    if (e != VX_NO_ERROR) {
-        ctx_free(x);
-        free(x);
-        free(j);
-        return e;
-    }
-    draw_rect(s, x->rect);
-    if (x->rs.ok && x->rect[0] < x->rect[2] && x->rect[1] < x->rect[3]) {
-        /* rays are walked as they are set up: no per-pixel arrays */
-        ortho_init(x);
-        pool_start(x);
-        atomic_store_explicit(&x->chunk, 0, memory_order_relaxed);
-        x->count_gen = phase_begin(x, phase_count);
-    } else {
-        x->rect[2] = x->rect[0];    /* nothing to count */
-    }
-    *job = j;
-    return VX_NO_ERROR;
-}
-
-VXenum dp_count_end(dp_count_job *job, dp_work *work, char *err, size_t errlen)
-{
-    if (err && errlen)
-        err[0] = '\0';
-    if (!job)
-        return VX_NO_ERROR;
-    dp_ctx *x = job->x;
-    if (x->rect[0] < x->rect[2])
-        phase_join(x, phase_count, x->count_gen);
-    VXenum e = VX_NO_ERROR;
-    if (work && !work_reset(work, x->g.count, x->nchips)) {
-        set_err(err, errlen, "volchip: out of memory for the work counts");
-        e = VX_OUT_OF_MEMORY;
-    } else if (work && !collect_work(x, work, err, errlen)) {
-        e = VX_INVALID_VALUE;
-    }
-    ctx_free(x);
-    free(x);
-    free(job);
-    return e;
-}
-
-VXenum dp_count_work(const vx_state *s, const vx_block_list *bl, const dp_options *opt,
-                     dp_work *work, char *err, size_t errlen)
-{
-    if (!work) {
-        if (err && errlen)
-            set_err(err, errlen, "volchip: NULL state, block list or work record");
-        return VX_INVALID_VALUE;
-    }
-    dp_count_job *j = NULL;
-    VXenum e = dp_count_begin(s, bl, opt, &j, err, errlen);
-    if (e != VX_NO_ERROR)
-        return e;
-    return dp_count_end(j, work, err, errlen);
 }
