@@ -1620,31 +1620,18 @@ void segment_t(const dp_segctx *sc, long ka, long kb, const int interp, const in
             uint32_t z = 0;
             if (zmode != DP_Z_NONE)
                 z = window_z(x, p0, p1, p2);
-            if (mode == DP_M_UNDER) {
+            if (mode == DP_M_UNDER || mode == DP_M_OVER) {
                 if (zmode == DP_Z_TEST && !((int64_t)z < (int64_t)zd + zle))
                     goto next;
-                uint64_t f = M - da;
-                uint64_t nr = dr + rdiv_pow2m1(sr * f, F), ng = dg + rdiv_pow2m1(sg * f, F);
-                uint64_t nb = db + rdiv_pow2m1(sb * f, F), na = da + rdiv_pow2m1(sa * f, F);
-                dr = (uint32_t)(nr > M ? M : nr);
-                dg = (uint32_t)(ng > M ? M : ng);
-                db = (uint32_t)(nb > M ? M : nb);
-                da = (uint32_t)(na > M ? M : na);
-                if (zmode == DP_Z_TRACK && sa > 0 && (step < 0 || !(*flag & DP_F_ZSET))) {
-                    x->zfirst[sc->pix] = z;
-                    *flag |= DP_F_ZSET;
-                }
-                if (da >= term_q) {
-                    *flag &= (uint8_t)~DP_F_LIVE;
-                    sc->t->terminated++;
-                    break;
-                }
-            } else if (mode == DP_M_OVER) {
-                if (zmode == DP_Z_TEST && !((int64_t)z < (int64_t)zd + zle))
-                    goto next;
-                uint64_t f = M - sa;
-                uint64_t nr = sr + rdiv_pow2m1(dr * f, F), ng = sg + rdiv_pow2m1(dg * f, F);
-                uint64_t nb = sb + rdiv_pow2m1(db * f, F), na = sa + rdiv_pow2m1(da * f, F);
+                /* the same blend both ways: the destination in front under, the sample over */
+                const int under = mode == DP_M_UNDER;
+                uint64_t fr = under ? dr : sr, fg = under ? dg : sg, fb = under ? db : sb;
+                uint64_t fa = under ? da : sa;
+                uint64_t br = under ? sr : dr, bg = under ? sg : dg, bb = under ? sb : db;
+                uint64_t ba = under ? sa : da;
+                uint64_t f = M - fa;
+                uint64_t nr = fr + rdiv_pow2m1(br * f, F), ng = fg + rdiv_pow2m1(bg * f, F);
+                uint64_t nb = fb + rdiv_pow2m1(bb * f, F), na = fa + rdiv_pow2m1(ba * f, F);
                 dr = (uint32_t)(nr > M ? M : nr);
                 dg = (uint32_t)(ng > M ? M : ng);
                 db = (uint32_t)(nb > M ? M : nb);
