@@ -1,7 +1,9 @@
 # vxsim: cycle-approximate simulator of the HP VISUALIZE-48XP volume board.
-# Sources are found by directory, so adding a module needs no edit here:
-#   sim/ bus/ chips/ driver/ api/ traces/   -> libvxsim (static and shared)
-#   sim/vxsim.c, traces/vxtrace.c            -> the commands
+# Sources are found by directory, at any depth, so adding a module or a folder
+# (a machine's driver/<name>/) needs no edit here:
+#   sim/ bus/ chips/ driver/ api/ traces/    -> libvxsim (static and shared)
+#   sim/cmd/                                 -> the commands (vxsim, vxtrace), their scenes
+#                                               and image writer: the top layer
 #   tests/test_*.c, tests/figures/test_*.c   -> one cmocka suite each
 #   tests/bench/bench_*.c                    -> benchmarks (make bench)
 #   traces/apps/*.c                          -> sample applications
@@ -32,8 +34,12 @@ CFLAGS  += -std=c11 -D_POSIX_C_SOURCE=200809L -Wall -Wextra $(OPT) -fPIC -I. \
 LDLIBS  += $(shell pkg-config --libs $(PKGS) 2>/dev/null || echo -linih -lcjson -lpng -lzstd) -lm -lpthread
 LDFLAGS += $(LDSAN)
 
-MAINS    := sim/vxsim.c traces/vxtrace.c
-LIBSRC   := $(filter-out $(MAINS) traces/fuzz_%.c,$(wildcard sim/*.c bus/*.c chips/*.c driver/*.c api/*.c traces/*.c))
+# Every .c under the library's folders; the commands' folder is linked only into them.
+MAINS    := sim/cmd/vxsim.c sim/cmd/vxtrace.c
+CMDSRC   := $(filter-out $(MAINS),$(shell find sim/cmd -name '*.c' | sort))
+CMDOBJ   := $(CMDSRC:%.c=$(B)/obj/%.o)
+LIBSRC   := $(filter-out sim/cmd/% traces/apps/% traces/fuzz_%.c,\
+              $(shell find sim bus chips driver api traces -name '*.c' | sort))
 LIBOBJ   := $(LIBSRC:%.c=$(B)/obj/%.o)
 TESTSRC  := $(wildcard tests/test_*.c tests/figures/test_*.c)
 TESTBIN  := $(patsubst %.c,$(B)/%,$(TESTSRC))
@@ -41,7 +47,9 @@ BENCHSRC := $(wildcard tests/bench/bench_*.c)
 BENCHBIN := $(patsubst %.c,$(B)/%,$(BENCHSRC))
 APPSRC   := $(wildcard traces/apps/*.c)
 APPBIN   := $(patsubst traces/apps/%.c,$(B)/apps/%,$(APPSRC))
-HDRS     := $(wildcard sim/*.h bus/*.h chips/*.h driver/*.h api/*.h traces/*.h traces/apps/*.h tests/*.h tests/bench/*.h)
+# Objects track their own header dependencies (-MMD); the binaries built in one
+# step from a .c list every header, which is cheap and always right.
+HDRS     := $(shell find sim bus chips driver api traces tests -name '*.h')
 
 .PHONY: all deps run test test-one bench install clean fuzz
 all: $(B)/libvxsim.a $(B)/libvxsim.so $(B)/vxsim $(B)/vxtrace $(APPBIN)
@@ -49,9 +57,11 @@ all: $(B)/libvxsim.a $(B)/libvxsim.so $(B)/vxsim $(B)/vxtrace $(APPBIN)
 deps:
 	@sh tools/deps.sh
 
-$(B)/obj/%.o: %.c $(HDRS)
+$(B)/obj/%.o: %.c
 	@mkdir -p $(dir $@)
-	$(CC) $(CFLAGS) -c $< -o $@
+	$(CC) $(CFLAGS) -MMD -MP -c $< -o $@
+
+-include $(shell find $(B)/obj -name '*.d' 2>/dev/null)
 
 $(B)/libvxsim.a: $(LIBOBJ)
 	@rm -f $@
@@ -60,19 +70,20 @@ $(B)/libvxsim.a: $(LIBOBJ)
 $(B)/libvxsim.so: $(LIBOBJ)
 	$(CC) -shared $(LDFLAGS) -o $@ $^ $(LDLIBS)
 
-$(B)/vxsim: $(B)/obj/sim/vxsim.o $(B)/libvxsim.a
+$(B)/vxsim: $(B)/obj/sim/cmd/vxsim.o $(CMDOBJ) $(B)/libvxsim.a
 	$(CC) $(LDFLAGS) -o $@ $^ $(LDLIBS)
 
-$(B)/vxtrace: $(B)/obj/traces/vxtrace.o $(B)/libvxsim.a
+$(B)/vxtrace: $(B)/obj/sim/cmd/vxtrace.o $(CMDOBJ) $(B)/libvxsim.a
 	$(CC) $(LDFLAGS) -o $@ $^ $(LDLIBS)
 
 $(B)/apps/%: traces/apps/%.c $(B)/libvxsim.a $(HDRS)
 	@mkdir -p $(dir $@)
 	$(CC) $(CFLAGS) $(LDFLAGS) -o $@ $< $(B)/libvxsim.a $(LDLIBS)
 
-$(B)/tests/%: tests/%.c $(B)/libvxsim.a $(HDRS)
+# Tests and benches may use the commands' scenes and image writer too.
+$(B)/tests/%: tests/%.c $(CMDOBJ) $(B)/libvxsim.a $(HDRS)
 	@mkdir -p $(dir $@)
-	$(CC) $(CFLAGS) $(LDFLAGS) -o $@ $< $(B)/libvxsim.a $(LDLIBS) -lcmocka
+	$(CC) $(CFLAGS) $(LDFLAGS) -o $@ $< $(CMDOBJ) $(B)/libvxsim.a $(LDLIBS) -lcmocka
 
 # `make run`: the default experiment on the default board.
 run: deps

@@ -20,7 +20,7 @@
 #include "api/vx_blocks.h"
 #include "api/vx_capture_hooks.h"
 #include "api/vx_math.h"
-#include "driver/driver.h"
+#include "driver/vis48xp/driver.h"
 
 enum {
     VX_MAX_DRAWABLE = 4096,         /* vxCreateContext's width/height limit */

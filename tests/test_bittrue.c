@@ -7,7 +7,7 @@
 ** interpolation exactly equal. Precision experiments must change the image.
 **
 ** A test backend draws every API call into both frame buffers, so one sequence of
-** ordinary API calls (the built-in scenes of sim/scenes.c at reduced scale, and
+** ordinary API calls (the built-in scenes of sim/cmd/scenes.c at reduced scale, and
 ** small procedural scenes built here) feeds both renderers identically.
 */
 #include <math.h>
@@ -26,7 +26,7 @@
 #include "api/vx_blocks.h"
 #include "chips/raster_fb.h"
 #include "chips/volchip_datapath.h"
-#include "sim/scenes.h"
+#include "sim/cmd/scenes.h"
 
 #define MAX_LSB   2
 #define MIN_PSNR  48.0

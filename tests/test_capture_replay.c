@@ -25,7 +25,7 @@
 #include <unistd.h>
 
 #include "api/vx_backend.h"
-#include "driver/report.h"
+#include "driver/vis48xp/report.h"
 #include "sim/stats.h"
 #include "traces/replay.h"
 #include "traces/trace_format.h"

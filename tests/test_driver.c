@@ -1,5 +1,5 @@
 /*
-** tests/test_driver.c -- driver/driver.c through the API: machine creation from
+** tests/test_driver.c -- driver/vis48xp/driver.c through the API: machine creation from
 ** defaults, INI files and settings (and every error), the image bit-identical
 ** whatever the chip count and timing, repeatable statistics, empty and skipped
 ** blocks, LUT downloads, compressed blocks, the accumulation path, geometry and
@@ -18,10 +18,10 @@
 
 #include "api/voxelator.h"
 #include "api/vx_backend.h"
-#include "driver/driver.h"
-#include "driver/machine.h"
+#include "driver/vis48xp/driver.h"
+#include "driver/vis48xp/machine.h"
 #include "chips/volchip.h"
-#include "driver/report.h"
+#include "driver/vis48xp/report.h"
 #include "sim/config.h"
 #include "sim/stats.h"
 

@@ -1,5 +1,5 @@
 /*
-** tests/test_empty_blocks.c -- driver/empty_blocks.c: which blocks are empty
+** tests/test_empty_blocks.c -- driver/vis48xp/empty_blocks.c: which blocks are empty
 ** under a classification (intensity, index and gradient fields, 8/12/16-bit,
 ** skipped and compressed blocks), the conservative gradient rule, the cache
 ** keyed by classification and block list, and the error paths.
@@ -16,7 +16,7 @@
 #include "api/voxelator.h"
 #include "api/vx_blocks.h"
 #include "api/vx_state.h"
-#include "driver/empty_blocks.h"
+#include "driver/vis48xp/empty_blocks.h"
 
 #define LUTN 65536
 static float lut[LUTN * 4];

@@ -7,10 +7,10 @@
 #include <cmocka.h>
 #include "chips/lutmem.h"
 #include "sim/config.h"
-#include "sim/scenes.h"
+#include "sim/cmd/scenes.h"
 #include "sim/stats.h"
 #include "api/vx_backend.h"
-#include "driver/machine.h"
+#include "driver/vis48xp/machine.h"
 #include <string.h>
 
 static void test_defaults_keep_up_with_the_chip(void **s)

@@ -12,7 +12,7 @@
 #include <string.h>
 #include <cmocka.h>
 #include <cjson/cJSON.h>
-#include "driver/machine.h"
+#include "driver/vis48xp/machine.h"
 
 static void test_vis48xp_ini_is_the_default_machine(void **state)
 {

@@ -12,9 +12,9 @@
 #include <stdlib.h>
 #include <cmocka.h>
 #include "api/vx_backend.h"
-#include "driver/machine.h"
-#include "sim/image.h"
-#include "sim/scenes.h"
+#include "driver/vis48xp/machine.h"
+#include "sim/cmd/image.h"
+#include "sim/cmd/scenes.h"
 #include "sim/stats.h"
 
 static uint8_t *render(const char *machine, const char *scene, int scale, int frame, int *w, int *h)

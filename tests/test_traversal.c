@@ -1,5 +1,5 @@
 /*
-** tests/test_traversal.c -- driver/traversal.c: every block exactly once, a valid
+** tests/test_traversal.c -- driver/vis48xp/traversal.c: every block exactly once, a valid
 ** front-to-back order along every ray (orthographic and perspective, many
 ** views), the reversed order for back-to-front, the slowest-axis policies and
 ** the error paths.
@@ -19,7 +19,7 @@
 #include "api/vx_blocks.h"
 #include "api/vx_math.h"
 #include "api/vx_rays.h"
-#include "driver/traversal.h"
+#include "driver/vis48xp/traversal.h"
 
 /* A reference context gives a fully defaulted state; the views are set through the API. */
 static VXcontext *ctx_new(int w, int h)

@@ -14,8 +14,8 @@
 #include "api/voxelator.h"
 #include "api/vx_backend.h"
 #include "chips/volchip_datapath.h"
-#include "driver/machine.h"
-#include "sim/scenes.h"
+#include "driver/vis48xp/machine.h"
+#include "sim/cmd/scenes.h"
 #include "sim/stats.h"
 #include "tests/bench/bench_clock.h"
 

@@ -24,7 +24,7 @@
 
 #include "api/voxelator.h"
 #include "api/vx_backend.h"
-#include "driver/report.h"
+#include "driver/vis48xp/report.h"
 #include "sim/stats.h"
 
 #define B 32

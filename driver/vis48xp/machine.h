@@ -1,5 +1,5 @@
 /*
-** driver/machine.h -- the simulated VISUALIZE-48XP with the volume board: every
+** driver/vis48xp/machine.h -- the simulated VISUALIZE-48XP with the volume board: every
 ** configuration section of the machine, the configuration built from the
 ** "vis48xp" defaults or an INI file plus overrides, and the board wiring
 ** (kernel, GSC bus, rasterizers, geometry path, texture chips, volume chipsets).
@@ -101,7 +101,7 @@ void         drv_machine_destroy(drv_machine *m);
 ** slot size changes. NULL with the reason in err. */
 texchip     *drv_machine_texchip(drv_machine *m, uint64_t block_bytes, char *err, size_t errlen);
 
-/* ---- the board driver's frames, for tools (implemented in driver/driver.c) ----
+/* ---- the board driver's frames, for tools (implemented in driver/vis48xp/driver.c) ----
 ** A frame is everything issued up to its vxSwapBuffers; it closes when its last
 ** work item has finished on the board. With driver.pipeline (the default) the
 ** host goes on with the next frame meanwhile, so right after vxSwapBuffers the

@@ -1,5 +1,5 @@
 /*
-** sim/scenes.h -- the built-in procedural scenes of `vxsim run --scene NAME`.
+** sim/cmd/scenes.h -- the built-in procedural scenes of `vxsim run --scene NAME`.
 ** Each scene is an ordinary Voxelator application: it builds its data once
 ** (no input files), then issues the API calls of frame n on the current context.
 ** Scenes sit above the API (like the vxsim command), never below it.

@@ -1,9 +1,9 @@
 /*
-** driver/report.c -- the per-frame report (see report.h). The summary comes first
+** driver/vis48xp/report.c -- the per-frame report (see report.h). The summary comes first
 ** so a table starts with the figures people look for; each model then reports
 ** its own part, and the bottleneck is decided last from what they reported.
 */
-#include "driver/report.h"
+#include "driver/vis48xp/report.h"
 
 #include <stdio.h>
 #include <string.h>

@@ -1,8 +1,8 @@
 /*
-** driver/machine.c -- the machine's sections, its configuration and its wiring
+** driver/vis48xp/machine.c -- the machine's sections, its configuration and its wiring
 ** (see machine.h). Each model owns its section; this file only lists them.
 */
-#include "driver/machine.h"
+#include "driver/vis48xp/machine.h"
 
 #include <errno.h>
 #include <stdarg.h>
@@ -11,7 +11,7 @@
 #include <string.h>
 
 #include "chips/volchip_datapath.h"
-#include "driver/traversal.h"
+#include "driver/vis48xp/traversal.h"
 
 #define HOFF(f) offsetof(drv_host_params, f)
 #define DOFF(f) offsetof(drv_driver_params, f)

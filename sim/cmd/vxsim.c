@@ -1,5 +1,5 @@
 /*
-** sim/vxsim.c -- the vxsim command: run a built-in scene or replay a captured
+** sim/cmd/vxsim.c -- the vxsim command: run a built-in scene or replay a captured
 ** trace on a simulated machine, and report every frame (human table, JSON, CSV,
 ** PNG). `vxsim config --dump` prints the effective machine description.
 */
@@ -11,11 +11,11 @@
 #include <time.h>
 
 #include "api/vx_backend.h"
-#include "driver/driver.h"
-#include "driver/machine.h"
+#include "driver/vis48xp/driver.h"
+#include "driver/vis48xp/machine.h"
 #include "sim/config.h"
-#include "sim/image.h"
-#include "sim/scenes.h"
+#include "sim/cmd/image.h"
+#include "sim/cmd/scenes.h"
 #include "sim/stats.h"
 #include "traces/replay.h"
 

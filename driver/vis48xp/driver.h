@@ -1,5 +1,5 @@
 /*
-** driver/driver.h -- the host driver of the simulated VISUALIZE-48XP volume board:
+** driver/vis48xp/driver.h -- the host driver of the simulated VISUALIZE-48XP volume board:
 ** implements the Voxelator backend interface against the chip and bus models.
 */
 #ifndef DRV_DRIVER_H

@@ -1,5 +1,5 @@
 /*
-** driver/report.h -- the per-frame report of the simulated board, written into a
+** driver/vis48xp/report.h -- the per-frame report of the simulated board, written into a
 ** statistics registry (sim/stats.h); docs/stats.md documents every key.
 **
 ** The bottleneck is the resource with the highest busy fraction over the frame,
@@ -13,8 +13,8 @@
 #define DRV_REPORT_H
 
 #include <stdint.h>
-#include "driver/cmdstream.h"
-#include "driver/machine.h"
+#include "driver/vis48xp/cmdstream.h"
+#include "driver/vis48xp/machine.h"
 #include "sim/stats.h"
 
 /* What the driver counted over the frame, beside the models' own counters. */
@@ -39,6 +39,6 @@ void drv_report_frame(stats *s, drv_machine *m, const drv_stream *st, const drv_
 const char *drv_report_bottleneck(const stats *s, const drv_machine *m, char *buf, size_t buflen,
                                   double *busy);
 
-/* The frame accessors for tools (drv_frame_stats, ...) are in driver/machine.h. */
+/* The frame accessors for tools (drv_frame_stats, ...) are in driver/vis48xp/machine.h. */
 
 #endif

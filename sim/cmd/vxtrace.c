@@ -1,5 +1,5 @@
 /*
-** traces/vxtrace.c -- the vxtrace command: look into, cut and verify Voxelator
+** sim/cmd/vxtrace.c -- the vxtrace command: look into, cut and verify Voxelator
 ** traces (docs/vxtrace.md).
 **
 **   vxtrace info TRACE                       calls, frames, blobs and sizes
@@ -15,7 +15,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include "sim/image.h"
+#include "sim/cmd/image.h"
 #include "traces/replay.h"
 #include "traces/trace_format.h"
 

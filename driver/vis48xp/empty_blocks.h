@@ -1,5 +1,5 @@
 /*
-** driver/empty_blocks.h -- the driver's internal list of empty blocks (paper s4:
+** driver/vis48xp/empty_blocks.h -- the driver's internal list of empty blocks (paper s4:
 ** "the Voxelator API and underlying hardware could also keep an internal list of
 ** blocks that are empty"). A block is empty when every voxel's LUT entry has
 ** alpha exactly 0; such a block is neither processed nor sent for its own sake

@@ -1,5 +1,5 @@
 /*
-** sim/image.h -- writing rendered images. PNG (libpng) now; EXR (OpenEXRCore)
+** sim/cmd/image.h -- writing rendered images. PNG (libpng) now; EXR (OpenEXRCore)
 ** is planned behind the same call, chosen by the file's extension.
 */
 #ifndef SIM_IMAGE_H

@@ -1,10 +1,10 @@
 /*
-** driver/empty_blocks.c -- per-classification empty-block lists (empty_blocks.h).
+** driver/vis48xp/empty_blocks.c -- per-classification empty-block lists (empty_blocks.h).
 ** The scan maps each voxel to its LUT index with the gradient bits cleared and
 ** looks it up in a table saying whether any entry of that class is visible; a
 ** block stops being scanned at its first visible voxel, as a host loop would.
 */
-#include "driver/empty_blocks.h"
+#include "driver/vis48xp/empty_blocks.h"
 
 #include <stdio.h>
 #include <stdlib.h>

@@ -1,5 +1,5 @@
 /*
-** driver/traversal.h -- the order in which the host driver sends a volume's blocks:
+** driver/vis48xp/traversal.h -- the order in which the host driver sends a volume's blocks:
 ** front to back by view (reversed for VX_BACK_TO_FRONT, so the fragments of a
 ** pixel reach the blender in the order the application asked for).
 **

@@ -1,10 +1,10 @@
 /*
-** driver/traversal.c -- front-to-back block order (see traversal.h).
+** driver/vis48xp/traversal.c -- front-to-back block order (see traversal.h).
 ** The centre of projection comes from the inverse of P*MV: column 2 of the
 ** inverse is the object-space image of clip (0,0,1,0), a point at infinity (the
 ** view direction) for an orthographic projection, the eye for a perspective one.
 */
-#include "driver/traversal.h"
+#include "driver/vis48xp/traversal.h"
 
 #include <math.h>
 #include <stdio.h>

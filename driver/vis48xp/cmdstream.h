@@ -1,5 +1,5 @@
 /*
-** driver/cmdstream.h -- the host side of volume draws, in simulated time:
+** driver/vis48xp/cmdstream.h -- the host side of volume draws, in simulated time:
 ** commands by PIO, data by DMA, cache-miss interrupts.
 **
 **   host CPU: per-draw setup (+ the empty-block scan when the classification is
@@ -33,7 +33,7 @@
 #include <stdint.h>
 
 #include "chips/texchip.h"
-#include "driver/machine.h"
+#include "driver/vis48xp/machine.h"
 #include "sim/component.h"
 #include "sim/stats.h"
 

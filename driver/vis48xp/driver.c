@@ -1,5 +1,5 @@
 /*
-** driver/driver.c -- the host driver of the simulated VISUALIZE-48XP volume board,
+** driver/vis48xp/driver.c -- the host driver of the simulated VISUALIZE-48XP volume board,
 ** as a Voxelator backend. Each call does two separate things:
 **   functional: the bit-true image, by the datapath model (chips/volchip_datapath.h)
 **               and the rasterizers' frame buffer (chips/raster_fb.h), in API order;
@@ -11,7 +11,7 @@
 ** a frame closes when the last work issued before its vxSwapBuffers is done, and
 ** its report covers the time since the previous frame closed (docs/stats.md).
 */
-#include "driver/driver.h"
+#include "driver/vis48xp/driver.h"
 
 #include <stdio.h>
 #include <stdlib.h>
@@ -21,11 +21,11 @@
 #include "api/vx_blocks.h"
 #include "chips/raster_fb.h"
 #include "chips/volchip_datapath.h"
-#include "driver/cmdstream.h"
-#include "driver/empty_blocks.h"
-#include "driver/machine.h"
-#include "driver/report.h"
-#include "driver/traversal.h"
+#include "driver/vis48xp/cmdstream.h"
+#include "driver/vis48xp/empty_blocks.h"
+#include "driver/vis48xp/machine.h"
+#include "driver/vis48xp/report.h"
+#include "driver/vis48xp/traversal.h"
 
 /* A frame from its first call to the completion of its last work item. */
 typedef struct frame_rec {
@@ -712,7 +712,7 @@ fail:
     return NULL;
 }
 
-/* ---- accessors (driver/report.h) ---- */
+/* ---- accessors (driver/vis48xp/report.h) ---- */
 
 bool drv_is_backend(const vx_backend *b)
 {

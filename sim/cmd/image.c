@@ -1,10 +1,10 @@
-/* sim/image.c -- PNG output through libpng's simplified API, and image comparison. */
+/* sim/cmd/image.c -- PNG output through libpng's simplified API, and image comparison. */
 #include <math.h>
 #include <png.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include "sim/image.h"
+#include "sim/cmd/image.h"
 
 static bool ends_with(const char *s, const char *suf)
 {

@@ -1,9 +1,9 @@
 /*
-** driver/cmdstream.c -- host CPU, PIO command stream, interrupts and DMA of the
+** driver/vis48xp/cmdstream.c -- host CPU, PIO command stream, interrupts and DMA of the
 ** volume draws (see cmdstream.h). The host is one state machine, host_run(),
 ** called whenever something it waits for happens; it never polls.
 */
-#include "driver/cmdstream.h"
+#include "driver/vis48xp/cmdstream.h"
 
 #include <stdarg.h>
 #include <stdio.h>

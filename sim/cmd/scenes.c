@@ -1,5 +1,5 @@
 /*
-** sim/scenes.c -- built-in procedural scenes. Each builds its volume once with
+** sim/cmd/scenes.c -- built-in procedural scenes. Each builds its volume once with
 ** the vxu utilities and renders frame n through the public API, exactly as an
 ** application would; nothing here knows which machine is underneath.
 */
@@ -7,7 +7,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include "sim/scenes.h"
+#include "sim/cmd/scenes.h"
 
 #define PI 3.14159265358979323846
 
