@@ -37,6 +37,8 @@ struct vx_context {
     vx_backend *be;
     vx_caps     caps;
     char        renderer[128];
+    char       *machine;            /* the machine string it was created with (owned) */
+    char      **settings;           /* its settings, NULL-terminated (owned) */
     uint64_t    id;
     VXenum      error;
     VXenum      matrix_mode;
@@ -238,7 +240,39 @@ static void vx_backend_free(vx_backend *b)
         b->ops->destroy(b);
 }
 
+static void vx_free_settings(char **v)
+{
+    for (size_t i = 0; v && v[i]; i++)
+        free(v[i]);
+    free(v);
+}
+
+/* A deep copy of a NULL-terminated list (an empty list for NULL); NULL without memory. */
+static char **vx_copy_settings(const char *const *settings)
+{
+    size_t n = 0;
+    while (settings && settings[n])
+        n++;
+    char **v = calloc(n + 1, sizeof *v);
+    for (size_t i = 0; v && i < n; i++)
+        if (!(v[i] = strdup(settings[i]))) {
+            vx_free_settings(v);
+            return NULL;
+        }
+    return v;
+}
+
+static VXcontext *vx_context_create_named(vx_backend *b, int width, int height,
+                                          const char *machine, const char *const *settings);
+
 VXcontext *vx_context_create(vx_backend *b, int width, int height)
+{
+    return vx_context_create_named(b, width, height, NULL, NULL);
+}
+
+/* machine NULL: the backend's own name. */
+static VXcontext *vx_context_create_named(vx_backend *b, int width, int height,
+                                          const char *machine, const char *const *settings)
 {
     if (!b || !b->ops || !b->ops->caps) {
         snprintf(vx_create_err, sizeof vx_create_err, "backend without operations");
@@ -272,15 +306,22 @@ VXcontext *vx_context_create(vx_backend *b, int width, int height)
     }
     struct vx_context *c = calloc(1, sizeof *c);
     float *lut = c ? malloc((size_t)caps.lut_size * 4 * sizeof(float)) : NULL;
-    if (!c || !lut) {
+    const char *mname = machine ? machine : b->ops->name ? b->ops->name : "unknown";
+    char *mcopy = c ? strdup(mname) : NULL;
+    char **scopy = c ? vx_copy_settings(settings) : NULL;
+    if (!c || !lut || !mcopy || !scopy) {
         free(c);
         free(lut);
+        free(mcopy);
+        vx_free_settings(scopy);
         snprintf(vx_create_err, sizeof vx_create_err, "out of memory");
         vx_backend_free(b);
         return NULL;
     }
     c->be = b;
     c->caps = caps;
+    c->machine = mcopy;
+    c->settings = scopy;
     snprintf(c->renderer, sizeof c->renderer, "%s",
              caps.renderer ? caps.renderer : (b->ops->name ? b->ops->name : "unknown"));
     c->caps.renderer = c->renderer;
@@ -360,7 +401,7 @@ VXcontext *vxCreateContext(const char *machine, VXsizei width, VXsizei height,
             snprintf(vx_create_err, sizeof vx_create_err, "%s",
                      err[0] ? err : "the machine could not be created");
         else
-            ctx = vx_context_create(b, width, height);
+            ctx = vx_context_create_named(b, width, height, machine ? machine : "reference", settings);
     }
     if (vx_capture)
         rec_create(caller, machine, width, height, settings, ctx);
@@ -375,6 +416,16 @@ const char *vxCreateError(void)
 uint64_t vx_context_id(const VXcontext *ctx)
 {
     return ctx ? ctx->id : 0;
+}
+
+const char *vx_context_machine(const VXcontext *ctx)
+{
+    return ctx ? ctx->machine : NULL;
+}
+
+const char *const *vx_context_settings(const VXcontext *ctx)
+{
+    return ctx ? (const char *const *)ctx->settings : NULL;
 }
 
 void vxDestroyContext(VXcontext *ctx)
@@ -402,6 +453,8 @@ void vxDestroyContext(VXcontext *ctx)
     vx_backend_free(ctx->be);
     free(ctx->s.lut);
     free(ctx->scratch);
+    vx_free_settings(ctx->settings);
+    free(ctx->machine);
     free(ctx);
 }
 

@@ -49,4 +49,12 @@ VXcontext *vx_context_create(vx_backend *b, int width, int height);
 vx_backend *vx_context_backend(VXcontext *ctx);
 const vx_state *vx_context_state(VXcontext *ctx);
 
+/* What the context was created with, exactly: the machine string given to
+** vxCreateContext ("reference" for NULL; the backend's name for vx_context_create)
+** and its settings (NULL-terminated; empty, never NULL, for a live context). A
+** capture records these, so a replay can rebuild the same machine. Valid while
+** the context lives; NULL for NULL. */
+const char *vx_context_machine(const VXcontext *ctx);
+const char *const *vx_context_settings(const VXcontext *ctx);
+
 #endif

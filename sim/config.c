@@ -907,6 +907,34 @@ typedef struct load_state {
     size_t      errlen;
 } load_state;
 
+/* [machine] belongs to the machine registry, which reads its `kind` to choose the
+** machine before this configuration exists; here it is only checked: one key,
+** kind, naming a machine ([a-z0-9_]+). */
+static bool is_machine_section(const char *name, size_t n)
+{
+    return n == 7 && memcmp(name, "machine", 7) == 0;
+}
+
+static int machine_key(load_state *st, const char *where, const char *name, const char *value)
+{
+    if (strcmp(name, "kind") != 0) {
+        fmt_err(st->err, st->errlen, "%s: [machine] %s: unknown key (the only key is kind)", where, name);
+        st->failed = true;
+        return 0;
+    }
+    size_t n = strlen(value);
+    bool ok = n > 0 && n < 64;
+    for (size_t i = 0; ok && i < n; i++)
+        ok = (value[i] >= 'a' && value[i] <= 'z') || (value[i] >= '0' && value[i] <= '9') || value[i] == '_';
+    if (!ok) {
+        fmt_err(st->err, st->errlen, "%s: [machine] kind = \"%s\": not a machine name (see `vxsim machines`)",
+                where, value);
+        st->failed = true;
+        return 0;
+    }
+    return 1;
+}
+
 /* inih's reader: hands over one line at a time with leading blanks and comments
 ** removed, so inih never sees continuation lines, and checks section headers
 ** itself (inih does not report empty or unknown sections). */
@@ -958,7 +986,7 @@ static char *load_reader(char *buf, int num, void *user)
             nb++;
         while (ne > nb && isspace((unsigned char)ne[-1]))
             ne--;
-        if (find_section(st->c, nb, (size_t)(ne - nb)) < 0) {
+        if (find_section(st->c, nb, (size_t)(ne - nb)) < 0 && !is_machine_section(nb, (size_t)(ne - nb))) {
             char name[128];
             snprintf(name, sizeof name, "%.*s", (int)(ne - nb), nb);
             unknown_section_err(st->c, where, name, st->err, st->errlen);
@@ -988,6 +1016,8 @@ static int load_handler(void *user, const char *section, const char *name, const
         return 0;
     }
     long sec = find_section(st->c, section, strlen(section));
+    if (sec < 0 && is_machine_section(section, strlen(section)))
+        return machine_key(st, where, name, value);
     if (sec < 0) {      /* the reader already checked; kept for safety */
         unknown_section_err(st->c, where, section, st->err, st->errlen);
         st->failed = true;
