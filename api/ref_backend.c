@@ -67,21 +67,17 @@ static VXenum rb_draw_triangles(vx_backend *b, const vx_state *s, const vx_tri_b
     return vxref_draw_triangles(r->fb, s, t, r->msg, sizeof r->msg);
 }
 
-static void rb_read_pixels(vx_backend *b, int x, int y, int w, int h, VXenum format,
-                           VXenum type, void *out)
+static VXenum rb_read_pixels(vx_backend *b, int x, int y, int w, int h, VXenum format,
+                             VXenum type, void *out)
 {
     ref_backend *r = (ref_backend *)b;
     vxref_read_pixels(r->fb, x, y, w, h, format, type, out);
+    return VX_NO_ERROR;
 }
 
-static void rb_nothing(vx_backend *b)
+static VXenum rb_nothing(vx_backend *b)
 {
     (void)b;    /* the reference draws synchronously: frames and finish are no-ops */
-}
-
-static VXenum rb_finish(vx_backend *b)
-{
-    rb_nothing(b);
     return VX_NO_ERROR;
 }
 
@@ -90,8 +86,12 @@ static const char *rb_last_message(vx_backend *b)
     return ((ref_backend *)b)->msg;
 }
 
+/* No frames, counters or configuration: the reference does not simulate time. */
 static const vx_backend_ops ref_ops = {
+    .abi = VX_BACKEND_ABI,
+    .size = sizeof(vx_backend_ops),
     .name = "reference",
+    .capabilities = VX_BACKEND_CAP_IMAGE,
     .destroy = rb_destroy,
     .caps = rb_caps,
     .clear = rb_clear,
@@ -99,7 +99,7 @@ static const vx_backend_ops ref_ops = {
     .draw_triangles = rb_draw_triangles,
     .read_pixels = rb_read_pixels,
     .end_frame = rb_nothing,
-    .finish = rb_finish,
+    .finish = rb_nothing,
     .last_message = rb_last_message,
 };
 

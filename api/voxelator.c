@@ -19,38 +19,15 @@
 #include "api/vx_backend.h"
 #include "api/vx_blocks.h"
 #include "api/vx_capture_hooks.h"
+#include "api/vx_context.h"
+#include "api/vx_machine.h"
 #include "api/vx_math.h"
-#include "driver/vis48xp/driver.h"
 
-enum {
-    VX_MAX_DRAWABLE = 4096,         /* vxCreateContext's width/height limit */
-    VX_MAX_BLOCK_EDGE = 512,        /* keeps a block's bytes within VXsizei */
-    VX_MIN_LUT = 65536,
-    VX_MAX_LUT = 1 << 24,
-    VX_LIGHT_RANGE = 0x1000         /* VX_LIGHT0 .. +0xfff are light names */
-};
 
 vx_capture_sink *vx_capture = NULL;
 
-struct vx_context {
-    vx_state    s;
-    vx_backend *be;
-    vx_caps     caps;
-    char        renderer[128];
-    char       *machine;            /* the machine string it was created with (owned) */
-    char      **settings;           /* its settings, NULL-terminated (owned) */
-    uint64_t    id;
-    VXenum      error;
-    VXenum      matrix_mode;
-    int         depth[2];           /* stack depth including the top (s.modelview/projection) */
-    double      stack[2][VX_STACK_DEPTH][16];
-    int         lut_bits;           /* log2(lut_size) */
-    uint8_t    *scratch;            /* one decoded block, for checking compressed blocks */
-    size_t      scratch_bytes;
-    struct vx_context *next;        /* registry of live contexts */
-};
 
-static _Thread_local struct vx_context *vx_cur;
+_Thread_local struct vx_context *vx_cur;
 static _Thread_local char vx_create_err[256];
 static pthread_mutex_t vx_reg_lock = PTHREAD_MUTEX_INITIALIZER;
 static struct vx_context *vx_reg;
@@ -59,13 +36,7 @@ static bool vx_trace_checked;
 
 /* ---- errors and capture helpers ---- */
 
-static void vx_error(struct vx_context *c, VXenum e, const char *fn, const char *fmt, ...)
-#if defined(__GNUC__)
-    __attribute__((format(printf, 4, 5)))
-#endif
-    ;
-
-static void vx_error(struct vx_context *c, VXenum e, const char *fn, const char *fmt, ...)
+void vx_error(struct vx_context *c, VXenum e, const char *fn, const char *fmt, ...)
 {
     char msg[384];
     va_list ap;
@@ -75,6 +46,19 @@ static void vx_error(struct vx_context *c, VXenum e, const char *fn, const char 
     vx_set_detail("%s: %s", fn, msg);
     if (c->error == VX_NO_ERROR)
         c->error = e;
+}
+
+/* A backend operation failed: its own message, or a generic one. */
+static void vx_backend_error(struct vx_context *c, VXenum e, const char *fn)
+{
+    const char *m = c->be->ops->last_message ? c->be->ops->last_message(c->be) : NULL;
+    vx_error(c, e, fn, "%s", m && *m ? m : "backend error");
+}
+
+/* An operation the machine does not have is an error, never a silent success. */
+static void vx_missing(struct vx_context *c, const char *fn, const char *op)
+{
+    vx_error(c, VX_INVALID_OPERATION, fn, "machine \"%s\" has no %s operation", c->machine, op);
 }
 
 static vx_capture_args vx_args(void)
@@ -274,9 +258,18 @@ VXcontext *vx_context_create(vx_backend *b, int width, int height)
 static VXcontext *vx_context_create_named(vx_backend *b, int width, int height,
                                           const char *machine, const char *const *settings)
 {
-    if (!b || !b->ops || !b->ops->caps) {
-        snprintf(vx_create_err, sizeof vx_create_err, "backend without operations");
+    if (!b || !b->ops || !b->ops->caps || !b->ops->destroy) {
+        snprintf(vx_create_err, sizeof vx_create_err, "backend without operations (destroy and caps"
+                 " are required)");
         vx_backend_free(b);
+        return NULL;
+    }
+    if (b->ops->abi != VX_BACKEND_ABI || b->ops->size < sizeof(vx_backend_ops)) {
+        snprintf(vx_create_err, sizeof vx_create_err, "backend \"%s\": operations table of ABI %u,"
+                 " %u bytes; this library needs ABI %d, %zu bytes (rebuild it against this"
+                 " api/vx_backend.h)", b->ops->name ? b->ops->name : "?", (unsigned)b->ops->abi,
+                 (unsigned)b->ops->size, VX_BACKEND_ABI, sizeof(vx_backend_ops));
+        b->ops->destroy(b);
         return NULL;
     }
     if (width < 1 || width > VX_MAX_DRAWABLE || height < 1 || height > VX_MAX_DRAWABLE) {
@@ -389,14 +382,7 @@ VXcontext *vxCreateContext(const char *machine, VXsizei width, VXsizei height,
                  width, height, VX_MAX_DRAWABLE);
     } else {
         char err[256] = "";
-        vx_backend *b;
-        if (machine && !machine[0]) {
-            snprintf(err, sizeof err, "empty machine name (NULL or \"reference\", \"vis48xp\", or an INI path)");
-            b = NULL;
-        } else if (!machine || strcmp(machine, "reference") == 0)
-            b = vxref_backend_create(width, height, settings, err, sizeof err);
-        else
-            b = drv_backend_create(machine, width, height, settings, err, sizeof err);
+        vx_backend *b = vx_machine_create(machine, width, height, settings, err, sizeof err);
         if (!b)
             snprintf(vx_create_err, sizeof vx_create_err, "%s",
                      err[0] ? err : "the machine could not be created");
@@ -455,6 +441,7 @@ void vxDestroyContext(VXcontext *ctx)
     free(ctx->scratch);
     vx_free_settings(ctx->settings);
     free(ctx->machine);
+    free(ctx->config_text);
     free(ctx);
 }
 
@@ -526,8 +513,15 @@ void vxSwapBuffers(void)
         if (s && s->frame)
             s->frame(s->ctx, c ? c->id : 0);
     }
-    if (c && c->be->ops->end_frame)
-        c->be->ops->end_frame(c->be);
+    if (!c)
+        return;
+    if (!c->be->ops->end_frame) {
+        vx_missing(c, "vxSwapBuffers", "end_frame");
+        return;
+    }
+    VXenum e = c->be->ops->end_frame(c->be);
+    if (e != VX_NO_ERROR)
+        vx_backend_error(c, e, "vxSwapBuffers");
 }
 
 void vxFinish(void)
@@ -535,11 +529,15 @@ void vxFinish(void)
     struct vx_context *c = vx_cur;
     if (vx_capture)
         rec_i(VX_OP_FINISH, 0, 0, 0, 0);
-    if (!c || !c->be->ops->finish)
+    if (!c)
         return;
+    if (!c->be->ops->finish) {
+        vx_missing(c, "vxFinish", "finish");
+        return;
+    }
     VXenum e = c->be->ops->finish(c->be);
     if (e != VX_NO_ERROR)
-        vx_error(c, e, "vxFinish", "%s", c->be->ops->last_message ? c->be->ops->last_message(c->be) : "backend error");
+        vx_backend_error(c, e, "vxFinish");
 }
 
 /* ---- enable / disable ---- */
@@ -576,6 +574,11 @@ static void set_cap(const char *fn, VXenum cap, bool on)
     struct vx_context *c = vx_cur;
     if (!c)
         return;
+    if (cap == VX_TIMING_ONLY) {
+        vx_error(c, VX_INVALID_OPERATION, fn, "VX_TIMING_ONLY is chosen when the context is created"
+                 " (setting run.image=false); vxIsEnabled reads it");
+        return;
+    }
     VXenum err = VX_NO_ERROR;
     bool *f = cap_flag(c, cap, &err);
     if (!f) {
@@ -603,7 +606,9 @@ VXboolean vxIsEnabled(VXenum cap)
 {
     struct vx_context *c = vx_cur;
     VXboolean r = VX_FALSE;
-    if (c) {
+    if (c && cap == VX_TIMING_ONLY) {
+        r = c->caps.timing_only ? VX_TRUE : VX_FALSE;
+    } else if (c) {
         VXenum err = VX_NO_ERROR;
         bool *f = cap_flag(c, cap, &err);
         if (!f)
@@ -865,9 +870,13 @@ void vxDrawVolume(VXsizei nblocks, const void *const *blocks, const VXenum *acti
         }
     }
     vx_block_list bl = { nblocks, blocks, actions, sizes };
-    VXenum e = c->be->ops->draw_volume ? c->be->ops->draw_volume(c->be, s, &bl) : VX_NO_ERROR;
+    if (!c->be->ops->draw_volume) {
+        vx_missing(c, fn, "draw_volume");
+        return;
+    }
+    VXenum e = c->be->ops->draw_volume(c->be, s, &bl);
     if (e != VX_NO_ERROR)
-        vx_error(c, e, fn, "%s", c->be->ops->last_message ? c->be->ops->last_message(c->be) : "backend error");
+        vx_backend_error(c, e, fn);
 }
 
 /* ---- 4. visibility ---- */
@@ -1687,11 +1696,15 @@ void vxClear(VXbitfield mask)
         vx_error(c, VX_INVALID_VALUE, "vxClear", "mask 0x%x has unknown bits", mask);
         return;
     }
-    if (mask == 0 || !c->be->ops->clear)
+    if (mask == 0)
         return;
+    if (!c->be->ops->clear) {
+        vx_missing(c, "vxClear", "clear");
+        return;
+    }
     VXenum e = c->be->ops->clear(c->be, &c->s, mask);
     if (e != VX_NO_ERROR)
-        vx_error(c, e, "vxClear", "%s", c->be->ops->last_message ? c->be->ops->last_message(c->be) : "backend error");
+        vx_backend_error(c, e, "vxClear");
 }
 
 void vxShadeModel(VXenum mode)
@@ -1789,11 +1802,13 @@ void vxDrawTriangles(VXenum mode, VXsizei count, const VXfloat *positions,
     }
     vx_tri_batch t = { mode, count, positions, normals ? normals : nrm, col ? col : colors };
     VXenum e = c->be->ops->draw_triangles ? c->be->ops->draw_triangles(c->be, &c->s, &t)
-                                          : VX_NO_ERROR;
+                                          : VX_INVALID_OPERATION;
     free(nrm);
     free(col);
-    if (e != VX_NO_ERROR)
-        vx_error(c, e, fn, "%s", c->be->ops->last_message ? c->be->ops->last_message(c->be) : "backend error");
+    if (!c->be->ops->draw_triangles)
+        vx_missing(c, fn, "draw_triangles");
+    else if (e != VX_NO_ERROR)
+        vx_backend_error(c, e, fn);
 }
 
 void vxReadPixels(VXint x, VXint y, VXsizei w, VXsizei h, VXenum format, VXenum type, void *out)
@@ -1815,10 +1830,19 @@ void vxReadPixels(VXint x, VXint y, VXsizei w, VXsizei h, VXenum format, VXenum 
                      x, y, w, h, c->s.width, c->s.height);
         else if (w > 0 && h > 0 && !out)
             vx_error(c, VX_INVALID_VALUE, fn, "NULL output");
+        else if (c->caps.timing_only)
+            vx_error(c, VX_INVALID_OPERATION, fn, "timing-only context (VX_TIMING_ONLY, setting"
+                     " run.image=false): no image is computed; the output is left untouched");
         else if (w > 0 && h > 0) {
-            if (c->be->ops->read_pixels)
-                c->be->ops->read_pixels(c->be, x, y, w, h, format, type, out);
-            done = true;
+            if (!c->be->ops->read_pixels)
+                vx_missing(c, fn, "read_pixels");
+            else {
+                VXenum e = c->be->ops->read_pixels(c->be, x, y, w, h, format, type, out);
+                if (e != VX_NO_ERROR)
+                    vx_backend_error(c, e, fn);
+                else
+                    done = true;
+            }
         }
     }
     if (vx_capture) {

@@ -372,6 +372,58 @@ const char *vxuErrorDetail(void);
 VXenum vxBeginCapture(const char *path);
 VXenum vxEndCapture(void);
 
+/* ---- timing-only contexts and performance counters ----
+** (docs/api.md, "Performance counters"; in the spirit of OpenGL's timer queries
+** and AMD_performance_monitor.) A timed machine (every machine but "reference")
+** simulates each frame and reports named figures for it: simulated time, voxels
+** processed and skipped, voxels/s, samples, fragments, cache hits, misses and bytes,
+** interrupts, bus bytes, utilization and saturated fraction, every chip's busy,
+** stalled and idle fractions, and the bottleneck. A frame closes when its last
+** work has finished on the machine; vxFinish closes every swapped frame.
+** None of these calls is recorded in a trace (they read figures, not state); with
+** no current context they do nothing and return 0, -1 or NULL. On the reference
+** renderer they raise VX_INVALID_OPERATION ("no frames": it simulates no time).
+**
+** VX_TIMING_ONLY (vxIsEnabled): the context computes the timing and no image. It is
+** chosen when the context is created, with the setting "run.image=false"; vxEnable
+** and vxDisable of it raise VX_INVALID_OPERATION, and so does vxReadPixels on such a
+** context, leaving the output untouched. */
+#define VX_TIMING_ONLY              0x8A80
+#define VX_COUNTER_UINT64           0x8A81  /* VXcounter.type: exact unsigned integer (value in u and d) */
+#define VX_COUNTER_DOUBLE           0x8A82  /* a real number (value in d) */
+#define VX_COUNTER_STRING           0x8A83  /* text (value in s), e.g. summary.bottleneck */
+#define VX_LAST_FRAME               (-1)    /* frame argument: the most recent closed frame */
+
+typedef struct VXcounter {
+    const char        *name;        /* dotted, e.g. "summary.voxels_per_s", "chips.volchip0.busy_frac" */
+    const char        *unit;        /* e.g. "voxels/s", "s", "B", "fraction", "count"; "" for text */
+    const char        *description; /* one line */
+    VXenum             type;        /* VX_COUNTER_UINT64, VX_COUNTER_DOUBLE or VX_COUNTER_STRING */
+    unsigned long long u;           /* VX_COUNTER_UINT64 */
+    VXdouble           d;           /* every numeric type */
+    const char        *s;           /* VX_COUNTER_STRING */
+} VXcounter;
+
+/* Frames closed so far on the current context (0, 1, ...). */
+VXint       vxGetFrameCount(void);
+/* The counters of closed frame `frame` (0-based, or VX_LAST_FRAME): how many, one by
+** index (0 .. count-1, in the report's order), or one by name. Strings stay valid
+** while the context lives. A frame not closed, an index outside the range, a NULL
+** out or an unknown name: VX_INVALID_VALUE, and -1 / VX_FALSE. */
+VXint       vxGetCounterCount(VXint frame);
+VXboolean   vxGetCounter(VXint frame, VXint index, VXcounter *out);
+VXboolean   vxGetCounterByName(VXint frame, const char *name, VXcounter *out);
+/* Called as each frame of the current context closes (often after its vxSwapBuffers
+** returned, since the machine pipelines frames; at the latest in vxFinish), on the
+** thread that made the call. fn NULL: none. The callback may read counters; it must
+** not draw. */
+typedef void (*VXframeproc)(void *user, VXint frame);
+void        vxFrameCallback(VXframeproc fn, void *user);
+/* The effective configuration of the current context's machine as JSON,
+** {"section": {"key": value, ...}, ...} in base units (docs/config.md), or NULL
+** with VX_INVALID_OPERATION for a machine without one. Valid until the next call. */
+const char *vxGetConfiguration(void);
+
 #ifdef __cplusplus
 }
 #endif

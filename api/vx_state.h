@@ -106,6 +106,7 @@ typedef struct vx_caps {
     int         max_volume_dim;
     int64_t     max_volume_voxels;
     int         max_viewport[2];
+    bool        timing_only;        /* this instance computes no image (VX_TIMING_ONLY) */
 } vx_caps;
 
 #endif

@@ -478,6 +478,28 @@ size_t stats_count(const stats *s)
     return s ? s->n : 0;
 }
 
+bool stats_entry_at(const stats *s, size_t i, stats_entry_view *out)
+{
+    if (!s || i >= s->n)
+        return false;
+    const st_entry *e = &s->e[i];
+    static const stats_kind kinds[] = { STATS_U64, STATS_F64, STATS_STR, STATS_HIST };
+    out->name = e->name;
+    out->unit = e->unit;
+    out->doc = e->doc;
+    out->kind = kinds[e->kind];
+    out->u = e->kind == ST_U64 ? e->u : 0;
+    out->f = e->kind == ST_U64 ? (double)e->u : e->kind == ST_F64 ? e->f : 0;
+    out->str = e->kind == ST_STR ? e->str : NULL;
+    return true;
+}
+
+long stats_index_of(const stats *s, const char *name)
+{
+    const st_entry *e = s && name ? find(s, name) : NULL;
+    return e ? (long)(e - s->e) : -1;
+}
+
 void stats_component(stats *s, const char *prefix, const struct sim_component *c, uint64_t span_ps)
 {
     if (!s || !c)

@@ -44,6 +44,21 @@ bool   stats_get_u64(const stats *s, const char *name, uint64_t *out);
 /* Number of entries (scalars and histograms) created so far. */
 size_t stats_count(const stats *s);
 
+/* Entries by position, in creation order (the order of every output), for code
+** that lists or copies a registry (the API's performance counters). unit and doc
+** may be NULL; str is set for STATS_STR; a histogram reports only its kind.
+** False when i >= stats_count(s). stats_index_of: the position of name, or -1. */
+typedef enum { STATS_U64, STATS_F64, STATS_STR, STATS_HIST } stats_kind;
+typedef struct stats_entry_view {
+    const char *name, *unit, *doc;
+    stats_kind  kind;
+    uint64_t    u;
+    double      f;              /* the value as a double, for U64 too */
+    const char *str;
+} stats_entry_view;
+bool   stats_entry_at(const stats *s, size_t i, stats_entry_view *out);
+long   stats_index_of(const stats *s, const char *name);
+
 /* Busy/stalled/idle fractions and work items of a component over a window of
 ** span_ps picoseconds (normally end - c->start, after sim_comp_finish(c, end)),
 ** under "<prefix><name>." (prefix may be "" or e.g. "chips."). Read straight from

@@ -628,18 +628,22 @@ static VXenum fk_tris(vx_backend *b, const vx_state *s, const vx_tri_batch *t)
     memcpy(f->col, t->col, sizeof f->col);
     return f->fail_with;
 }
-static void fk_read(vx_backend *b, int x, int y, int w, int h, VXenum format, VXenum type, void *out)
+static VXenum fk_read(vx_backend *b, int x, int y, int w, int h, VXenum format, VXenum type, void *out)
 {
     (void)x; (void)y; (void)format; (void)type;
     fb_of(b)->reads++;
     memset(out, 0x5a, (size_t)w * h);
+    return VX_NO_ERROR;
 }
-static void fk_end(vx_backend *b) { fb_of(b)->frames++; }
+static VXenum fk_end(vx_backend *b) { fb_of(b)->frames++; return VX_NO_ERROR; }
 static VXenum fk_finish(vx_backend *b) { fb_of(b)->finishes++; return VX_NO_ERROR; }
 static const char *fk_msg(vx_backend *b) { (void)b; return "fake: no memory for the test"; }
 
 static const vx_backend_ops k_fake_ops = {
-    "fake", fk_destroy, fk_caps, fk_clear, fk_volume, fk_tris, fk_read, fk_end, fk_finish, fk_msg
+    .abi = VX_BACKEND_ABI, .size = sizeof(vx_backend_ops), .name = "fake",
+    .capabilities = VX_BACKEND_CAP_IMAGE, .destroy = fk_destroy, .caps = fk_caps, .clear = fk_clear,
+    .draw_volume = fk_volume, .draw_triangles = fk_tris, .read_pixels = fk_read, .end_frame = fk_end,
+    .finish = fk_finish, .last_message = fk_msg
 };
 
 static void fake_init(fake_backend *f)

@@ -89,14 +89,16 @@ static VXenum du_tris(vx_backend *b, const vx_state *s, const vx_tri_batch *t)
     return rfb_draw_triangles(d->fb, s, t, NULL, NULL, NULL, d->msg, sizeof d->msg);
 }
 
-static void du_read(vx_backend *b, int x, int y, int w, int h, VXenum f, VXenum t, void *o)
+static VXenum du_read(vx_backend *b, int x, int y, int w, int h, VXenum f, VXenum t, void *o)
 {
     rfb_read_pixels(((dual *)b)->fb, x, y, w, h, f, t, o);
+    return VX_NO_ERROR;
 }
 
-static void du_nop(vx_backend *b)
+static VXenum du_nop(vx_backend *b)
 {
     (void)b;
+    return VX_NO_ERROR;
 }
 
 static VXenum du_finish(vx_backend *b)
@@ -111,7 +113,10 @@ static const char *du_msg(vx_backend *b)
 }
 
 static const vx_backend_ops du_ops = {
-    "dual", du_destroy, du_caps, du_clear, du_volume, du_tris, du_read, du_nop, du_finish, du_msg
+    .abi = VX_BACKEND_ABI, .size = sizeof(vx_backend_ops), .name = "dual",
+    .capabilities = VX_BACKEND_CAP_IMAGE, .destroy = du_destroy, .caps = du_caps, .clear = du_clear,
+    .draw_volume = du_volume, .draw_triangles = du_tris, .read_pixels = du_read, .end_frame = du_nop,
+    .finish = du_finish, .last_message = du_msg
 };
 
 static dual *dual_new(int w, int h, int block, const dp_precision *p, VXcontext **ctx)

@@ -24,6 +24,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include "tests/backend_frames.h"
 #include "api/vx_backend.h"
 #include "driver/vis48xp/report.h"
 #include "sim/stats.h"
@@ -156,10 +157,10 @@ static void log_stats(run_log *l)
     vxMakeCurrent(l->last);
     vxFinish();
     vxMakeCurrent(saved);
-    size_t n = drv_frame_count(be);
+    size_t n = be_frame_count(be);
     assert_int_equal(n, (size_t)l->frames);
     for (size_t k = 0; k < n && k < MAX_FRAMES; k++)
-        l->stats[k] = stats_text(drv_frame_stats_at(be, k));
+        l->stats[k] = stats_text(be_frame_stats_at(be, k));
 }
 
 /* Runs frames [0, frames) of an application live; capture: NULL or a trace path. */

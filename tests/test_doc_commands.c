@@ -1,7 +1,8 @@
 /*
 ** test_doc_commands -- every vxsim command line quoted in README.md and docs/ runs
 ** (exit 0). `run` and `replay` lines get "--frames 1 --scale 8 --timing-only --quiet"
-** appended so the suite stays fast, and outputs are sent to a temporary directory.
+** appended so the suite stays fast (no --timing-only on a line that needs the image:
+** --image, --compare), and outputs are sent to a temporary directory.
 ** Only lines inside ``` code blocks count; synopsis lines (with "[" or "NAME") are skipped.
 */
 #include <stdarg.h>
@@ -36,6 +37,7 @@ static void run_file(const char *path)
         if (hash) *hash = 0;
         args[strcspn(args, "\n")] = 0;
         int is_run = strncmp(args, "run", 3) == 0, is_replay = strncmp(args, "replay", 6) == 0;
+        int image = strstr(args, "--image") || strstr(args, "--compare");
         /* outputs into /tmp, whatever the line names */
         char fixed[1400] = "", *tok, *save = NULL;
         for (tok = strtok_r(args, " ", &save); tok; tok = strtok_r(NULL, " ", &save)) {
@@ -53,7 +55,8 @@ static void run_file(const char *path)
         }
         char full[2048];
         snprintf(full, sizeof full, "%s %s %s >/tmp/vxsim_doc.log 2>&1", vxsim_path, fixed,
-                 is_run ? "--frames 1 --scale 8 --timing-only --quiet" : is_replay ? "--timing-only --quiet" : "");
+                 is_run ? (image ? "--frames 1 --scale 8 --quiet" : "--frames 1 --scale 8 --timing-only --quiet")
+                 : is_replay ? (image ? "--quiet" : "--timing-only --quiet") : "");
         int rc = system(full);
         printf("%s:%d: %s -> exit %d\n", path, lineno, fixed, rc);
         if (rc != 0) system("cat /tmp/vxsim_doc.log");

@@ -16,6 +16,7 @@
 #include <string.h>
 #include <cjson/cJSON.h>
 
+#include "tests/backend_frames.h"
 #include "api/voxelator.h"
 #include "api/vx_backend.h"
 #include "driver/vis48xp/driver.h"
@@ -53,7 +54,7 @@ static vx_backend *be(void)
 
 static double stat(const char *name)
 {
-    const stats *s = drv_frame_stats(be());
+    const stats *s = be_frame_stats(be());
     assert_non_null(s);
     double v = -1;
     if (!stats_get_f64(s, name, &v))
@@ -130,13 +131,13 @@ static void test_create_defaults(void **st)
     assert_int_equal(v, 65536);
     printf("  renderer: %s\n", vxGetString(VX_RENDERER));
     assert_non_null(strstr(vxGetString(VX_RENDERER), "VISUALIZE-48XP"));
-    const cfg *cf = drv_config(be());
+    const cfg *cf = be_config(be());
     assert_non_null(cf);
     assert_int_equal(cfg_u64(cf, "volchip", "chipsets"), 1);
     assert_int_equal(cfg_u64(cf, "bus", "clock"), 40000000);
     assert_true(cfg_bool(cf, "run", "image"));
-    assert_int_equal(drv_frame_count(be()), 0);
-    assert_null(drv_frame_stats(be()));
+    assert_int_equal(be_frame_count(be()), 0);
+    assert_null(be_frame_stats(be()));
     /* Every section of the machine is in the registry. */
     size_t n;
     const cfg_section *const *secs = drv_machine_sections(&n);
@@ -171,10 +172,10 @@ static void test_create_errors(void **st)
     printf("  %s\n", vxCreateError());
     assert_non_null(strstr(vxCreateError(), "/nonexistent/machine.ini"));
     /* The backend constructor itself: drawable range, NULL err buffer. */
-    assert_null(drv_backend_create("vis48xp", 0, 10, NULL, err, sizeof err));
+    assert_null(drv_backend_create(NULL, NULL, 0, 10, NULL, err, sizeof err));
     printf("  %s\n", err);
     assert_non_null(strstr(err, "drawable"));
-    assert_null(drv_backend_create("vis48xp", 10, 99999, NULL, NULL, 0));
+    assert_null(drv_backend_create(NULL, NULL, 10, 99999, NULL, NULL, 0));
 }
 
 static void test_ini_file(void **st)
@@ -192,7 +193,7 @@ static void test_ini_file(void **st)
         printf("  %s\n", vxCreateError());
     assert_non_null(c);
     vxMakeCurrent(c);
-    const cfg *cf = drv_config(be());
+    const cfg *cf = be_config(be());
     assert_int_equal(cfg_u64(cf, "volchip", "chipsets"), 3);
     assert_int_equal(cfg_u64(cf, "volchip", "clock"), 120000000);
     assert_int_equal(cfg_enum(cf, "texchip", "policy"), 1);
@@ -231,7 +232,7 @@ static uint8_t *render(const char *const *settings, const uint8_t *d, int frames
     uint8_t *img = malloc(W * W * 4);
     vxReadPixels(0, 0, W, W, VX_RGBA, VX_UNSIGNED_BYTE, img);
     if (json) {
-        cJSON *j = stats_to_json(drv_frame_stats(be()));
+        cJSON *j = stats_to_json(be_frame_stats(be()));
         /* Wall-clock figures differ between runs by nature. */
         cJSON *host = cJSON_GetObjectItem(j, "host");
         cJSON_DeleteItemFromObject(host, "wall_s");
@@ -377,11 +378,11 @@ static void test_cache_warm_and_lut(void **st)
     vxSampleDistance(0.5);
     frame(&b);
     assert_true(stat("host.lut_downloads") == 1);
-    assert_int_equal(drv_frame_count(be()), 5);
-    assert_non_null(drv_frame_stats_at(be(), 0));
-    assert_null(drv_frame_stats_at(be(), 5));
+    assert_int_equal(be_frame_count(be()), 5);
+    assert_non_null(be_frame_stats_at(be(), 0));
+    assert_null(be_frame_stats_at(be(), 5));
     double f0 = -1;
-    assert_true(stats_get_f64(drv_frame_stats_at(be(), 0), "summary.frame", &f0));
+    assert_true(stats_get_f64(be_frame_stats_at(be(), 0), "summary.frame", &f0));
     assert_true(f0 == 0);
     vxuFreeBlocks(&b);
     ctx_free(c);
@@ -519,7 +520,7 @@ static void test_geometry_and_clear(void **st)
     printf("  pixel (32,32) = %d %d %d %d; triangles %.0f, geometry pixels %.0f, clears %.0f,"
            " bottleneck \"%s\"\n", px[0], px[1], px[2], px[3], stat("summary.triangles"),
            stat("raster.pixels"), stat("summary.clears"),
-           stats_get_str(drv_frame_stats(be()), "summary.bottleneck"));
+           stats_get_str(be_frame_stats(be()), "summary.bottleneck"));
     assert_int_equal(px[0], 255);
     assert_int_equal(px[1], 0);
     assert_true(stat("summary.triangles") == 2);
@@ -547,7 +548,7 @@ static void test_frames_and_report(void **st)
     (void)st;
     uint8_t *d = make_data(false);
     VXcontext *c = ctx_new(NULL);
-    drv_set_frame_callback(be(), on_frame, NULL);
+    be_set_frame_callback(be(), on_frame, NULL);
     setup_view();
     VXUblocks b;
     build(&b, d);
@@ -568,7 +569,7 @@ static void test_frames_and_report(void **st)
     };
     for (size_t i = 0; i < sizeof keys / sizeof keys[0]; i++)
         stat(keys[i]);
-    const char *bn = stats_get_str(drv_frame_stats(be()), "summary.bottleneck");
+    const char *bn = stats_get_str(be_frame_stats(be()), "summary.bottleneck");
     assert_non_null(bn);
     printf("  resident frame, 1 chipset: %.1f M voxels/s, bottleneck \"%s\" (%.3f busy)\n",
            stat("summary.voxels_per_s") / 1e6, bn, stat("summary.bottleneck_busy_frac"));
@@ -579,17 +580,17 @@ static void test_frames_and_report(void **st)
     assert_true(stat("host.real_time_factor") > 0);
     /* The report writes a table and a CSV without trouble. */
     FILE *devnull = fopen("/dev/null", "w");
-    stats_print_table(drv_frame_stats(be()), devnull);
-    stats_write_csv(drv_frame_stats(be()), devnull);
+    stats_print_table(be_frame_stats(be()), devnull);
+    stats_write_csv(be_frame_stats(be()), devnull);
     fclose(devnull);
     /* Another machine's backend has no frames. */
     VXcontext *r = vxCreateContext(NULL, 8, 8, NULL);
     assert_false(drv_is_backend(vx_context_backend(r)));
-    assert_null(drv_frame_stats(vx_context_backend(r)));
-    assert_int_equal(drv_frame_count(vx_context_backend(r)), 0);
-    assert_null(drv_config(vx_context_backend(r)));
+    assert_null(be_frame_stats(vx_context_backend(r)));
+    assert_int_equal(be_frame_count(vx_context_backend(r)), 0);
+    assert_null(be_config(vx_context_backend(r)));
     assert_null(drv_backend_machine(vx_context_backend(r)));
-    drv_set_frame_callback(vx_context_backend(r), on_frame, NULL);
+    be_set_frame_callback(vx_context_backend(r), on_frame, NULL);
     vxDestroyContext(r);
     vxMakeCurrent(c);
     vxuFreeBlocks(&b);
@@ -617,7 +618,7 @@ static void test_perspective_inside(void **st)
     frame(&b);
     printf("  eye inside: %.0f blocks, %.0f samples, %.1f us, bottleneck \"%s\"\n",
            stat("summary.blocks_processed"), stat("summary.samples"), stat("summary.sim_time_s") * 1e6,
-           stats_get_str(drv_frame_stats(be()), "summary.bottleneck"));
+           stats_get_str(be_frame_stats(be()), "summary.bottleneck"));
     assert_true(stat("summary.blocks_processed") == 8);
     assert_true(stat("summary.samples") > 0);
     vxuFreeBlocks(&b);
@@ -680,7 +681,7 @@ static void test_small_cache_closes_frames(void **st)
                 assert_int_equal(vxGetError(), VX_NO_ERROR);
             }
             vxFinish();
-            size_t closed = drv_frame_count(be());
+            size_t closed = be_frame_count(be());
             double refused = stat("texchip.refused"), misses = stat("texchip.misses");
             printf("  %s, %s: %zu of 3 frames closed (expected 3); last frame %.0f misses,"
                    " %.0f refusals\n", rams[r], pipes[p], closed, misses, refused);
@@ -705,14 +706,14 @@ static double three_frames(const char *const *settings, size_t *closed_after_swa
         draw(&b);
         vxSwapBuffers();
     }
-    *closed_after_swap = drv_frame_count(be());
+    *closed_after_swap = be_frame_count(be());
     vxFinish();
-    assert_int_equal(drv_frame_count(be()), 3);
+    assert_int_equal(be_frame_count(be()), 3);
     double sum = 0;
     for (size_t i = 0; i < 3; i++) {
         double t = 0, f = -1;
-        assert_true(stats_get_f64(drv_frame_stats_at(be(), i), "summary.sim_time_s", &t));
-        assert_true(stats_get_f64(drv_frame_stats_at(be(), i), "summary.frame", &f));
+        assert_true(stats_get_f64(be_frame_stats_at(be(), i), "summary.sim_time_s", &t));
+        assert_true(stats_get_f64(be_frame_stats_at(be(), i), "summary.frame", &f));
         assert_true(f == (double)i);
         sum += t;
     }
@@ -762,7 +763,7 @@ static void test_stats_documented(void **st)
     vxFinish();
     FILE *m = tmpfile();
     assert_non_null(m);
-    stats_write_csv(drv_frame_stats(be()), m);
+    stats_write_csv(be_frame_stats(be()), m);
     rewind(m);
     char line[512];
     int keys = 0, missing = 0;

@@ -5,6 +5,7 @@
 #include <stdint.h>
 #include <stdio.h>
 #include <cmocka.h>
+#include "tests/backend_frames.h"
 #include "chips/lutmem.h"
 #include "sim/config.h"
 #include "sim/cmd/scenes.h"
@@ -77,7 +78,7 @@ static double resident_rate(const char *lookups, const char **bottleneck)
     assert_non_null(sc);
     for (int f = 0; f < 3; f++) { vxs_scene_frame(sc, f, 8); vxSwapBuffers(); }
     vxFinish();
-    const stats *st = drv_frame_stats_at(vx_context_backend(c), 2);
+    const stats *st = be_frame_stats_at(vx_context_backend(c), 2);
     assert_non_null(st);
     double v = 0;
     stats_get_f64(st, "summary.voxels_per_s", &v);

@@ -18,9 +18,9 @@ static void test_vis48xp_ini_is_the_default_machine(void **state)
 {
     (void)state;
     char err[512];
-    cfg *def = drv_machine_config("vis48xp", NULL, err, sizeof err);
+    cfg *def = drv_machine_config(NULL, NULL, NULL, err, sizeof err);
     assert_non_null(def);
-    cfg *file = drv_machine_config("sim/configs/vis48xp.ini", NULL, err, sizeof err);
+    cfg *file = drv_machine_config(NULL, "sim/configs/vis48xp.ini", NULL, err, sizeof err);
     if (!file) fprintf(stderr, "%s\n", err);
     assert_non_null(file);
     size_t n = 0, keys = 0, from_file = 0;
@@ -44,8 +44,8 @@ static void test_gsc1x_ini_changes_only_edges(void **state)
 {
     (void)state;
     char err[512];
-    cfg *def = drv_machine_config("vis48xp", NULL, err, sizeof err);
-    cfg *one = drv_machine_config("sim/configs/gsc1x.ini", NULL, err, sizeof err);
+    cfg *def = drv_machine_config(NULL, NULL, NULL, err, sizeof err);
+    cfg *one = drv_machine_config(NULL, "sim/configs/gsc1x.ini", NULL, err, sizeof err);
     assert_non_null(def);
     assert_non_null(one);
     assert_int_equal(cfg_u64(one, "bus", "edges"), 1);
@@ -62,7 +62,8 @@ static void expect_error(const char *machine, const char *set, const char *needl
 {
     char err[512] = "";
     const char *sets[] = {set, NULL};
-    cfg *c = drv_machine_config(machine, set ? sets : NULL, err, sizeof err);
+    cfg *c = drv_machine_config(NULL, strcmp(machine, "vis48xp") ? machine : NULL, set ? sets : NULL,
+                                err, sizeof err);
     printf("%-28s %-30s -> %s\n", machine, set ? set : "", err);
     assert_null(c);
     assert_non_null(strstr(err, needle));

@@ -11,6 +11,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <cmocka.h>
+#include "tests/backend_frames.h"
 #include "api/vx_backend.h"
 #include "driver/vis48xp/machine.h"
 #include "sim/cmd/image.h"
@@ -40,7 +41,7 @@ static uint8_t *render(const char *machine, const char *scene, int scale, int fr
     vxReadPixels(0, 0, *w, *h, VX_RGBA, VX_UNSIGNED_BYTE, px);
     assert_int_equal(vxGetError(), VX_NO_ERROR);
     if (drv_is_backend(vx_context_backend(ctx))) {
-        const stats *st = drv_frame_stats(vx_context_backend(ctx));
+        const stats *st = be_frame_stats(vx_context_backend(ctx));
         assert_non_null(st);
         const char *b = stats_get_str(st, "summary.bottleneck");
         double vps = 0;

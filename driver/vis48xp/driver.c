@@ -13,6 +13,7 @@
 */
 #include "driver/vis48xp/driver.h"
 
+#include <cjson/cJSON.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -26,13 +27,7 @@
 #include "driver/vis48xp/machine.h"
 #include "driver/vis48xp/report.h"
 #include "driver/vis48xp/traversal.h"
-
-/* A frame from its first call to the completion of its last work item. */
-typedef struct frame_rec {
-    drv_frame_info fi;
-    size_t         outstanding;         /* volume draws, triangle batches, clears */
-    bool           swapped;             /* vxSwapBuffers issued */
-} frame_rec;
+#include "sim/frames.h"
 
 /* A block's place in the volume, as vx_block_extent gives it. */
 typedef struct drv_extent {
@@ -49,18 +44,9 @@ typedef struct drv_backend {
     dp_work          work;
     int              w, h;
     char             msg[512];
-    bool             in_close;
-    /* open frames: issued and not yet complete, oldest first; the last one is
-    ** the frame the application is issuing */
-    frame_rec       *open;
-    size_t           nopen, open_cap;
-    uint64_t         next_frame;        /* number of open[0] */
+    /* frames (sim/frames.h); each frame's info is a drv_frame_info */
+    sim_ledger      *ledger;
     sim_time         window_t0;         /* the models' windows start here */
-    /* closed frames */
-    stats          **frames;
-    size_t           nframes, frames_cap;
-    drv_frame_fn     cb;
-    void            *cb_ctx;
     /* what the board holds */
     bool             lut_valid;
     float           *lut_copy;      /* the LUT the board holds, and what it was made for */
@@ -173,33 +159,29 @@ static void block_extents(const vx_block_geom *g, drv_extent *ext)
                 }
 }
 
-/* ---- frames ---- */
+/* ---- frames (the ledger's operations) ---- */
 
-static frame_rec *issuing(drv_backend *b)
+static drv_frame_info *info_of(sim_frame *f)
 {
-    return &b->open[b->nopen - 1];
+    return f->info;
 }
 
-static bool open_frame(drv_backend *b)
+static sim_frame *issuing(drv_backend *b)
 {
-    if (b->nopen == b->open_cap) {
-        size_t ncap = b->open_cap ? 2 * b->open_cap : 4;
-        frame_rec *f = realloc(b->open, sizeof *f * ncap);
-        if (!f)
-            return false;
-        b->open = f;
-        b->open_cap = ncap;
-    }
-    frame_rec *f = &b->open[b->nopen++];
-    memset(f, 0, sizeof *f);
-    f->fi.frame = b->next_frame + b->nopen - 1;
-    f->fi.image = b->m->run.image;
-    return true;
+    return sim_ledger_issuing(b->ledger);
+}
+
+static void frame_opened(void *owner, sim_frame *f)
+{
+    drv_backend *b = owner;
+    info_of(f)->frame = f->number;
+    info_of(f)->image = b->m->run.image;
 }
 
 /* Start every model's measurement window at now. */
-static void reset_windows(drv_backend *b)
+static void reset_windows(void *owner)
 {
+    drv_backend *b = owner;
     drv_machine *m = b->m;
     sim_time now = sim_now(m->k);
     gsc_reset_stats(m->bus, now);
@@ -212,67 +194,30 @@ static void reset_windows(drv_backend *b)
     b->window_t0 = now;
 }
 
-/* Close every leading frame that is swapped and complete, in order. */
-static void try_close(drv_backend *b)
+static void frame_report(void *owner, sim_frame *f, stats *s)
 {
-    if (b->in_close)
-        return;
-    b->in_close = true;
-    while (b->nopen > 1 && b->open[0].swapped && b->open[0].outstanding == 0) {
-        frame_rec *f = &b->open[0];
-        /* Reports of a run have about the same entries: size this one like the last. */
-        stats *s = stats_create_sized(b->nframes ? stats_count(b->frames[b->nframes - 1]) : 0);
-        if (s && b->nframes == b->frames_cap) {
-            size_t ncap = b->frames_cap ? 2 * b->frames_cap : 16;
-            stats **fs = realloc(b->frames, sizeof *fs * ncap);
-            if (fs) {
-                b->frames = fs;
-                b->frames_cap = ncap;
-            }
-        }
-        if (s && b->nframes < b->frames_cap) {
-            f->fi.t0 = b->window_t0;
-            f->fi.end = sim_now(b->m->k);
-            drv_report_frame(s, b->m, b->st, &f->fi);
-            b->frames[b->nframes++] = s;
-            if (b->cb)
-                b->cb(b->cb_ctx, f->fi.frame, s);
-        } else {
-            stats_destroy(s);
-        }
-        reset_windows(b);
-        memmove(b->open, b->open + 1, sizeof *b->open * (b->nopen - 1));
-        b->nopen--;
-        b->next_frame++;
-    }
-    b->in_close = false;
+    drv_backend *b = owner;
+    drv_frame_info *fi = info_of(f);
+    fi->t0 = b->window_t0;
+    fi->end = sim_now(b->m->k);
+    drv_report_frame(s, b->m, b->st, fi);
 }
 
-static frame_rec *frame_of(drv_backend *b, uint64_t frame)
-{
-    if (frame < b->next_frame || frame - b->next_frame >= b->nopen)
-        return NULL;
-    return &b->open[frame - b->next_frame];
-}
+static const sim_ledger_ops drv_ledger_ops = {
+    sizeof(drv_frame_info), frame_opened, frame_report, reset_windows
+};
 
 /* A volume draw, triangle batch or clear of `frame` has completed. */
-static void item_done(drv_backend *b, uint64_t frame)
-{
-    frame_rec *f = frame_of(b, frame);
-    if (f && f->outstanding)
-        f->outstanding--;
-    try_close(b);
-}
-
 static void on_draw_done(void *ctx, uint64_t frame)
 {
-    item_done(ctx, frame);
+    drv_backend *b = ctx;
+    sim_ledger_item_done(b->ledger, frame);
 }
 
 static void on_geom_done(sim_kernel *k, void *ctx, uint64_t frame)
 {
     (void)k;
-    item_done(ctx, frame);
+    on_draw_done(ctx, frame);
 }
 
 /* After a call: pipelined, run until the host is free (the board may still be
@@ -310,10 +255,7 @@ static void drv_destroy(vx_backend *vb)
     if (!b)
         return;
     flush_settle(b);
-    for (size_t i = 0; i < b->nframes; i++)
-        stats_destroy(b->frames[i]);
-    free(b->frames);
-    free(b->open);
+    sim_ledger_destroy(b->ledger);
     dp_work_free(&b->work);
     rfb_destroy(b->fb);
     drv_empty_destroy(b->empty);
@@ -336,6 +278,7 @@ static void drv_caps(vx_backend *vb, vx_caps *out)
     out->max_volume_voxels = (int64_t)1 << 34;     /* host memory: blocks stream through the cache */
     out->max_viewport[0] = RFB_MAX_DIM;
     out->max_viewport[1] = RFB_MAX_DIM;
+    out->timing_only = !b->m->run.image;
 }
 
 static VXenum drv_clear(vx_backend *vb, const vx_state *s, VXbitfield mask)
@@ -350,15 +293,15 @@ static VXenum drv_clear(vx_backend *vb, const vx_state *s, VXbitfield mask)
             return e;
     }
     /* The 2D chip's block fill through the rasterizers. */
-    frame_rec *f = issuing(b);
-    if (!geom_submit_2d(b->m->geom, CHIP2D_FILL, 0, 0, b->w, b->h, on_geom_done, b, f->fi.frame)) {
+    sim_frame *f = issuing(b);
+    if (!geom_submit_2d(b->m->geom, CHIP2D_FILL, 0, 0, b->w, b->h, on_geom_done, b, f->number)) {
         snprintf(b->msg, sizeof b->msg, "vis48xp: clear: %s", geom_error(b->m->geom));
         return VX_OUT_OF_MEMORY;
     }
     f->outstanding++;
-    f->fi.clears++;
+    info_of(f)->clears++;
     VXenum e = settle(b);
-    issuing(b)->fi.wall_s += wall_now() - t;
+    info_of(issuing(b))->wall_s += wall_now() - t;
     return e;
 }
 
@@ -509,8 +452,8 @@ static VXenum drv_draw_volume(vx_backend *vb, const vx_state *s, const vx_block_
         d->host_addr[i] = (uint64_t)i * stride;
     }
     /* One command per block to process, in traversal order. */
-    frame_rec *f = issuing(b);
-    drv_frame_info *fi = &f->fi;
+    sim_frame *f = issuing(b);
+    drv_frame_info *fi = info_of(f);
     size_t nc = 0;
     for (int i = 0; i < g.count; i++) {
         int bi = b->order[i];
@@ -574,7 +517,7 @@ static VXenum drv_draw_volume(vx_backend *vb, const vx_state *s, const vx_block_
     }
     if (e != VX_NO_ERROR)
         b->lut_valid = false;
-    issuing(b)->fi.wall_s += wall_now() - t_start;
+    info_of(issuing(b))->wall_s += wall_now() - t_start;
     return e;
 }
 
@@ -589,39 +532,43 @@ static VXenum drv_draw_triangles(vx_backend *vb, const vx_state *s, const vx_tri
         if (e != VX_NO_ERROR)
             return e;
     }
-    frame_rec *f = issuing(b);
-    if (!geom_submit(b->m->geom, s, t, on_geom_done, b, f->fi.frame)) {
+    sim_frame *f = issuing(b);
+    if (!geom_submit(b->m->geom, s, t, on_geom_done, b, f->number)) {
         snprintf(b->msg, sizeof b->msg, "vis48xp: geometry: %s", geom_error(b->m->geom));
         return VX_INVALID_VALUE;
     }
     f->outstanding++;
-    f->fi.triangle_draws++;
+    info_of(f)->triangle_draws++;
     if (t->count >= 3)
-        f->fi.triangles += t->mode == VX_TRIANGLE_STRIP ? (uint64_t)(t->count - 2) : (uint64_t)(t->count / 3);
+        info_of(f)->triangles += t->mode == VX_TRIANGLE_STRIP ? (uint64_t)(t->count - 2) : (uint64_t)(t->count / 3);
     VXenum e = settle(b);
-    issuing(b)->fi.wall_s += wall_now() - t0;
+    info_of(issuing(b))->wall_s += wall_now() - t0;
     return e;
 }
 
-static void drv_read_pixels(vx_backend *vb, int x, int y, int w, int h, VXenum format,
-                            VXenum type, void *out)
+/* The API refuses read-back on a timing-only instance (caps.timing_only), so the
+** frame buffer here always holds the image. */
+static VXenum drv_read_pixels(vx_backend *vb, int x, int y, int w, int h, VXenum format,
+                              VXenum type, void *out)
 {
     drv_backend *b = (drv_backend *)vb;
     flush_settle(b);
     rfb_read_pixels(b->fb, x, y, w, h, format, type, out);
+    return VX_NO_ERROR;
 }
 
-static void drv_end_frame(vx_backend *vb)
+static VXenum drv_end_frame(vx_backend *vb)
 {
     drv_backend *b = (drv_backend *)vb;
     flush_settle(b);
     double t0 = wall_now();
-    frame_rec *f = issuing(b);
-    f->swapped = true;
-    f->fi.wall_s += wall_now() - t0;
-    if (!open_frame(b))
-        return;     /* out of memory: the frame stays open; later calls keep adding to it */
-    try_close(b);
+    info_of(issuing(b))->wall_s += wall_now() - t0;
+    /* Out of memory: the frame stays open; later calls keep adding to it. */
+    if (!sim_ledger_swap(b->ledger)) {
+        snprintf(b->msg, sizeof b->msg, "vis48xp: out of memory for the next frame");
+        return VX_OUT_OF_MEMORY;
+    }
+    return VX_NO_ERROR;
 }
 
 static VXenum drv_finish(vx_backend *vb)
@@ -631,7 +578,7 @@ static VXenum drv_finish(vx_backend *vb)
     drv_backend *b = (drv_backend *)vb;
     flush_settle(b);
     sim_run(b->m->k, SIM_TIME_MAX);
-    try_close(b);
+    sim_ledger_try_close(b->ledger);
     char err[400];
     if (!drv_stream_check_idle(b->st, err, sizeof err)) {
         snprintf(b->msg, sizeof b->msg, "vis48xp: %s", err);
@@ -645,8 +592,16 @@ static const char *drv_last_message(vx_backend *vb)
     return ((drv_backend *)vb)->msg;
 }
 
+static size_t drv_frame_count_op(vx_backend *vb);
+static const stats *drv_frame_stats_op(vx_backend *vb, size_t i);
+static void drv_set_frame_callback_op(vx_backend *vb, vx_frame_fn fn, void *ctx);
+static char *drv_config_json(vx_backend *vb);
+
 static const vx_backend_ops drv_ops = {
+    .abi = VX_BACKEND_ABI,
+    .size = sizeof(vx_backend_ops),
     .name = "vis48xp",
+    .capabilities = VX_BACKEND_CAP_IMAGE | VX_BACKEND_CAP_TIMED | VX_BACKEND_CAP_CONFIG,
     .destroy = drv_destroy,
     .caps = drv_caps,
     .clear = drv_clear,
@@ -656,9 +611,13 @@ static const vx_backend_ops drv_ops = {
     .end_frame = drv_end_frame,
     .finish = drv_finish,
     .last_message = drv_last_message,
+    .frame_count = drv_frame_count_op,
+    .frame_stats = drv_frame_stats_op,
+    .set_frame_callback = drv_set_frame_callback_op,
+    .config_json = drv_config_json,
 };
 
-vx_backend *drv_backend_create(const char *machine, int width, int height,
+vx_backend *drv_backend_create(const char *base, const char *ini_path, int width, int height,
                                const char *const *settings, char *err, size_t errlen)
 {
     char dummy[8];
@@ -671,7 +630,7 @@ vx_backend *drv_backend_create(const char *machine, int width, int height,
         snprintf(err, errlen, "vis48xp: drawable %dx%d outside 1..%d", width, height, RFB_MAX_DIM);
         return NULL;
     }
-    cfg *c = drv_machine_config(machine, settings, err, errlen);
+    cfg *c = drv_machine_config(base, ini_path, settings, err, errlen);
     if (!c)
         return NULL;
     drv_backend *b = calloc(1, sizeof *b);
@@ -701,7 +660,8 @@ vx_backend *drv_backend_create(const char *machine, int width, int height,
     b->il.chip_of = chip_of;
     b->il.ctx = b->m->raster;
     drv_stream_on_done(b->st, on_draw_done, b);
-    if (!open_frame(b)) {
+    b->ledger = sim_ledger_create(&drv_ledger_ops, b);
+    if (!b->ledger) {
         snprintf(err, errlen, "vis48xp: out of memory");
         goto fail;
     }
@@ -712,55 +672,55 @@ fail:
     return NULL;
 }
 
-/* ---- accessors (driver/vis48xp/report.h) ---- */
+/* ---- frames and configuration, for the API ----
+** Each catches up on a deferred host run first, so what it shows never depends
+** on the deferral. */
+
+static size_t drv_frame_count_op(vx_backend *vb)
+{
+    drv_backend *b = (drv_backend *)vb;
+    flush_settle(b);
+    return sim_ledger_count(b->ledger);
+}
+
+static const stats *drv_frame_stats_op(vx_backend *vb, size_t i)
+{
+    drv_backend *b = (drv_backend *)vb;
+    flush_settle(b);
+    return sim_ledger_at(b->ledger, i);
+}
+
+static void drv_set_frame_callback_op(vx_backend *vb, vx_frame_fn fn, void *ctx)
+{
+    drv_backend *b = (drv_backend *)vb;
+    flush_settle(b);
+    sim_ledger_set_callback(b->ledger, fn, ctx);
+}
+
+static char *drv_config_json(vx_backend *vb)
+{
+    cJSON *j = cfg_to_json(((drv_backend *)vb)->m->cfg);
+    char *text = j ? cJSON_PrintUnformatted(j) : NULL;
+    cJSON_Delete(j);
+    return text;
+}
+
+bool drv_dump_config(const char *base, const char *ini_path, const char *const *settings,
+                     FILE *out, char *err, size_t errlen)
+{
+    cfg *c = drv_machine_config(base, ini_path, settings, err, errlen);
+    if (!c)
+        return false;
+    cfg_dump_ini(c, out);
+    cfg_destroy(c);
+    return true;
+}
+
+/* ---- for tests that read the models directly ---- */
 
 bool drv_is_backend(const vx_backend *b)
 {
     return b && b->ops == &drv_ops;
-}
-
-/* The accessors catch up on a deferred host run first, so what they show
-** never depends on the deferral. */
-const stats *drv_frame_stats(vx_backend *vb)
-{
-    if (!drv_is_backend(vb))
-        return NULL;
-    drv_backend *b = (drv_backend *)vb;
-    flush_settle(b);
-    return b->nframes ? b->frames[b->nframes - 1] : NULL;
-}
-
-size_t drv_frame_count(vx_backend *vb)
-{
-    if (!drv_is_backend(vb))
-        return 0;
-    drv_backend *b = (drv_backend *)vb;
-    flush_settle(b);
-    return b->nframes;
-}
-
-const stats *drv_frame_stats_at(vx_backend *vb, size_t i)
-{
-    if (!drv_is_backend(vb))
-        return NULL;
-    drv_backend *b = (drv_backend *)vb;
-    flush_settle(b);
-    return i < b->nframes ? b->frames[i] : NULL;
-}
-
-void drv_set_frame_callback(vx_backend *vb, drv_frame_fn fn, void *ctx)
-{
-    if (!drv_is_backend(vb))
-        return;
-    drv_backend *b = (drv_backend *)vb;
-    flush_settle(b);
-    b->cb = fn;
-    b->cb_ctx = ctx;
-}
-
-const cfg *drv_config(vx_backend *vb)
-{
-    return drv_is_backend(vb) ? ((drv_backend *)vb)->m->cfg : NULL;
 }
 
 drv_machine *drv_backend_machine(vx_backend *vb)

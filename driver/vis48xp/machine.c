@@ -119,7 +119,7 @@ static void put_err(char *err, size_t errlen, const char *fmt, ...)
     va_end(ap);
 }
 
-cfg *drv_machine_config(const char *machine, const char *const *settings,
+cfg *drv_machine_config(const char *base, const char *ini_path, const char *const *settings,
                         char *err, size_t errlen)
 {
     size_t n;
@@ -129,16 +129,20 @@ cfg *drv_machine_config(const char *machine, const char *const *settings,
         put_err(err, errlen, "machine: cannot build the configuration registry");
         return NULL;
     }
-    if (machine && *machine && strcmp(machine, "vis48xp") != 0) {
-        FILE *f = fopen(machine, "r");
+    if (base && !cfg_load_string(c, base, "built-in", err, errlen)) {
+        cfg_destroy(c);
+        return NULL;
+    }
+    if (ini_path) {
+        FILE *f = fopen(ini_path, "r");
         if (!f) {
-            put_err(err, errlen, "machine \"%s\": neither \"vis48xp\" nor a readable INI file (%s)",
-                    machine, strerror(errno));
+            put_err(err, errlen, "machine description \"%s\": cannot read it (%s)", ini_path,
+                    strerror(errno));
             cfg_destroy(c);
             return NULL;
         }
         fclose(f);
-        if (!cfg_load_file(c, machine, err, errlen)) {
+        if (!cfg_load_file(c, ini_path, err, errlen)) {
             cfg_destroy(c);
             return NULL;
         }
@@ -150,7 +154,6 @@ cfg *drv_machine_config(const char *machine, const char *const *settings,
         }
     return c;
 }
-
 
 drv_machine *drv_machine_create(cfg *c, char *err, size_t errlen)
 {

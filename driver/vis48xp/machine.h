@@ -67,10 +67,11 @@ extern const cfg_section drv_run_section;
 ** driver, run). *n gets the count. */
 const cfg_section *const *drv_machine_sections(size_t *n);
 
-/* The configuration: defaults ("vis48xp" or NULL), else the INI file `machine`,
+/* The configuration: the tables' defaults, then the INI text base (a built-in
+** variant such as gsc1x's; may be NULL), then the INI file ini_path (may be NULL),
 ** then each "section.key=value" of settings (NULL-terminated, may be NULL). NULL
 ** with the file/line/key in err on any error. */
-cfg *drv_machine_config(const char *machine, const char *const *settings,
+cfg *drv_machine_config(const char *base, const char *ini_path, const char *const *settings,
                         char *err, size_t errlen);
 
 typedef struct drv_machine {
@@ -101,25 +102,10 @@ void         drv_machine_destroy(drv_machine *m);
 ** slot size changes. NULL with the reason in err. */
 texchip     *drv_machine_texchip(drv_machine *m, uint64_t block_bytes, char *err, size_t errlen);
 
-/* ---- the board driver's frames, for tools (implemented in driver/vis48xp/driver.c) ----
-** A frame is everything issued up to its vxSwapBuffers; it closes when its last
-** work item has finished on the board. With driver.pipeline (the default) the
-** host goes on with the next frame meanwhile, so right after vxSwapBuffers the
-** frame just swapped is usually still open: use the callback (called as each
-** frame closes), or vxFinish() (closes every swapped frame) and then
-** drv_frame_stats_at; "summary.frame" names the frame a report is about. With
-** driver.pipeline=false every call runs to completion and a frame closes inside
-** its vxSwapBuffers. Closed frames' statistics are kept for the backend's life.
-** These return NULL / 0 for a backend that is not the board driver. */
+/* The board driver's frames and statistics reach programs through the public
+** counters (vxGetCounter..., docs/api.md); these are for tests that read the
+** models directly. NULL / false for a backend that is not the board driver. */
 bool         drv_is_backend(const vx_backend *b);
-const stats *drv_frame_stats(vx_backend *b);                /* the last closed frame, or NULL */
-size_t       drv_frame_count(vx_backend *b);
-const stats *drv_frame_stats_at(vx_backend *b, size_t i);   /* frame i, 0-based */
-/* Called at each frame's close with its statistics (valid during the call and
-** afterwards through drv_frame_stats_at). fn NULL: none. */
-typedef void (*drv_frame_fn)(void *ctx, uint64_t frame, const stats *s);
-void         drv_set_frame_callback(vx_backend *b, drv_frame_fn fn, void *ctx);
-const cfg   *drv_config(vx_backend *b);
 /* The wired machine (tests and tools that read models directly). */
 drv_machine *drv_backend_machine(vx_backend *b);
 

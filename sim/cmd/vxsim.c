@@ -10,10 +10,8 @@
 #include <string.h>
 #include <time.h>
 
-#include "api/vx_backend.h"
-#include "driver/vis48xp/driver.h"
-#include "driver/vis48xp/machine.h"
-#include "sim/config.h"
+#include "api/vx_machine.h"
+#include "api/voxelator.h"
 #include "sim/cmd/image.h"
 #include "sim/cmd/scenes.h"
 #include "sim/stats.h"
@@ -23,7 +21,8 @@
 
 typedef struct opts {
     const char *cmd;
-    const char *scene, *config, *image, *stats_path, *csv_path, *trace;
+    const char *scene, *config, *machine, *image, *stats_path, *csv_path, *trace;
+    char        machine_buf[4200];  /* --machine NAME with --config FILE: "NAME:FILE" */
     const char *sets[MAX_SETS + 2];
     int         nsets;
     int         frames, scale, frame_a, frame_b;
@@ -39,11 +38,14 @@ static void usage(FILE *f)
 "  run                 render a built-in scene on the simulated board and report every frame\n"
 "  replay TRACE        replay a captured Voxelator trace on the simulated board, same reports\n"
 "  config --dump       print the effective machine description (INI, reloadable)\n"
+"  machines            list the machines (--machine NAME)\n"
 "  scenes              list the built-in scenes\n"
 "  help                this text\n"
 "\n"
 "options (run, replay, config):\n"
-"  --config FILE       machine description (INI); default: the built-in VISUALIZE-48XP (vis48xp)\n"
+"  --machine NAME      the machine (see `vxsim machines`); default vis48xp, the VISUALIZE-48XP\n"
+"  --config FILE       machine description (INI) over the machine's defaults; its [machine] kind\n"
+"                      names the machine when --machine is not given\n"
 "  --set SEC.KEY=VAL   override one parameter (repeatable), e.g. --set volchip.chipsets=2\n"
 "  --timing-only       skip the bit-true image (same as --set run.image=false)\n"
 "options (run, replay):\n"
@@ -109,7 +111,7 @@ static int parse_args(int argc, char **argv, opts *o)
             takes = 0;
         }
         if (!takes) continue;
-        static const char *const valued[] = {"--scene", "--config", "--image", "--stats", "--csv",
+        static const char *const valued[] = {"--scene", "--config", "--machine", "--image", "--stats", "--csv",
                                              "--set", "--scale", "--frames", NULL};
         int known = 0;
         for (int k = 0; valued[k]; k++) known |= strcmp(a, valued[k]) == 0;
@@ -117,6 +119,7 @@ static int parse_args(int argc, char **argv, opts *o)
         if (!v) return fail("option %s needs a value", a, "");
         if (strcmp(a, "--scene") == 0) o->scene = v;
         else if (strcmp(a, "--config") == 0) o->config = v;
+        else if (strcmp(a, "--machine") == 0) o->machine = v;
         else if (strcmp(a, "--image") == 0) {
             size_t n = strlen(v);
             if (n < 5 || strcmp(v + n - 4, ".png") != 0)
@@ -149,6 +152,10 @@ static int parse_args(int argc, char **argv, opts *o)
         i++;
     }
     o->sets[o->nsets] = NULL;
+    if (o->machine && o->config) {
+        int n = snprintf(o->machine_buf, sizeof o->machine_buf, "%s:%s", o->machine, o->config);
+        if (n < 0 || (size_t)n >= sizeof o->machine_buf) return fail("--config %s: path too long", o->config, "");
+    }
     return 0;
 }
 
@@ -228,13 +235,35 @@ static void print_compact(const stats *st, int frame)
     cJSON_Delete(j);
 }
 
-/* As each frame closes on the board (driver frame callback): report it. With
-** the driver's pipelining a frame closes after its vxSwapBuffers, when its last
+/* A closed frame's report, copied from the public counters into a registry so
+** the table, JSON and CSV writers print it (NULL with a message on failure). */
+static stats *frame_report(VXint frame)
+{
+    VXint n = vxGetCounterCount(frame);
+    if (n < 0) {
+        fprintf(stderr, "vxsim: frame %d: no counters (%s)\n", frame, vxuErrorDetail());
+        return NULL;
+    }
+    stats *st = stats_create_sized((size_t)n);
+    for (VXint i = 0; st && i < n; i++) {
+        VXcounter c;
+        if (!vxGetCounter(frame, i, &c)) continue;
+        const char *unit = *c.unit ? c.unit : NULL, *doc = *c.description ? c.description : NULL;
+        if (c.type == VX_COUNTER_UINT64) stats_set_u64(st, c.name, c.u, unit, doc);
+        else if (c.type == VX_COUNTER_DOUBLE) stats_set_f64(st, c.name, c.d, unit, doc);
+        else stats_set_str(st, c.name, c.s, doc);
+    }
+    return st;
+}
+
+/* As each frame closes on the board (vxFrameCallback): report it. With the
+** driver's pipelining a frame closes after its vxSwapBuffers, when its last
 ** work item has finished, so reports are taken here and not after the swap. */
-static void out_frame(void *arg, uint64_t frame_no, const stats *st)
+static void out_frame(void *arg, VXint frame)
 {
     run_out *r = arg;
-    int frame = (int)frame_no;
+    stats *st = frame_report(frame);
+    if (!st) return;
     double sim = 0, vox = 0;
     r->nframes++;
     stats_get_f64(st, "summary.sim_time_s", &sim);
@@ -271,11 +300,14 @@ static void out_frame(void *arg, uint64_t frame_no, const stats *st)
             free(buf);
         }
     }
+    stats_destroy(st);
 }
 
-static int out_close(run_out *r, vx_backend *be, const stats *last_stats, double wall_s)
+/* The current context's last frame and configuration go into the outputs. */
+static int out_close(run_out *r, double wall_s)
 {
     int rc = 0;
+    stats *last_stats = vxGetCurrentContext() && vxGetFrameCount() > 0 ? frame_report(VX_LAST_FRAME) : NULL;
     r->wall_s = wall_s;
     if (r->o->quiet && last_stats) {
         if (r->o->full) stats_print_table(last_stats, stdout);
@@ -307,8 +339,9 @@ static int out_close(run_out *r, vx_backend *be, const stats *last_stats, double
         cJSON_AddNumberToObject(run, "wall_s", r->wall_s);
         cJSON_AddNumberToObject(run, "real_time_factor", r->wall_s > 0 ? r->sim_s / r->wall_s : 0);
         cJSON_AddItemToObject(root, "vxsim", run);
-        const cfg *c = be ? drv_config(be) : NULL;
-        if (c) cJSON_AddItemToObject(root, "config", cfg_to_json(c));
+        const char *cj = vxGetCurrentContext() ? vxGetConfiguration() : NULL;
+        cJSON *c = cj ? cJSON_Parse(cj) : NULL;
+        if (c) cJSON_AddItemToObject(root, "config", c);
         cJSON_AddItemToObject(root, "frames", r->frames);
         r->frames = NULL;
         char *text = cJSON_Print(root);
@@ -329,6 +362,7 @@ static int out_close(run_out *r, vx_backend *be, const stats *last_stats, double
     if (r->json) fclose(r->json);
     cJSON_Delete(r->frames);
     r->last = NULL;
+    stats_destroy(last_stats);
     return rc;
 }
 
@@ -354,7 +388,24 @@ static int write_image(const char *path, int w, int h)
     return 0;
 }
 
-static const char *machine_of(const opts *o) { return o->config ? o->config : "vis48xp"; }
+/* The machine string: --machine and --config combined, else either, else the
+** registry's default machine. */
+static const char *machine_of(const opts *o)
+{
+    if (o->machine && o->config) return o->machine_buf;
+    if (o->machine) return o->machine;
+    if (o->config) return o->config;
+    return vx_machine_default()->name;
+}
+
+/* The image needs a context that computes one. */
+static int need_image(const opts *o)
+{
+    if ((o->image || o->compare) && vxIsEnabled(VX_TIMING_ONLY))
+        return fail("%s needs the image, and this context is timing only (run.image=false)",
+                    o->image ? "--image" : "--compare", "");
+    return 0;
+}
 
 /* ---- vxsim run ---- */
 
@@ -374,9 +425,9 @@ static int cmd_run(const opts *o)
     if (!sc) { vxDestroyContext(ctx); out_discard(&r); return fail("%s", err, ""); }
     printf("vxsim: scene %s (%s), %d frame%s, machine %s, %.1f MiB of blocks\n", info->name, info->doc,
            nframes, nframes == 1 ? "" : "s", machine_of(o), vxs_scene_bytes(sc) / 1048576.0);
-    int rc = 0;
-    vx_backend *be = vx_context_backend(ctx);
-    drv_set_frame_callback(be, out_frame, &r);
+    int rc = need_image(o);
+    if (rc) { vxs_scene_destroy(sc); vxDestroyContext(ctx); out_discard(&r); return rc; }
+    vxFrameCallback(out_frame, &r);
     double t0 = wall_now();
     for (int f = 0; rc == 0 && f < nframes; f++) {
         vxs_scene_frame(sc, f, nframes);
@@ -420,7 +471,7 @@ static int cmd_run(const opts *o)
         free(a); free(b);
     }
     if (rc == 0 && o->image) rc = write_image(o->image, info->width, info->height);
-    int rc2 = out_close(&r, be, drv_frame_stats(be), wall);
+    int rc2 = out_close(&r, wall);
     vxs_scene_destroy(sc);
     vxDestroyContext(ctx);
     return rc ? rc : rc2;
@@ -433,6 +484,7 @@ typedef struct replay_ctx {
     run_out     out;
     VXcontext  *last_ctx;
     int         w, h;
+    int         bad;            /* a context cannot give what the options ask */
 } replay_ctx;
 
 static VXcontext *replay_create(void *arg, const char *machine, int w, int h, const char *const *settings)
@@ -442,7 +494,11 @@ static VXcontext *replay_create(void *arg, const char *machine, int w, int h, co
     VXcontext *c = vxCreateContext(machine_of(rc->o), w, h, rc->o->sets);
     if (c) {
         rc->last_ctx = c; rc->w = w; rc->h = h;
-        drv_set_frame_callback(vx_context_backend(c), out_frame, &rc->out);
+        VXcontext *was = vxGetCurrentContext();
+        vxMakeCurrent(c);
+        vxFrameCallback(out_frame, &rc->out);
+        if (need_image(rc->o)) rc->bad = 1;
+        vxMakeCurrent(was);
     }
     return c;
 }
@@ -469,7 +525,7 @@ static int cmd_replay(const opts *o)
     trace_replay_callbacks cb = {replay_create, replay_frame, &rc};
     int ok = trace_replay_run(tr, o->frame_a, o->frame_b, &cb, err, sizeof err);
     if (!ok) { fprintf(stderr, "vxsim: %s\n", err); r = 1; }
-    vx_backend *be = rc.last_ctx ? vx_context_backend(rc.last_ctx) : NULL;
+    if (rc.bad) r = 2;
     if (rc.last_ctx) {
         vxMakeCurrent(rc.last_ctx);
         vxFinish();                 /* closes every swapped frame */
@@ -480,7 +536,8 @@ static int cmd_replay(const opts *o)
     }
     double wall = wall_now() - t0;
     if (r == 0 && o->image && rc.last_ctx) r = write_image(o->image, rc.w, rc.h);
-    int r2 = out_close(&rc.out, be, be ? drv_frame_stats(be) : NULL, wall);
+    if (!rc.last_ctx) vxMakeCurrent(NULL);
+    int r2 = out_close(&rc.out, wall);
     trace_replay_close(tr);     /* destroys the contexts it created */
     return r ? r : r2;
 }
@@ -490,14 +547,32 @@ static int cmd_replay(const opts *o)
 static int cmd_config(const opts *o)
 {
     if (!o->dump) return fail("config: nothing to do (use --dump)", "", "");
-    char err[512];
-    cfg *c = drv_machine_config(machine_of(o), o->sets, err, sizeof err);
-    if (!c) return fail("%s", err, "");
+    char err[512], ini[4096];
+    const vx_machine_desc *d;
+    if (!vx_machine_resolve(machine_of(o), &d, ini, sizeof ini, err, sizeof err)) return fail("%s", err, "");
+    if (!d->dump_config) return fail("machine %s has no configuration to dump", d->name, "");
+    /* Written aside first, so an error prints no half configuration. */
+    char *buf = NULL;
+    size_t len = 0;
+    FILE *m = open_memstream(&buf, &len);
+    if (!m) return fail("out of memory", "", "");
+    int ok = d->dump_config(d, ini[0] ? ini : NULL, o->sets, m, err, sizeof err);
+    fclose(m);
+    if (!ok) { free(buf); return fail("%s", err, ""); }
     printf("; effective configuration of machine %s", machine_of(o));
     for (int i = 0; i < o->nsets; i++) printf("%s --set %s", i ? "" : " with", o->sets[i]);
     printf("\n");
-    cfg_dump_ini(c, stdout);
-    cfg_destroy(c);
+    fputs(buf, stdout);
+    free(buf);
+    return 0;
+}
+
+static int cmd_machines(void)
+{
+    for (size_t i = 0; i < vx_machine_count(); i++) {
+        const vx_machine_desc *d = vx_machine_at(i);
+        printf("%-10s %-12s %s\n", d->name, d->ini ? d->ini : "-", d->description);
+    }
     return 0;
 }
 
@@ -523,5 +598,6 @@ int main(int argc, char **argv)
     if (strcmp(o.cmd, "replay") == 0) return cmd_replay(&o);
     if (strcmp(o.cmd, "config") == 0) return cmd_config(&o);
     if (strcmp(o.cmd, "scenes") == 0) return cmd_scenes();
+    if (strcmp(o.cmd, "machines") == 0) return cmd_machines();
     return fail("unknown command \"%s\" (try `vxsim help`)", o.cmd, "");
 }

@@ -11,6 +11,7 @@
 #include <string.h>
 #include <time.h>
 
+#include "tests/backend_frames.h"
 #include "api/voxelator.h"
 #include "api/vx_backend.h"
 #include "chips/volchip_datapath.h"
@@ -143,12 +144,12 @@ static int run(const char *mode, const workload *wl, result *out)
     }
     vx_backend *be = vx_context_backend(c);
     out->sim = 0;
-    for (size_t i = 0; i < drv_frame_count(be); i++) {
+    for (size_t i = 0; i < be_frame_count(be); i++) {
         double s = 0;
-        stats_get_f64(drv_frame_stats_at(be, i), "summary.sim_time_s", &s);
+        stats_get_f64(be_frame_stats_at(be, i), "summary.sim_time_s", &s);
         out->sim += s;
     }
-    const char *bn = stats_get_str(drv_frame_stats(be), "summary.bottleneck");
+    const char *bn = stats_get_str(be_frame_stats(be), "summary.bottleneck");
     snprintf(out->bottleneck, sizeof out->bottleneck, "%s", bn ? bn : "?");
     size_t np = (size_t)wl->w * (size_t)wl->h * 4;
     uint8_t *img = malloc(np);

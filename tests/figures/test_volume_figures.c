@@ -22,6 +22,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "tests/backend_frames.h"
 #include "api/voxelator.h"
 #include "api/vx_backend.h"
 #include "driver/vis48xp/report.h"
@@ -146,8 +147,8 @@ static run_result run(const volume *v, int frames, int at, const char *const *se
     }
     vxFinish();
     vx_backend *be = vx_context_backend(c);
-    assert_int_equal(drv_frame_count(be), frames);
-    const stats *s = drv_frame_stats_at(be, (size_t)at);
+    assert_int_equal(be_frame_count(be), frames);
+    const stats *s = be_frame_stats_at(be, (size_t)at);
     assert_non_null(s);
     run_result r;
     memset(&r, 0, sizeof r);

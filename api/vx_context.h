@@ -1,0 +1,53 @@
+/*
+** api/vx_context.h -- the API layer's context, shared by its own files
+** (voxelator.c: contexts, state and dispatch; vx_counters.c: frames and
+** performance counters). Private to api/: programs see VXcontext only as a handle.
+*/
+#ifndef VX_CONTEXT_H
+#define VX_CONTEXT_H
+
+#include <stdint.h>
+#include "api/vx_backend.h"
+
+enum {
+    VX_MAX_DRAWABLE = 4096,         /* vxCreateContext's width/height limit */
+    VX_MAX_BLOCK_EDGE = 512,        /* keeps a block's bytes within VXsizei */
+    VX_MIN_LUT = 65536,
+    VX_MAX_LUT = 1 << 24,
+    VX_LIGHT_RANGE = 0x1000         /* VX_LIGHT0 .. +0xfff are light names */
+};
+
+struct vx_context {
+    vx_state    s;
+    vx_backend *be;
+    vx_caps     caps;
+    char        renderer[128];
+    char       *machine;            /* the machine string it was created with (owned) */
+    char      **settings;           /* its settings, NULL-terminated (owned) */
+    uint64_t    id;
+    VXenum      error;
+    VXenum      matrix_mode;
+    int         depth[2];           /* stack depth including the top (s.modelview/projection) */
+    double      stack[2][VX_STACK_DEPTH][16];
+    int         lut_bits;           /* log2(lut_size) */
+    uint8_t    *scratch;            /* one decoded block, for checking compressed blocks */
+    size_t      scratch_bytes;
+    struct vx_context *next;        /* registry of live contexts */
+    /* performance counters (api/vx_counters.c) */
+    VXframeproc frame_fn;
+    void       *frame_user;
+    char       *config_text;        /* vxGetConfiguration's last answer (owned) */
+};
+
+/* The calling thread's current context (NULL: none). */
+extern _Thread_local struct vx_context *vx_cur;
+
+/* Raise error e on c (kept if it is the first since vxGetError) with the detail
+** "fn: message" that vxuErrorDetail() returns. */
+void vx_error(struct vx_context *c, VXenum e, const char *fn, const char *fmt, ...)
+#if defined(__GNUC__)
+    __attribute__((format(printf, 4, 5)))
+#endif
+    ;
+
+#endif

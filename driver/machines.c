@@ -1,0 +1,60 @@
+/*
+** driver/machines.c -- the composition root: the one file that names the
+** concrete machines. Each entry is a name, a line of description, its shipped
+** INI and a constructor (api/vx_machine.h); the API, the traces and the vxsim
+** command find machines only through this table. Adding a machine is one entry
+** here plus its own driver/<name>/ folder (docs/architecture.md).
+*/
+#include "api/vx_machine.h"
+
+#include <stdio.h>
+
+#include "api/vx_backend.h"
+#include "driver/vis48xp/driver.h"
+
+static vx_backend *reference_create(const vx_machine_desc *d, const char *ini_path, int width,
+                                    int height, const char *const *settings, char *err, size_t errlen)
+{
+    (void)d;
+    if (ini_path) {
+        snprintf(err, errlen, "reference: takes no INI file (\"%s\"); its only setting is"
+                 " reference.block", ini_path);
+        return NULL;
+    }
+    return vxref_backend_create(width, height, settings, err, errlen);
+}
+
+static vx_backend *board_create(const vx_machine_desc *d, const char *ini_path, int width, int height,
+                                const char *const *settings, char *err, size_t errlen)
+{
+    return drv_backend_create(d->base, ini_path, width, height, settings, err, errlen);
+}
+
+static bool board_dump(const vx_machine_desc *d, const char *ini_path, const char *const *settings,
+                       FILE *out, char *err, size_t errlen)
+{
+    return drv_dump_config(d->base, ini_path, settings, out, err, errlen);
+}
+
+static const vx_machine_desc reference_machine = {
+    "reference", "the float64 reference renderer: the conceptual pipeline, exactly; no timing",
+    NULL, NULL, reference_create, NULL
+};
+
+static const vx_machine_desc vis48xp_machine = {
+    "vis48xp", "HP VISUALIZE-48XP with the proposed volume board on a GSC-2X bus (paper s5)",
+    "vis48xp.ini", NULL, board_create, board_dump
+};
+
+/* The same board on the older GSC-1X bus; the text is sim/configs/gsc1x.ini's
+** setting (tests/test_machine_ini.c checks that they agree). */
+static const vx_machine_desc gsc1x_machine = {
+    "gsc1x", "the same board on a GSC-1X bus (data on one clock edge), for comparison",
+    "gsc1x.ini", "[bus]\nedges = 1\n", board_create, board_dump
+};
+
+const vx_machine_desc *const vx_builtin_machines[] = {
+    &reference_machine, &vis48xp_machine, &gsc1x_machine,
+};
+const size_t vx_builtin_machine_count = sizeof vx_builtin_machines / sizeof vx_builtin_machines[0];
+const char *const vx_default_machine_kind = "vis48xp";
