@@ -8,6 +8,7 @@
 
 #include <stdint.h>
 #include "api/vx_backend.h"
+#include "api/vx_capture_hooks.h"
 
 enum {
     VX_MAX_DRAWABLE = 4096,         /* vxCreateContext's width/height limit */
@@ -49,5 +50,29 @@ void vx_error(struct vx_context *c, VXenum e, const char *fn, const char *fmt, .
     __attribute__((format(printf, 4, 5)))
 #endif
     ;
+
+/* A backend operation failed (its own message), or the machine lacks it (an
+** error, never a silent success). */
+void vx_backend_error(struct vx_context *c, VXenum e, const char *fn);
+void vx_missing(struct vx_context *c, const char *fn, const char *op);
+
+/* The capture's argument record for the calling thread's current context, and
+** its delivery to the active recorder (vx_capture; callers test it first). */
+vx_capture_args vx_args(void);
+void vx_rec(vx_opcode op, const vx_capture_args *a, const vx_capture_blob *b, int nb);
+void vx_rec_i(vx_opcode op, int64_t i0, int64_t i1, int64_t i2, int64_t i3);
+void vx_rec_d(vx_opcode op, int64_t i0, const double *d, int nd);
+
+/* Shared by the setters and the queries: a capability's flag in the state (NULL
+** with *err set for an unknown one), a light's index (-1 with *err), and how many
+** values a light or material parameter takes (0: unknown). */
+bool  *vx_cap_flag(struct vx_context *c, VXenum cap, VXenum *err);
+int    vx_light_index(VXenum light, VXenum *err);
+int    vx_light_pname_count(VXenum pname);
+int    vx_material_count(VXenum pname);
+
+bool   vx_finite_n(const double *v, int n);
+bool   vx_finite_f(const float *v, int n);
+double vx_clamp01(double v);
 
 #endif
