@@ -7,7 +7,8 @@
 #   tests/test_*.c, tests/figures/test_*.c   -> one cmocka suite each
 #   tests/bench/bench_*.c                    -> benchmarks (make bench)
 #   traces/apps/*.c                          -> sample applications
-# make SAN=1 builds into build-san/ with AddressSanitizer and UBSan.
+# make SAN=1 builds into build-san/ with AddressSanitizer and UBSan; make tsan builds
+# the multi-threaded suites into build-tsan/ with ThreadSanitizer.
 
 CC      ?= gcc
 PREFIX  ?= /usr/local
@@ -19,6 +20,10 @@ ifeq ($(SAN),1)
   B       := build-san
   OPT     := -O1 -g -fno-omit-frame-pointer -fsanitize=address,undefined -fno-sanitize-recover=all
   LDSAN   := -fsanitize=address,undefined
+else ifeq ($(SAN),thread)
+  B       := build-tsan
+  OPT     := -O1 -g -fno-omit-frame-pointer -fsanitize=thread
+  LDSAN   := -fsanitize=thread
 else
   B       := build
   OPT     := -O2 -g
@@ -43,6 +48,8 @@ LIBSRC   := $(filter-out sim/cmd/% traces/apps/% traces/fuzz_%.c,\
 LIBOBJ   := $(LIBSRC:%.c=$(B)/obj/%.o)
 TESTSRC  := $(wildcard tests/test_*.c tests/figures/test_*.c)
 TESTBIN  := $(patsubst %.c,$(B)/%,$(TESTSRC))
+# Suites that call the API from several threads at once: also run under TSan.
+TSANSRC  := tests/test_machines.c
 BENCHSRC := $(wildcard tests/bench/bench_*.c)
 BENCHBIN := $(patsubst %.c,$(B)/%,$(BENCHSRC))
 APPSRC   := $(wildcard traces/apps/*.c)
@@ -51,7 +58,7 @@ APPBIN   := $(patsubst traces/apps/%.c,$(B)/apps/%,$(APPSRC))
 # step from a .c list every header, which is cheap and always right.
 HDRS     := $(shell find sim bus chips driver api traces tests -name '*.h')
 
-.PHONY: all deps run test test-one bench install clean fuzz
+.PHONY: all deps run test test-one tsan tsan-bins bench install clean fuzz
 all: $(B)/libvxsim.a $(B)/libvxsim.so $(B)/vxsim $(B)/vxtrace $(APPBIN)
 
 deps:
@@ -90,12 +97,21 @@ run: deps
 	@$(MAKE) --no-print-directory all
 	./$(B)/vxsim run
 
-# `make test`: every suite, optimised and then under ASan+UBSan; one closing line.
+# `make test`: every suite, optimised and then under ASan+UBSan, and the suites
+# that run the API from several threads under ThreadSanitizer; one closing line.
+TSANBIN := $(patsubst %.c,build-tsan/%,$(TSANSRC))
 test: deps
 	@$(MAKE) --no-print-directory WERROR=$(WERROR) all $(TESTBIN)
 	@$(MAKE) --no-print-directory SAN=1 WERROR=$(WERROR) all tests-san-bins
+	@$(MAKE) --no-print-directory SAN=thread WERROR=$(WERROR) tsan-bins
 	@$(MAKE) --no-print-directory fuzz
-	@FUZZ_SECONDS=$(FUZZ_SECONDS) sh tools/runtests.sh build build-san
+	@FUZZ_SECONDS=$(FUZZ_SECONDS) sh tools/runtests.sh build build-san build-tsan
+
+# `make tsan`: those suites alone, under ThreadSanitizer.
+tsan: deps
+	@$(MAKE) --no-print-directory SAN=thread tsan-bins
+	@sh tools/runtests.sh build-tsan
+tsan-bins: $(TSANBIN)
 
 tests-san-bins: $(TESTBIN)
 
@@ -126,4 +142,4 @@ install: all
 	sed -e 's|@PREFIX@|$(PREFIX)|' tools/vxsim.pc.in > $(DESTDIR)$(PREFIX)/lib/pkgconfig/vxsim.pc
 
 clean:
-	rm -rf build build-san build-fuzz
+	rm -rf build build-san build-tsan build-fuzz

@@ -5,6 +5,7 @@
 #include "driver/vis48xp/machine.h"
 
 #include <errno.h>
+#include <pthread.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -86,24 +87,29 @@ const cfg_section drv_run_section = {
 
 static const cfg_section *machine_sections[16];
 static size_t machine_nsections;
+static pthread_once_t machine_sections_once = PTHREAD_ONCE_INIT;
 
+static void fill_sections(void)
+{
+    size_t k = 0;
+    machine_sections[k++] = &gsc_section;
+    for (size_t i = 0; i < GEOM_NSECTIONS; i++)
+        machine_sections[k++] = geom_sections[i];
+    machine_sections[k++] = &raster_section;
+    machine_sections[k++] = &texchip_section;
+    machine_sections[k++] = &volchip_section;
+    machine_sections[k++] = &lutmem_section;
+    machine_sections[k++] = &dp_precision_section;
+    machine_sections[k++] = &drv_host_section;
+    machine_sections[k++] = &drv_driver_section;
+    machine_sections[k++] = &drv_run_section;
+    machine_nsections = k;
+}
+
+/* Filled once, whichever thread creates the first machine. */
 const cfg_section *const *drv_machine_sections(size_t *n)
 {
-    if (!machine_nsections) {
-        size_t k = 0;
-        machine_sections[k++] = &gsc_section;
-        for (size_t i = 0; i < GEOM_NSECTIONS; i++)
-            machine_sections[k++] = geom_sections[i];
-        machine_sections[k++] = &raster_section;
-        machine_sections[k++] = &texchip_section;
-        machine_sections[k++] = &volchip_section;
-        machine_sections[k++] = &lutmem_section;
-        machine_sections[k++] = &dp_precision_section;
-        machine_sections[k++] = &drv_host_section;
-        machine_sections[k++] = &drv_driver_section;
-        machine_sections[k++] = &drv_run_section;
-        machine_nsections = k;
-    }
+    pthread_once(&machine_sections_once, fill_sections);
     if (n)
         *n = machine_nsections;
     return machine_sections;
