@@ -132,12 +132,19 @@ build-fuzz/fuzz_reader: traces/fuzz_reader.c traces/trace_format.c traces/trace_
 	clang -std=c11 -D_POSIX_C_SOURCE=200809L -g -O1 -I. -fsanitize=fuzzer,address,undefined \
 	  traces/fuzz_reader.c traces/trace_format.c -o $@ -lzstd -lm
 
+# Installed headers: the API, and what an out-of-tree machine is built against
+# (docs/architecture.md, "Adding a machine"), at their in-tree paths.
+INSTHDR_API := api/voxelator.h api/vx_state.h api/vx_backend.h api/vx_machine.h
+INSTHDR_SIM := sim/stats.h sim/frames.h
 install: all
 	install -d $(DESTDIR)$(PREFIX)/lib $(DESTDIR)$(PREFIX)/bin $(DESTDIR)$(PREFIX)/include/vxsim \
 	  $(DESTDIR)$(PREFIX)/lib/pkgconfig $(DESTDIR)$(PREFIX)/share/vxsim/configs
 	install -m 644 $(B)/libvxsim.a $(B)/libvxsim.so $(DESTDIR)$(PREFIX)/lib
 	install -m 755 $(B)/vxsim $(B)/vxtrace $(DESTDIR)$(PREFIX)/bin
 	install -m 644 api/voxelator.h $(DESTDIR)$(PREFIX)/include/vxsim
+	install -d $(DESTDIR)$(PREFIX)/include/vxsim/api $(DESTDIR)$(PREFIX)/include/vxsim/sim
+	install -m 644 $(INSTHDR_API) $(DESTDIR)$(PREFIX)/include/vxsim/api
+	install -m 644 $(INSTHDR_SIM) $(DESTDIR)$(PREFIX)/include/vxsim/sim
 	install -m 644 sim/configs/*.ini $(DESTDIR)$(PREFIX)/share/vxsim/configs
 	sed -e 's|@PREFIX@|$(PREFIX)|' tools/vxsim.pc.in > $(DESTDIR)$(PREFIX)/lib/pkgconfig/vxsim.pc
 

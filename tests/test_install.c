@@ -1,0 +1,174 @@
+/*
+** tests/test_install.c -- the library as a program outside the tree sees it:
+** `make install` into a fresh prefix, then two programs built with only
+** `pkg-config --cflags --libs vxsim` against the installed headers and library:
+**   tests/install/counters_client.c  a vis48xp context drawn for two frames, printing
+**                                    simulated time, voxels/s, cache misses and bus
+**                                    saturation from the public counters;
+**   tests/install/toy_machine.c      docs/architecture.md's "Adding a machine": a
+**                                    machine registered from outside, drawn, counted.
+** The first program's figures must equal the same scene run here, in-process; the
+** toy's must follow from its own rule (voxels / rate). Run from the repository root.
+*/
+#include <stdarg.h>
+#include <stddef.h>
+#include <setjmp.h>
+#include <stdint.h>
+#include <cmocka.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
+
+#include "api/voxelator.h"
+
+static char g_prefix[64];
+
+static void sh(const char *cmd)
+{
+    printf("$ %s\n", cmd);
+    int rc = system(cmd);
+    if (rc != 0)
+        system("cat /tmp/vxsim_install.log");
+    assert_int_equal(rc, 0);
+}
+
+/* Install once into a fresh prefix (the parent make's jobserver is not ours). */
+static int setup(void **st)
+{
+    (void)st;
+    snprintf(g_prefix, sizeof g_prefix, "/tmp/vxsim_install_XXXXXX");
+    if (!mkdtemp(g_prefix))
+        return 1;
+    char cmd[512];
+    snprintf(cmd, sizeof cmd, "env -u MAKEFLAGS -u MFLAGS -u MAKELEVEL make --no-print-directory install"
+             " PREFIX=%s >/tmp/vxsim_install.log 2>&1", g_prefix);
+    printf("$ %s\n", cmd);
+    return system(cmd) == 0 ? 0 : 1;
+}
+
+static int teardown(void **st)
+{
+    (void)st;
+    char cmd[128];
+    snprintf(cmd, sizeof cmd, "rm -rf %s", g_prefix);   /* the prefix this test made */
+    return system(cmd) == 0 ? 0 : 1;
+}
+
+/* Build tests/install/NAME.c with pkg-config only and run it; its output, malloc'd. */
+static char *build_and_run(const char *name)
+{
+    char cmd[1024];
+    snprintf(cmd, sizeof cmd, "PKG_CONFIG_PATH=%s/lib/pkgconfig cc -std=c11 -Wall -Wextra -Werror"
+             " tests/install/%s.c $(PKG_CONFIG_PATH=%s/lib/pkgconfig pkg-config --cflags --libs vxsim)"
+             " -o %s/%s >/tmp/vxsim_install.log 2>&1", g_prefix, name, g_prefix, g_prefix, name);
+    sh(cmd);
+    char out[128];
+    snprintf(out, sizeof out, "%s/%s.out", g_prefix, name);
+    snprintf(cmd, sizeof cmd, "LD_LIBRARY_PATH=%s/lib %s/%s >%s 2>/tmp/vxsim_install.log", g_prefix,
+             g_prefix, name, out);
+    sh(cmd);
+    FILE *f = fopen(out, "r");
+    assert_non_null(f);
+    char *text = calloc(1, 65536);
+    size_t n = fread(text, 1, 65535, f);
+    fclose(f);
+    text[n] = '\0';
+    printf("%s", text);
+    return text;
+}
+
+static void test_headers_installed(void **st)
+{
+    (void)st;
+    static const char *const h[] = { "voxelator.h", "api/voxelator.h", "api/vx_state.h",
+                                     "api/vx_backend.h", "api/vx_machine.h", "sim/stats.h",
+                                     "sim/frames.h" };
+    for (size_t i = 0; i < sizeof h / sizeof h[0]; i++) {
+        char p[256];
+        snprintf(p, sizeof p, "%s/include/vxsim/%s", g_prefix, h[i]);
+        assert_int_equal(access(p, R_OK), 0);
+    }
+}
+
+/* The same scene in-process: the figures the installed client must print. */
+static void expected_client_lines(char *buf, size_t len)
+{
+    enum { N = 64 };
+    VXcontext *ctx = vxCreateContext("vis48xp", 128, 128, NULL);
+    assert_non_null(ctx);
+    vxMakeCurrent(ctx);
+    unsigned char *vox = malloc((size_t)N * N * N);
+    for (int i = 0; i < N * N * N; i++)
+        vox[i] = (unsigned char)(40 + (i % N + 2 * (i / N % N) + 3 * (i / N / N)) % 100);
+    VXUblocks b;
+    assert_int_equal(vxuBuildBlocks(VX_INTENSITY8, N, N, N, vox, NULL, 32, &b), VX_NO_ERROR);
+    vxVolumeSize(N, N, N);
+    vxMatrixMode(VX_PROJECTION);
+    vxOrtho(-48, 48, -48, 48, -200, 200);
+    vxMatrixMode(VX_MODELVIEW);
+    vxRotated(25, 1, 0.5, 0);
+    vxTranslated(-31.5, -31.5, -31.5);
+    vxViewport(0, 0, 128, 128);
+    vxEnable(VX_BLEND);
+    vxBlendFunc(VX_ONE, VX_ONE_MINUS_SRC_ALPHA);
+    for (int f = 0; f < 2; f++) {
+        vxClear(VX_COLOR_BUFFER_BIT | VX_DEPTH_BUFFER_BIT);
+        vxDrawVolume(b.count, (const void *const *)b.blocks, b.actions, b.sizes);
+        vxSwapBuffers();
+    }
+    vxFinish();
+    assert_int_equal(vxGetError(), VX_NO_ERROR);
+    size_t o = (size_t)snprintf(buf, len, "frames: %d\n", vxGetFrameCount());
+    for (VXint f = 0; f < 2; f++) {
+        VXcounter t, v, m, s, bn;
+        assert_true(vxGetCounterByName(f, "summary.sim_time_s", &t));
+        assert_true(vxGetCounterByName(f, "summary.voxels_per_s", &v));
+        assert_true(vxGetCounterByName(f, "summary.cache.misses", &m));
+        assert_true(vxGetCounterByName(f, "summary.bus.saturated_fraction", &s));
+        assert_true(vxGetCounterByName(f, "summary.bottleneck", &bn));
+        o += (size_t)snprintf(buf + o, len - o, "frame %d: simulated time %.9f s, voxels/s %.17g, cache"
+                              " misses %.0f, bus saturation %.17g, bottleneck %s\n", f, t.d, v.d, m.d,
+                              s.d, bn.s);
+    }
+    vxuFreeBlocks(&b);
+    free(vox);
+    vxDestroyContext(ctx);
+}
+
+static void test_counters_client(void **st)
+{
+    (void)st;
+    char *out = build_and_run("counters_client");
+    char want[2048];
+    expected_client_lines(want, sizeof want);
+    assert_string_equal(out, want);
+    assert_non_null(strstr(out, "cache misses 8"));     /* 8 blocks load on the first frame */
+    free(out);
+}
+
+static void test_toy_machine(void **st)
+{
+    (void)st;
+    char *out = build_and_run("toy_machine");
+    assert_non_null(strstr(out, "machine: toy board (one chip) (timing only)\nframes: 3\n"));
+    /* Frame f skips f + 1 blocks of 16^3 of the 64^3 volume; the chip runs 2e8 voxels/s. */
+    for (int f = 0; f < 3; f++) {
+        unsigned long long skipped = 4096ull * (unsigned long long)(f + 1), done = 262144ull - skipped;
+        char line[256];
+        snprintf(line, sizeof line, "frame %d: %.9f s, %llu voxels processed, %llu skipped, bottleneck toy chip\n",
+                 f, (double)done / 2e8, done, skipped);
+        assert_non_null(strstr(out, line));
+    }
+    free(out);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_headers_installed),
+        cmocka_unit_test(test_counters_client),
+        cmocka_unit_test(test_toy_machine),
+    };
+    return cmocka_run_group_tests(tests, setup, teardown);
+}
