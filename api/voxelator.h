@@ -55,8 +55,9 @@ typedef struct vx_context VXcontext;
 
 /* ---- contexts ----
 ** machine: NULL or "reference" -> the float64 reference renderer;
-**          "vis48xp" -> the simulated VISUALIZE-48XP volume board (built-in defaults);
-**          a path to an INI machine description (sim/configs/...).
+**          NAME -> a registered machine with its defaults (`vxsim machines` lists them);
+**          NAME:FILE -> that machine with the INI file FILE over its defaults;
+**          FILE -> an INI machine description naming its kind ([machine] kind = NAME).
 ** settings: NULL or a NULL-terminated list of "section.key=value" overrides.
 ** width, height: the drawable (frame buffer) size in pixels, 1..4096.
 ** The new context becomes the calling thread's current context.

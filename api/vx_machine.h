@@ -30,7 +30,7 @@ struct vx_machine_desc {
     const char *ini;            /* its shipped INI (in sim/configs/, installed in share/vxsim/configs/),
                                    or NULL */
     const char *base;           /* INI text over the model tables' defaults before any file
-                                   (a variant such as gsc1x), or NULL */
+                                   (a variant of another machine: one bus key, say), or NULL */
     /* Build an instance: ini_path (may be NULL) over the defaults, then settings. */
     vx_backend *(*create)(const vx_machine_desc *d, const char *ini_path, int width, int height,
                           const char *const *settings, char *err, size_t errlen);

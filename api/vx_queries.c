@@ -29,9 +29,9 @@ static int vx_query(struct vx_context *c, VXenum pname, double v[16], int *kind)
     const vx_state *s = &c->s;
     VXenum err;
     bool *flag = vx_cap_flag(c, pname, &err);
-    if (flag) {
+    if (flag || pname == VX_TIMING_ONLY) {
         *kind = VX_Q_BOOL;
-        v[0] = *flag;
+        v[0] = flag ? *flag : c->caps.timing_only;
         return 1;
     }
     *kind = VX_Q_INT;

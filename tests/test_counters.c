@@ -255,6 +255,10 @@ static void test_timing_only(void **st)
     vxDisable(VX_TIMING_ONLY);
     assert_int_equal(vxGetError(), VX_INVALID_OPERATION);
     assert_true(vxIsEnabled(VX_TIMING_ONLY));
+    VXboolean q = VX_FALSE;
+    vxGetBooleanv(VX_TIMING_ONLY, &q);
+    assert_int_equal(vxGetError(), VX_NO_ERROR);
+    assert_true(q);
     frame();
     vxFinish();
     uint8_t px[4 * 4];

@@ -43,7 +43,7 @@ static void usage(FILE *f)
 "  help                this text\n"
 "\n"
 "options (run, replay, config):\n"
-"  --machine NAME      the machine (see `vxsim machines`); default vis48xp, the VISUALIZE-48XP\n"
+"  --machine NAME      the machine (see `vxsim machines`); default %s\n"
 "  --config FILE       machine description (INI) over the machine's defaults; its [machine] kind\n"
 "                      names the machine when --machine is not given\n"
 "  --set SEC.KEY=VAL   override one parameter (repeatable), e.g. --set volchip.chipsets=2\n"
@@ -59,7 +59,7 @@ static void usage(FILE *f)
 "  --full              print every figure of each frame (default: the summary and the chips)\n"
 "  --quiet             print only the last frame's report\n"
 "\n"
-"docs/vxsim.md describes the report; docs/stats.md every figure.\n");
+"docs/vxsim.md describes the report; docs/stats.md every figure.\n", vx_machine_default()->name);
 }
 
 static int fail(const char *fmt, const char *a, const char *b)
