@@ -389,10 +389,10 @@ VXenum vxEndCapture(void);
 ** chosen when the context is created, with the setting "run.image=false"; vxEnable
 ** and vxDisable of it raise VX_INVALID_OPERATION, and so does vxReadPixels on such a
 ** context, leaving the output untouched. */
-#define VX_TIMING_ONLY              0x8A80
-#define VX_COUNTER_UINT64           0x8A81  /* VXcounter.type: exact unsigned integer (value in u and d) */
-#define VX_COUNTER_DOUBLE           0x8A82  /* a real number (value in d) */
-#define VX_COUNTER_STRING           0x8A83  /* text (value in s), e.g. summary.bottleneck */
+#define VX_TIMING_ONLY              0x8AC0
+#define VX_COUNTER_UINT64           0x8AC1  /* VXcounter.type: exact unsigned integer (value in u and d) */
+#define VX_COUNTER_DOUBLE           0x8AC2  /* a real number (value in d) */
+#define VX_COUNTER_STRING           0x8AC3  /* text (value in s), e.g. summary.bottleneck */
 #define VX_LAST_FRAME               (-1)    /* frame argument: the most recent closed frame */
 
 typedef struct VXcounter {
