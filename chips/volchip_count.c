@@ -15,6 +15,7 @@
 #include <stdlib.h>
 #include <string.h>
 #include "chips/volchip_ctx.h"
+#include "sim/error.h"
 
 /* ---- counting mode: each ray walked whole, on its own, no colours ---- */
 
@@ -726,7 +727,7 @@ VXenum dp_count_begin(const vx_state *s, const vx_block_list *bl, const dp_optio
     if (job)
         *job = NULL;
     if (!s || !bl || !job) {
-        dp_set_err(err, errlen, "volchip: NULL state, block list or job");
+        sim_errf(err, errlen, "volchip: NULL state, block list or job");
         return VX_INVALID_VALUE;
     }
     const dp_options *o = opt ? opt : &dp_default_options;
@@ -737,7 +738,7 @@ VXenum dp_count_begin(const vx_state *s, const vx_block_list *bl, const dp_optio
     if (!j || !x) {
         free(j);
         free(x);
-        dp_set_err(err, errlen, "volchip: out of memory");
+        sim_errf(err, errlen, "volchip: out of memory");
         return VX_OUT_OF_MEMORY;
     }
     j->x = x;
@@ -775,7 +776,7 @@ VXenum dp_count_end(dp_count_job *job, dp_work *work, char *err, size_t errlen)
         dp_phase_join(x, phase_count, x->count_gen);
     VXenum e = VX_NO_ERROR;
     if (work && !dp_work_reset(work, x->g.count, x->nchips)) {
-        dp_set_err(err, errlen, "volchip: out of memory for the work counts");
+        sim_errf(err, errlen, "volchip: out of memory for the work counts");
         e = VX_OUT_OF_MEMORY;
     } else if (work && !dp_collect_work(x, work, err, errlen)) {
         e = VX_INVALID_VALUE;
@@ -791,7 +792,7 @@ VXenum dp_count_work(const vx_state *s, const vx_block_list *bl, const dp_option
 {
     if (!work) {
         if (err && errlen)
-            dp_set_err(err, errlen, "volchip: NULL state, block list or work record");
+            sim_errf(err, errlen, "volchip: NULL state, block list or work record");
         return VX_INVALID_VALUE;
     }
     dp_count_job *j = NULL;

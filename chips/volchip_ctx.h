@@ -1,9 +1,11 @@
 /*
-** chips/volchip_ctx.h -- the draw context that the volume chip model's two
-** halves share: chips/volchip_datapath.c computes the bit-true image,
-** chips/volchip_count.c the work counts alone (timing-only mode). Private:
-** included by those two files only; the public interface is
-** chips/volchip_datapath.h.
+** chips/volchip_ctx.h -- the draw context that the volume chip model's modules
+** share, and what each module offers the others. The image path is
+** chips/volchip_datapath.c (entry point) with volchip_{ctx,pool,tables,decode,
+** classify,row,order,walk,tile,sample}.c; chips/volchip_count.c computes the
+** work counts alone (timing-only mode). Private: included by chips/volchip_*.c
+** only; the public interface is chips/volchip_datapath.h, the fixed-point
+** roundings are chips/volchip_fixed.h.
 */
 #ifndef CHIPS_VOLCHIP_CTX_H
 #define CHIPS_VOLCHIP_CTX_H
@@ -86,6 +88,7 @@ typedef struct dp_thread {
     uint64_t  rays_hit;
     uint64_t  ortho_rays, ortho_refetched;  /* counting: see dp_work */
     uint64_t  qany;                 /* OR of the Q this thread classified for the block */
+    uint64_t  segments;             /* segments sampled (which specialisation ran: dp_work) */
 } dp_thread;
 
 typedef struct dp_decoded {
@@ -95,6 +98,32 @@ typedef struct dp_decoded {
 } dp_decoded;
 
 typedef struct dp_ctx dp_ctx;
+
+/* A row of voxels to classify (steps 2-5), with its neighbours for the gradient. */
+typedef struct dp_rowctx {
+    const uint16_t *xr, *ym, *yp, *zm, *zp;     /* rows: own, y-/y+, z-/z+ */
+    const uint8_t  *ir;                         /* labels */
+    double          ydiv, zdiv, ymul, zmul;
+    bool            y1s, z1s;                   /* one-sided (quantized mode) */
+    int             j, k, i0, len;              /* voxel coordinates of the row start */
+    int             xoff;                       /* offset of voxel i0 in the raw row */
+    const uint8_t  *m;                          /* per voxel: visible and not skipped */
+    uint64_t       *out;
+    dp_thread      *t;
+} dp_rowctx;
+
+/* One ray's segment in one classified block (steps 6-9). */
+typedef struct dp_segctx {
+    dp_ctx        *x;
+    dp_thread     *t;
+    const dp_qbuf *q;
+    size_t         pix;             /* tile pixel */
+    int            px, py;          /* drawable pixel */
+} dp_segctx;
+
+/* The specialised loops (chips/volchip_row.c, chips/volchip_sample.c). */
+typedef void (*dp_row_fn)(dp_ctx *x, const dp_rowctx *rc);
+typedef void (*dp_segment_fn)(const dp_segctx *sc, long ka, long kb);
 
 /* One worker thread: phases are published by bumping gen; each side spins briefly
 ** (phases are short and frequent) and then sleeps on a condition variable, so a
@@ -173,11 +202,15 @@ struct dp_ctx {
     int64_t              em[3], lma[3];
     int64_t              kad0[3];       /* fast path: lma + sum of light ambients, light_bits^2 */
     bool                 same_bits;     /* lut_bits == color_bits: Q = rdiv(c*a, 2^F-1) by shifts */
+    dp_row_fn            classify_row;  /* the row loop for gmode, lmode, same_bits */
+    int                  classify_spec; /* its index (dp_classify_spec_name) */
     /* fragments */
     rfb_ops              ops, ops_acc, ops_final;
     raster_fb           *acc;           /* accumulation path */
     int                  mode, zmode, zle;
     uint32_t             WS;            /* 1 << weight_bits */
+    dp_segment_fn        segment;       /* the sample loop for trilinear, mode, zmode, umul */
+    int                  segment_spec;  /* its index (dp_segment_spec_name) */
     /* buffers */
     dp_qbuf              cur;
     dp_qbuf              lru[DP_LRU_MAX];
@@ -196,28 +229,74 @@ struct dp_ctx {
     bool                 oom;
 };
 
-/* ---- shared by the two halves (chips/volchip_datapath.c) ---- */
-extern const dp_options dp_default_options;
-void   dp_set_err(char *err, size_t errlen, const char *fmt, ...) __attribute__((format(printf, 3, 4)));
-bool   dp_options_valid(const dp_options *o, char *err, size_t errlen);
-bool   dp_work_reset(dp_work *w, int nblocks, int nchips);
+/* Window z code of the sample at p (step 7): the operations of vx_ray_sample. */
+static inline uint32_t dp_window_z(const dp_ctx *x, double p0, double p1, double p2)
+{
+    const double *m = x->rs.mvp;
+    double c2 = m[2] * p0 + m[6] * p1 + m[10] * p2 + m[14] * 1.0;
+    double c3 = m[3] * p0 + m[7] * p1 + m[11] * p2 + m[15] * 1.0;
+    double zn = c2 / c3;
+    double zw = (x->rs.dr[1] - x->rs.dr[0]) * 0.5 * zn + (x->rs.dr[0] + x->rs.dr[1]) * 0.5;
+    double v = zw * (double)x->fb->zmax + 0.5;
+    if (!(v > 0))
+        return 0;
+    if (v >= (double)x->fb->zmax)
+        return x->fb->zmax;
+    return (uint32_t)v;
+}
+
 /* Block number of block coordinates bc (used per ray: inline). */
 static inline int dp_block_of(const dp_ctx *x, const int bc[3])
 {
     return bc[0] + x->g.nbx * (bc[1] + x->g.nby * bc[2]);
 }
+
+/* ---- chips/volchip_ctx.c: shared by the image and the counting ---- */
+extern const dp_options dp_default_options;
+bool   dp_options_valid(const dp_options *o, char *err, size_t errlen);
+bool   dp_work_reset(dp_work *w, int nblocks, int nchips);
 /* Everything both modes need (geometry, rays, per-thread counters); x zeroed. */
 VXenum dp_ctx_init(dp_ctx *x, const vx_state *s, const vx_block_list *bl, const dp_options *o,
                    char *err, size_t errlen);
 void   dp_ctx_free(dp_ctx *x);
 /* The pixels a draw visits: the viewport clipped to the drawable. */
 void   dp_draw_rect(const vx_state *s, int r[4]);
-/* The second host thread: start it, hand it fn (0: none), run fn here and wait. */
+/* The per-thread counts into w; false (err set) when one does not fit. */
+bool   dp_collect_work(dp_ctx *x, dp_work *w, char *err, size_t errlen);
+
+/* ---- chips/volchip_pool.c: the second host thread ---- */
+/* Start it (x->nt drops to 1 if it cannot), hand it fn (0: none), run fn here
+** and wait; dp_run_phase does both; dp_pool_stop joins it. */
 void     dp_pool_start(dp_ctx *x);
 unsigned dp_phase_begin(dp_ctx *x, void (*fn)(dp_ctx *x, int tid));
 void     dp_phase_join(dp_ctx *x, void (*fn)(dp_ctx *x, int tid), unsigned g);
-/* The per-thread counts into w; false (err set) when one does not fit. */
-bool   dp_collect_work(dp_ctx *x, dp_work *w, char *err, size_t errlen);
+void     dp_run_phase(dp_ctx *x, void (*fn)(dp_ctx *x, int tid));
+void     dp_pool_stop(dp_ctx *x);
+
+/* ---- the image path's modules ---- */
+/* chips/volchip_tables.c: the state as fixed-point tables (sets gmode, lmode). */
+bool   dp_build_tables(dp_ctx *x, char *err, size_t errlen);
+/* chips/volchip_order.c: x->order and x->opos, the blocks in visiting order. */
+bool   dp_compute_order(dp_ctx *x);
+/* chips/volchip_decode.c: decode every compressed block once (errors name it),
+** keep b's 3x3x3 neighbourhood resident, gather the box [r0, r1) (dims rd). */
+VXenum dp_prepare_decode(dp_ctx *x, char *err, size_t errlen);
+bool   dp_decode_neighbours(dp_ctx *x, int b);
+void   dp_gather(dp_ctx *x, dp_thread *t, const int r0[3], const int r1[3], const int rd[3]);
+/* chips/volchip_classify.c: Q of block b into q (both threads if parallel). */
+void   dp_classify_block(dp_ctx *x, int b, dp_qbuf *q, bool parallel);
+/* chips/volchip_row.c, chips/volchip_sample.c: pick the specialised loop for the
+** draw's modes (false: none matches, a bug); their lists give the names. */
+bool   dp_row_select(dp_ctx *x);
+bool   dp_segment_select(dp_ctx *x);
+/* chips/volchip_walk.c: a ray's walk on the image path, segment by segment. */
+void   dp_walk_start(const dp_ctx *x, const dp_ray *r, dp_walk *w);
+long   dp_walk_exit(const dp_ctx *x, const dp_walk *w);
+bool   dp_walk_advance(const dp_ctx *x, const dp_ray *r, dp_walk *w, long kexit);
+/* chips/volchip_tile.c: the tile arrays, the tile's chip map, one tile drawn. */
+bool   dp_tile_arrays(dp_ctx *x, int maxw, int maxh);
+void   dp_tile_chipmap(dp_ctx *x);
+void   dp_render_tile(dp_ctx *x, int32_t *defer);
 
 /* ---- chips/volchip_count.c ---- */
 /* Free the orthographic counting set-up (NULL is fine). */

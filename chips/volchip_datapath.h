@@ -64,6 +64,10 @@ typedef struct dp_options {
     bool                  wide_exit_margins;/* test hook: exit proofs need the estimate's fraction
                                                0.3 from an integer, so most exits are evaluated
                                                (same counts) */
+    bool                  generic_kernels;  /* test hook: generic_fragments, and the inner loops'
+                                               shortcuts off (u by division, the general lighting
+                                               unit, Q by division): their most general
+                                               specialisation (same image) */
 } dp_options;
 
 /* Per-block work, indexed by block number (blocks[b].block == b). Counts are a
@@ -88,6 +92,10 @@ typedef struct dp_work {
     uint64_t       classified_blocks;   /* Q computations (>= blocks with live samples) */
     uint64_t       fallback_rays;       /* rays finished out of block order (see datapath.md) */
     uint64_t       terminated_rays;     /* rays stopped by early ray termination */
+    int            segment_spec;        /* the sample loop that ran (dp_segment_spec_name), -1:
+                                           none (no segment sampled, or dp_count_work) */
+    int            classify_spec;       /* the classification row loop that ran
+                                           (dp_classify_spec_name), -1: none */
     /* diagnostics of dp_count_work (0 from dp_render_volume) */
     uint64_t       ortho_rays;          /* rays of an orthographic view counted from the frame's
                                            direction, without their exact set-up */
@@ -128,5 +136,11 @@ VXenum dp_count_end(dp_count_job *job, dp_work *work, char *err, size_t errlen);
 uint32_t dp_lerp(uint32_t a, uint32_t b, uint32_t w, int weight_bits);
 /* floor(x / (2^F - 1) + 1/2) by shifts, exact for x <= (2^F - 1)^2. */
 uint64_t dp_rdiv_pow2m1(uint64_t x, int F);
+/* The specialised loops, generated from one list each: how many there are and
+** each one's name (i out of range: NULL); dp_work says which one a draw ran. */
+int         dp_segment_spec_count(void);
+const char *dp_segment_spec_name(int i);
+int         dp_classify_spec_count(void);
+const char *dp_classify_spec_name(int i);
 
 #endif

@@ -300,7 +300,7 @@ static void test_samples_exactly_once(void **st)
         const vx_state *s = vx_context_state(c);
         dp_work w;
         memset(&w, 0, sizeof w);
-        dp_options o = { DP_PATH_RASTERIZER, 0, &il10, false, false, false, false };
+        dp_options o = { DP_PATH_RASTERIZER, 0, &il10, false, false, false, false, false };
         char err[256];
         assert_int_equal(dp_count_work(s, &v.bl, &o, &w, err, sizeof err), VX_NO_ERROR);
         uint64_t want = expected_samples(s);
@@ -330,7 +330,7 @@ static void test_render_counts_equal_count_only(void **st)
             vxInterpolation(VX_NEAREST);
         v.b.actions[13] = cfgi == 6 ? VX_SKIP : VX_RENDER_UNCOMPRESSED;
         const vx_state *s = vx_context_state(c);
-        dp_options o = { (cfgi & 4) ? DP_PATH_ACCUMULATION : DP_PATH_RASTERIZER, 0, &il10, false, false, false, false };
+        dp_options o = { (cfgi & 4) ? DP_PATH_ACCUMULATION : DP_PATH_RASTERIZER, 0, &il10, false, false, false, false, false };
         dp_work wr, wc;
         memset(&wr, 0, sizeof wr);
         memset(&wc, 0, sizeof wc);
@@ -387,7 +387,7 @@ static void test_proven_exits_equal_evaluated(void **st)
             vxSampleDistance(cfgi == 12 ? 0.37 : 20.0);   /* 20: samples skip blocks */
         const vx_state *s = vx_context_state(c);
         dp_options o = { (cfgi & 2) ? DP_PATH_ACCUMULATION : DP_PATH_RASTERIZER, 0, &il10, false, false,
-                         false, false };
+                         false, false, false };
         dp_work wf, we;
         memset(&wf, 0, sizeof wf);
         memset(&we, 0, sizeof we);
@@ -472,7 +472,7 @@ static void test_ortho_counts_random(void **st)
             vxSampleDistance(0.25 + (row_rand(&seed) % 100) / 40.0);
         const vx_state *s = vx_context_state(c);
         dp_options o = { vi % 2 ? DP_PATH_ACCUMULATION : DP_PATH_RASTERIZER, 0, &il10, false, false,
-                         false, false };
+                         false, false, false };
         dp_work wf, we;
         memset(&wf, 0, sizeof wf);
         memset(&we, 0, sizeof we);
@@ -526,7 +526,7 @@ static void test_ortho_face_on_near_point(void **st)
     for (int i = 0; i < 8; i++)
         act[i] = VX_SKIP;                       /* counts depend on the geometry only */
     vx_block_list bl = { 8, ptr, act, NULL };
-    dp_options o = { DP_PATH_RASTERIZER, 1, NULL, false, false, false, false };
+    dp_options o = { DP_PATH_RASTERIZER, 1, NULL, false, false, false, false, false };
     dp_work wf, we;
     memset(&wf, 0, sizeof wf);
     memset(&we, 0, sizeof we);
@@ -577,7 +577,7 @@ static void test_fragment_count_limit(void **st)
     static const void *ptr[1];
     static VXenum act[1] = { VX_SKIP };
     vx_block_list bl = { 1, ptr, act, NULL };
-    dp_options o = { DP_PATH_RASTERIZER, 0, NULL, false, false, false, false };
+    dp_options o = { DP_PATH_RASTERIZER, 0, NULL, false, false, false, false, false };
     dp_work w;
     memset(&w, 0, sizeof w);
     char err[256];
@@ -605,7 +605,7 @@ static void test_count_begin_end(void **st)
     for (int cfgi = 0; cfgi < 4; cfgi++) {
         VXcontext *c = view_ctx(600, 40, 40, cfgi & 1, 20.0 + 33 * cfgi);   /* two column runs */
         const vx_state *s = vx_context_state(c);
-        dp_options o = { DP_PATH_RASTERIZER, (cfgi & 2) ? 1 : 0, &il10, false, false, false, false };
+        dp_options o = { DP_PATH_RASTERIZER, (cfgi & 2) ? 1 : 0, &il10, false, false, false, false, false };
         dp_work w, wj;
         memset(&w, 0, sizeof w);
         memset(&wj, 0, sizeof wj);
@@ -704,7 +704,7 @@ static void test_out_of_order_path(void **st)
             front_to_back();
         const vx_state *s = vx_context_state(c);
         raster_fb *a = fb_new(&p, 40, 40), *b = fb_new(&p, 40, 40);
-        dp_options o = { DP_PATH_RASTERIZER, 0, NULL, false, false, false, false };
+        dp_options o = { DP_PATH_RASTERIZER, 0, NULL, false, false, false, false, false };
         dp_work wa, wb;
         memset(&wa, 0, sizeof wa);
         memset(&wb, 0, sizeof wb);
@@ -743,8 +743,8 @@ static void test_threads_bit_identical(void **st)
     front_to_back();
     const vx_state *s = vx_context_state(c);
     raster_fb *a = fb_new(&p, 64, 64), *b = fb_new(&p, 64, 64);
-    dp_options o1 = { DP_PATH_RASTERIZER, 1, &il10, false, false, false, false };
-    dp_options o2 = { DP_PATH_RASTERIZER, 2, &il10, false, false, false, false };
+    dp_options o1 = { DP_PATH_RASTERIZER, 1, &il10, false, false, false, false, false };
+    dp_options o2 = { DP_PATH_RASTERIZER, 2, &il10, false, false, false, false, false };
     dp_work wa, wb;
     memset(&wa, 0, sizeof wa);
     memset(&wb, 0, sizeof wb);
@@ -792,7 +792,7 @@ static void test_fast_paths_equal_generic(void **st)
         rfb_clear(a, s, VX_COLOR_BUFFER_BIT | VX_DEPTH_BUFFER_BIT, NULL, 0);
         rfb_clear(b, s, VX_COLOR_BUFFER_BIT | VX_DEPTH_BUFFER_BIT, NULL, 0);
         for (int path = 0; path < 2; path++) {
-            dp_options o = { path ? DP_PATH_ACCUMULATION : DP_PATH_RASTERIZER, 0, NULL, false, false, false, false };
+            dp_options o = { path ? DP_PATH_ACCUMULATION : DP_PATH_RASTERIZER, 0, NULL, false, false, false, false, false };
             assert_int_equal(dp_render_volume(a, s, &v.bl, &p, &o, NULL, NULL, 0), VX_NO_ERROR);
             o.generic_fragments = true;
             assert_int_equal(dp_render_volume(b, s, &v.bl, &p, &o, NULL, NULL, 0), VX_NO_ERROR);
@@ -827,7 +827,7 @@ static void test_accumulation_agrees_without_geometry(void **st)
         raster_fb *a = fb_new(&p, 48, 48), *b = fb_new(&p, 48, 48);
         rfb_clear(a, s, VX_COLOR_BUFFER_BIT, NULL, 0);
         rfb_clear(b, s, VX_COLOR_BUFFER_BIT, NULL, 0);
-        dp_options o = { DP_PATH_RASTERIZER, 0, NULL, false, false, false, false };
+        dp_options o = { DP_PATH_RASTERIZER, 0, NULL, false, false, false, false, false };
         assert_int_equal(dp_render_volume(a, s, &v.bl, &p, &o, NULL, NULL, 0), VX_NO_ERROR);
         o.path = DP_PATH_ACCUMULATION;
         assert_int_equal(dp_render_volume(b, s, &v.bl, &p, &o, NULL, NULL, 0), VX_NO_ERROR);
@@ -885,7 +885,7 @@ static void test_accumulation_cannot_mix_geometry(void **st)
     vxEnable(VX_BLEND);
     vxDepthMask(VX_FALSE);
     s = *vx_context_state(c);
-    dp_options o = { DP_PATH_RASTERIZER, 0, NULL, false, false, false, false };
+    dp_options o = { DP_PATH_RASTERIZER, 0, NULL, false, false, false, false, false };
     assert_int_equal(dp_render_volume(ras, &s, &v.bl, &p, &o, NULL, NULL, 0), VX_NO_ERROR);
     o.path = DP_PATH_ACCUMULATION;
     assert_int_equal(dp_render_volume(acc, &s, &v.bl, &p, &o, NULL, NULL, 0), VX_NO_ERROR);
@@ -985,7 +985,7 @@ static void test_errors(void **st)
     assert_int_equal(dp_render_volume(small, &s, &v.bl, &p, NULL, NULL, err, sizeof err), VX_INVALID_VALUE);
     assert_non_null(strstr(err, "drawable"));
     rfb_destroy(small);
-    dp_options o = { (dp_fragment_path)7, 0, NULL, false, false, false, false };
+    dp_options o = { (dp_fragment_path)7, 0, NULL, false, false, false, false, false };
     assert_int_equal(dp_render_volume(fb, &s, &v.bl, &p, &o, NULL, err, sizeof err), VX_INVALID_VALUE);
     assert_non_null(strstr(err, "path"));
     o.path = DP_PATH_RASTERIZER;
