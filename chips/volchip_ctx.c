@@ -15,9 +15,8 @@ static bool state_valid(const vx_state *s, char *err, size_t errlen)
     if (!vx_volume_state_check(s, "volchip", err, errlen))
         return false;
     if (s->width < 1 || s->height < 1 || s->width > RFB_MAX_DIM || s->height > RFB_MAX_DIM) {
-        sim_errf(err, errlen, "volchip: drawable %dx%d outside 1..%d", s->width, s->height,
-                RFB_MAX_DIM);
-        return false;
+        return sim_errf(err, errlen, "volchip: drawable %dx%d outside 1..%d", s->width, s->height,
+                       RFB_MAX_DIM);
     }
     return true;
 }
@@ -33,17 +32,14 @@ const dp_options dp_default_options = { DP_PATH_RASTERIZER, 0, NULL, false, fals
 bool dp_options_valid(const dp_options *o, char *err, size_t errlen)
 {
     if (o->path != DP_PATH_RASTERIZER && o->path != DP_PATH_ACCUMULATION) {
-        sim_errf(err, errlen, "volchip: unknown fragment path %d", (int)o->path);
-        return false;
+        return sim_errf(err, errlen, "volchip: unknown fragment path %d", (int)o->path);
     }
     if (o->threads < 0 || o->threads > DP_MAX_THREADS) {
-        sim_errf(err, errlen, "volchip: threads %d outside 0..%d", o->threads, DP_MAX_THREADS);
-        return false;
+        return sim_errf(err, errlen, "volchip: threads %d outside 0..%d", o->threads, DP_MAX_THREADS);
     }
     if (o->interleave && (o->interleave->nchips < 1 || o->interleave->nchips > 65535)) {
-        sim_errf(err, errlen, "volchip: interleave of %d chips outside 1..65535",
-                o->interleave->nchips);
-        return false;
+        return sim_errf(err, errlen, "volchip: interleave of %d chips outside 1..65535",
+                       o->interleave->nchips);
     }
     return true;
 }
@@ -206,10 +202,10 @@ bool dp_collect_work(dp_ctx *x, dp_work *w, char *err, size_t errlen)
             for (int t = 0; t < DP_MAX_THREADS; t++)
                 f += x->thr[t].bfrags[(size_t)b * (size_t)x->nchips + (size_t)c];
             if (f > UINT32_MAX) {
-                sim_errf(err, errlen, "volchip: block %d sends %llu fragments to rasterizer chip %d, "
-                        "more than the 2^32 - 1 a block's count holds (sample distance %g too small "
-                        "for this view)", b, (unsigned long long)f, c, x->rs.d);
-                return false;
+                return sim_errf(err, errlen, "volchip: block %d sends %llu fragments to rasterizer "
+                                "chip %d, more than the 2^32 - 1 a block's count holds (sample "
+                                "distance %g too small for this view)", b, (unsigned long long)f, c,
+                                x->rs.d);
             }
             bw->frags_per_chip[c] = (uint32_t)f;
             w->fragments += f;

@@ -54,7 +54,6 @@ static void *pool_main(void *arg)
     return NULL;
 }
 
-/* Run fn on every thread (tid 0 here) and wait for all. */
 /* Hand fn to the worker (thread 1) and return at once; 0 when there is none. */
 unsigned dp_phase_begin(dp_ctx *x, void (*fn)(dp_ctx *x, int tid))
 {
@@ -79,6 +78,7 @@ void dp_phase_join(dp_ctx *x, void (*fn)(dp_ctx *x, int tid), unsigned g)
         pool_wait_done(&x->pool, g);
 }
 
+/* Run fn on every thread (tid 0 here) and wait for all. */
 void dp_run_phase(dp_ctx *x, void (*fn)(dp_ctx *x, int tid))
 {
     dp_phase_join(x, fn, dp_phase_begin(x, fn));

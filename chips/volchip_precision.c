@@ -55,16 +55,14 @@ void dp_precision_default(dp_precision *p)
 bool dp_precision_check(const dp_precision *p, char *err, size_t errlen)
 {
     if (!p) {
-        sim_errf(err, errlen, "precision: NULL");
-        return false;
+        return sim_errf(err, errlen, "precision: NULL");
     }
     for (size_t i = 0; i < dp_precision_section.nparams; i++) {
         const cfg_param *q = &dp_prec_table[i];
         uint64_t v = *(const uint64_t *)((const char *)p + q->offset);
         if ((double)v < q->min || (double)v > q->max) {
-            sim_errf(err, errlen, "precision.%s = %llu bits outside %g..%g", q->key,
-                    (unsigned long long)v, q->min, q->max);
-            return false;
+            return sim_errf(err, errlen, "precision.%s = %llu bits outside %g..%g", q->key,
+                           (unsigned long long)v, q->min, q->max);
         }
     }
     return true;

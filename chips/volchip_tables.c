@@ -168,6 +168,5 @@ bool dp_build_tables(dp_ctx *x, char *err, size_t errlen)
     }
     return true;
 oom:
-    sim_errf(err, errlen, "volchip: out of memory for the classification tables");
-    return false;
+    return sim_errf(err, errlen, "volchip: out of memory for the classification tables");
 }
