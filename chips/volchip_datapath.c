@@ -64,7 +64,6 @@ static int choose_mode(const rfb_ops *o, bool generic)
     return DP_M_GENERIC;
 }
 
-
 /* generic_kernels: every shortcut of the inner loops that is only a speed-up
 ** off (u by division, the general lighting unit, Q by division), so the tests
 ** can hold each specialisation against the most general one. */
@@ -74,6 +73,106 @@ static void generic_kernels(dp_ctx *x)
     x->same_bits = false;
     if (x->lmode == DP_L_FAST)
         x->lmode = DP_L_GENERAL;
+}
+
+/* The fragment operations of the state, the fragment and depth modes, and the
+** specialised loops for them (tiles of at most tw x th pixels). */
+static VXenum setup_fragments(dp_ctx *x, const dp_options *o, int tw, int th, char *err,
+                              size_t errlen)
+{
+    const vx_state *s = x->s;
+    rfb_ops_init(&x->ops, x->fb, s);
+    bool generic = o->generic_fragments || o->generic_kernels;
+    if (o->generic_kernels)
+        generic_kernels(x);
+    if (o->path == DP_PATH_ACCUMULATION) {
+        vx_state sa = *s;
+        sa.depth_test = false;
+        for (int c = 0; c < 4; c++)
+            sa.color_mask[c] = true;
+        x->acc = rfb_create(tw, th, x->fb->color_bits, x->fb->z_bits, x->fb->subpixel_bits,
+                           NULL, 0);
+        x->zfirst = malloc((size_t)tw * (size_t)th * sizeof *x->zfirst);
+        if (!x->acc || !x->zfirst) {
+            sim_errf(err, errlen, "volchip: out of memory for the accumulation buffer");
+            return VX_OUT_OF_MEMORY;
+        }
+        rfb_ops_init(&x->ops_acc, x->acc, &sa);
+        x->ops_final = x->ops;
+        x->ops_final.alpha_test = false;
+        x->ops_final.terminate = false;
+        x->mode = choose_mode(&x->ops_acc, generic);
+        x->zmode = x->ops_final.depth_test ? DP_Z_TRACK : DP_Z_NONE;
+    } else {
+        x->mode = choose_mode(&x->ops, generic);
+        if (!x->ops.depth_test)
+            x->zmode = DP_Z_NONE;
+        else if (x->mode == DP_M_GENERIC)
+            x->zmode = DP_Z_TEST;
+        else
+            x->zmode = x->ops.depth_func == VX_ALWAYS ? DP_Z_NONE : DP_Z_TEST;
+        x->zle = x->ops.depth_func == VX_LEQUAL ? 1 : 0;
+    }
+    if (!dp_row_select(x) || !dp_segment_select(x)) {
+        sim_errf(err, errlen, "volchip: no specialised loop for this state");  /* a bug */
+        return VX_INVALID_OPERATION;
+    }
+    return VX_NO_ERROR;
+}
+
+/* The buffers of the blocks in flight and of one tile (false: out of memory). */
+static bool block_buffers(dp_ctx *x, int tw, int th)
+{
+    int B = x->g.B;
+    size_t qcap = (size_t)(B + 1) * (B + 1) * (B + 1);
+    size_t rcap = (size_t)(B + 3) * (B + 3) * (B + 3);
+    x->cur.q = malloc(qcap * sizeof *x->cur.q);
+    if (!x->cur.q || !dp_tile_arrays(x, tw, th))
+        return false;
+    x->nlru = (int)(DP_LRU_BYTES / (qcap * sizeof(uint64_t)));
+    if (x->nlru < 1) x->nlru = 1;
+    if (x->nlru > DP_LRU_MAX) x->nlru = DP_LRU_MAX;
+    for (int i = 0; i < x->nlru; i++) {
+        x->lru[i].b = -1;
+        x->lru[i].q = malloc(qcap * sizeof *x->lru[i].q);
+        if (!x->lru[i].q)
+            return false;
+    }
+    for (int t = 0; t < x->nt; t++) {
+        x->thr[t].raw = malloc(rcap * sizeof *x->thr[t].raw);
+        x->thr[t].idx = malloc(rcap);
+        x->thr[t].mrow = malloc((size_t)B + 2);
+        x->thr[t].lit_i = malloc(((size_t)B + 2) * sizeof(int));
+        x->thr[t].lit_g = malloc(((size_t)B + 2) * 3 * sizeof(double));
+        x->thr[t].lit_gm = malloc(((size_t)B + 2) * sizeof(double));
+        x->thr[t].lit_e = malloc(((size_t)B + 2) * sizeof(uint64_t));
+        x->thr[t].lit_n = malloc(((size_t)B + 2) * 3 * sizeof(int64_t));
+        if (!x->thr[t].raw || !x->thr[t].idx || !x->thr[t].mrow || !x->thr[t].lit_i ||
+            !x->thr[t].lit_g || !x->thr[t].lit_gm || !x->thr[t].lit_e || !x->thr[t].lit_n)
+            return false;
+    }
+    return true;
+}
+
+/* Every tile of rect, in rows; the second host thread runs. */
+static void draw_tiles(dp_ctx *x, const int rect[4], int32_t *defer)
+{
+    dp_pool_start(x);
+    for (int y = rect[1]; y < rect[3] && !x->oom; y += DP_TILE)
+        for (int xx = rect[0]; xx < rect[2] && !x->oom; xx += DP_TILE) {
+            x->tx0 = xx;
+            x->ty0 = y;
+            x->tw = rect[2] - xx < DP_TILE ? rect[2] - xx : DP_TILE;
+            x->th = rect[3] - y < DP_TILE ? rect[3] - y : DP_TILE;
+            x->np = (size_t)x->tw * (size_t)x->th;
+            if (x->acc) {       /* the accumulator covers the tile */
+                x->acc->w = x->tw;
+                x->acc->h = x->th;
+            }
+            dp_tile_chipmap(x);
+            dp_render_tile(x, defer);
+        }
+    dp_pool_stop(x);
 }
 
 VXenum dp_render_volume(raster_fb *fb, const vx_state *s, const vx_block_list *bl,
@@ -130,93 +229,17 @@ VXenum dp_render_volume(raster_fb *fb, const vx_state *s, const vx_block_list *b
             goto done;
         }
         x->WS = 1u << p->weight_bits;
-        rfb_ops_init(&x->ops, fb, s);
-        bool generic = o->generic_fragments || o->generic_kernels;
-        if (o->generic_kernels)
-            generic_kernels(x);
         int tw = rect[2] - rect[0] < DP_TILE ? rect[2] - rect[0] : DP_TILE;
         int th = rect[3] - rect[1] < DP_TILE ? rect[3] - rect[1] : DP_TILE;
-        if (o->path == DP_PATH_ACCUMULATION) {
-            vx_state sa = *s;
-            sa.depth_test = false;
-            for (int c = 0; c < 4; c++)
-                sa.color_mask[c] = true;
-            x->acc = rfb_create(tw, th, fb->color_bits, fb->z_bits, fb->subpixel_bits, NULL, 0);
-            x->zfirst = malloc((size_t)tw * (size_t)th * sizeof *x->zfirst);
-            if (!x->acc || !x->zfirst) {
-                e = VX_OUT_OF_MEMORY;
-                sim_errf(err, errlen, "volchip: out of memory for the accumulation buffer");
-                goto done;
-            }
-            rfb_ops_init(&x->ops_acc, x->acc, &sa);
-            x->ops_final = x->ops;
-            x->ops_final.alpha_test = false;
-            x->ops_final.terminate = false;
-            x->mode = choose_mode(&x->ops_acc, generic);
-            x->zmode = x->ops_final.depth_test ? DP_Z_TRACK : DP_Z_NONE;
-        } else {
-            x->mode = choose_mode(&x->ops, generic);
-            if (!x->ops.depth_test)
-                x->zmode = DP_Z_NONE;
-            else if (x->mode == DP_M_GENERIC)
-                x->zmode = DP_Z_TEST;
-            else
-                x->zmode = x->ops.depth_func == VX_ALWAYS ? DP_Z_NONE : DP_Z_TEST;
-            x->zle = x->ops.depth_func == VX_LEQUAL ? 1 : 0;
-        }
-        if (!dp_row_select(x) || !dp_segment_select(x)) {
-            e = VX_INVALID_OPERATION;       /* a state no specialisation covers: a bug */
-            sim_errf(err, errlen, "volchip: no specialised loop for this state");
+        e = setup_fragments(x, o, tw, th, err, errlen);
+        if (e != VX_NO_ERROR)
             goto done;
-        }
-        /* buffers bounded by the blocks in flight */
-        int B = x->g.B;
-        size_t qcap = (size_t)(B + 1) * (B + 1) * (B + 1);
-        size_t rcap = (size_t)(B + 3) * (B + 3) * (B + 3);
-        x->cur.q = malloc(qcap * sizeof *x->cur.q);
-        if (!x->cur.q || !dp_tile_arrays(x, tw, th))
+        if (!block_buffers(x, tw, th))
             goto oom;
-        x->nlru = (int)(DP_LRU_BYTES / (qcap * sizeof(uint64_t)));
-        if (x->nlru < 1) x->nlru = 1;
-        if (x->nlru > DP_LRU_MAX) x->nlru = DP_LRU_MAX;
-        for (int i = 0; i < x->nlru; i++) {
-            x->lru[i].b = -1;
-            x->lru[i].q = malloc(qcap * sizeof *x->lru[i].q);
-            if (!x->lru[i].q)
-                goto oom;
-        }
-        for (int t = 0; t < x->nt; t++) {
-            x->thr[t].raw = malloc(rcap * sizeof *x->thr[t].raw);
-            x->thr[t].idx = malloc(rcap);
-            x->thr[t].mrow = malloc((size_t)B + 2);
-            x->thr[t].lit_i = malloc(((size_t)B + 2) * sizeof(int));
-            x->thr[t].lit_g = malloc(((size_t)B + 2) * 3 * sizeof(double));
-            x->thr[t].lit_gm = malloc(((size_t)B + 2) * sizeof(double));
-            x->thr[t].lit_e = malloc(((size_t)B + 2) * sizeof(uint64_t));
-            x->thr[t].lit_n = malloc(((size_t)B + 2) * 3 * sizeof(int64_t));
-            if (!x->thr[t].raw || !x->thr[t].idx || !x->thr[t].mrow || !x->thr[t].lit_i ||
-                !x->thr[t].lit_g || !x->thr[t].lit_gm || !x->thr[t].lit_e || !x->thr[t].lit_n)
-                goto oom;
-        }
         int32_t *defer = malloc((size_t)tw * (size_t)th * sizeof *defer);
         if (!defer)
             goto oom;
-        dp_pool_start(x);
-        for (int y = rect[1]; y < rect[3] && !x->oom; y += DP_TILE)
-            for (int xx = rect[0]; xx < rect[2] && !x->oom; xx += DP_TILE) {
-                x->tx0 = xx;
-                x->ty0 = y;
-                x->tw = rect[2] - xx < DP_TILE ? rect[2] - xx : DP_TILE;
-                x->th = rect[3] - y < DP_TILE ? rect[3] - y : DP_TILE;
-                x->np = (size_t)x->tw * (size_t)x->th;
-                if (x->acc) {       /* the accumulator covers the tile */
-                    x->acc->w = x->tw;
-                    x->acc->h = x->th;
-                }
-                dp_tile_chipmap(x);
-                dp_render_tile(x, defer);
-            }
-        dp_pool_stop(x);
+        draw_tiles(x, rect, defer);
         free(defer);
         if (x->oom)
             goto oom;
