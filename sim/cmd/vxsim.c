@@ -43,7 +43,8 @@ static void usage(FILE *f)
 "  help                this text\n"
 "\n"
 "options (run, replay, config):\n"
-"  --machine NAME      the machine (see `vxsim machines`); default %s\n"
+"  --machine NAME      the machine (see `vxsim machines`); default %s; replay also takes\n"
+"                      `recorded`: the machine and settings the trace was captured with\n"
 "  --config FILE       machine description (INI) over the machine's defaults; its [machine] kind\n"
 "                      names the machine when --machine is not given\n"
 "  --set SEC.KEY=VAL   override one parameter (repeatable), e.g. --set volchip.chipsets=2\n"
@@ -152,6 +153,8 @@ static int parse_args(int argc, char **argv, opts *o)
         i++;
     }
     o->sets[o->nsets] = NULL;
+    if (o->machine && strcmp(o->machine, "recorded") == 0 && (strcmp(o->cmd, "replay") != 0 || o->config))
+        return fail("--machine recorded is for replay, without --config", "", "");
     if (o->machine && o->config) {
         int n = snprintf(o->machine_buf, sizeof o->machine_buf, "%s:%s", o->machine, o->config);
         if (n < 0 || (size_t)n >= sizeof o->machine_buf) return fail("--config %s: path too long", o->config, "");
@@ -398,6 +401,16 @@ static const char *machine_of(const opts *o)
     return vx_machine_default()->name;
 }
 
+/* Reports come from the frame callback: a machine without frames (the reference
+** simulates no time) has nothing to report. */
+static int watch_frames(run_out *r, const char *machine)
+{
+    vxFrameCallback(out_frame, r);
+    if (vxGetError() == VX_NO_ERROR) return 0;
+    return fail("machine %s simulates no time, so it has no frames to report (see `vxsim machines`)",
+                machine ? machine : "reference", "");
+}
+
 /* The image needs a context that computes one. */
 static int need_image(const opts *o)
 {
@@ -426,8 +439,8 @@ static int cmd_run(const opts *o)
     printf("vxsim: scene %s (%s), %d frame%s, machine %s, %.1f MiB of blocks\n", info->name, info->doc,
            nframes, nframes == 1 ? "" : "s", machine_of(o), vxs_scene_bytes(sc) / 1048576.0);
     int rc = need_image(o);
+    if (!rc) rc = watch_frames(&r, machine_of(o));
     if (rc) { vxs_scene_destroy(sc); vxDestroyContext(ctx); out_discard(&r); return rc; }
-    vxFrameCallback(out_frame, &r);
     double t0 = wall_now();
     for (int f = 0; rc == 0 && f < nframes; f++) {
         vxs_scene_frame(sc, f, nframes);
@@ -490,15 +503,31 @@ typedef struct replay_ctx {
 static VXcontext *replay_create(void *arg, const char *machine, int w, int h, const char *const *settings)
 {
     replay_ctx *rc = arg;
-    (void)machine; (void)settings;  /* the replayer chooses the machine: --config/--set */
-    VXcontext *c = vxCreateContext(machine_of(rc->o), w, h, rc->o->sets);
+    VXcontext *c;
+    if (rc->o->machine && strcmp(rc->o->machine, "recorded") == 0) {
+        /* The machine and settings the trace recorded, then --set over them. */
+        const char *all[2 * MAX_SETS + 2];
+        int n = 0;
+        for (int i = 0; settings && settings[i] && n < MAX_SETS; i++) all[n++] = settings[i];
+        for (int i = 0; i < rc->o->nsets; i++) all[n++] = rc->o->sets[i];
+        all[n] = NULL;
+        c = vxCreateContext(machine, w, h, all);
+        if (!c) fprintf(stderr, "vxsim: the recorded machine \"%s\": %s\n", machine ? machine : "reference",
+                        vxCreateError());
+    } else {
+        c = vxCreateContext(machine_of(rc->o), w, h, rc->o->sets);   /* --machine/--config/--set */
+    }
     if (c) {
-        rc->last_ctx = c; rc->w = w; rc->h = h;
         VXcontext *was = vxGetCurrentContext();
         vxMakeCurrent(c);
-        vxFrameCallback(out_frame, &rc->out);
-        if (need_image(rc->o)) rc->bad = 1;
+        int bad = need_image(rc->o) || watch_frames(&rc->out, vx_context_machine(c));
         vxMakeCurrent(was);
+        if (bad) {              /* stop the replay here: nothing it draws could be reported */
+            rc->bad = 1;
+            vxDestroyContext(c);
+            return NULL;
+        }
+        rc->last_ctx = c; rc->w = w; rc->h = h;
     }
     return c;
 }
