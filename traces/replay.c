@@ -162,33 +162,12 @@ static void cx_destroy_all(trace_replay *tr)
 
 /* ---- arguments ---- */
 
-/* Integer slot kinds per opcode: e enum/bitfield (u32), i int (i32), b VXboolean,
-** f flag 0/1, c value count 0..4, g value count 0..16, u id >= 0, - anything. */
-static const char *const slot_kinds[VX_OP_COUNT] = {
-    [VX_OP_CREATE_CONTEXT] = "iifuu", [VX_OP_DESTROY_CONTEXT] = "uf", [VX_OP_MAKE_CURRENT] = "uf",
-    [VX_OP_GET_ERROR] = "e", [VX_OP_ENABLE] = "e", [VX_OP_DISABLE] = "e", [VX_OP_IS_ENABLED] = "ef",
-    [VX_OP_GET_STRING] = "ef", [VX_OP_VOLUME_SIZE] = "iii", [VX_OP_VOLUME_FORMAT] = "e",
-    [VX_OP_DRAW_VOLUME] = "ifffff", [VX_OP_VISIBILITY_MASK] = "f", [VX_OP_GRADIENTF] = "e",
-    [VX_OP_CLASSIFY_FIELD] = "eii", [VX_OP_LOOKUP_TABLE] = "ieff", [VX_OP_CLASSIFYF] = "e",
-    [VX_OP_LIGHTFV] = "eefc", [VX_OP_LIGHTF] = "ee", [VX_OP_LIGHT_MODELFV] = "efc",
-    [VX_OP_LIGHT_MODELI] = "ei", [VX_OP_MATERIALFV] = "efc", [VX_OP_MATERIALF] = "e",
-    [VX_OP_MATRIX_MODE] = "e", [VX_OP_LOAD_MATRIXD] = "f", [VX_OP_MULT_MATRIXD] = "f",
-    [VX_OP_VIEWPORT] = "iiii", [VX_OP_INTERPOLATION] = "e", [VX_OP_ORDERING] = "e",
-    [VX_OP_ORDERINGF] = "e", [VX_OP_DEPTH_FUNC] = "e", [VX_OP_DEPTH_MASK] = "b",
-    [VX_OP_ALPHA_FUNC] = "e", [VX_OP_BLEND_FUNC] = "ee", [VX_OP_BLEND_EQUATION] = "e",
-    [VX_OP_COLOR_MASK] = "bbbb", [VX_OP_CLEAR] = "e", [VX_OP_SHADE_MODEL] = "e",
-    [VX_OP_DRAW_TRIANGLES] = "eifff", [VX_OP_READ_PIXELS] = "iiiieeff",
-    [VX_OP_GET_INTEGERV] = "efg", [VX_OP_GET_DOUBLEV] = "efg", [VX_OP_GET_BOOLEANV] = "efg",
-    [VX_OP_GET_LIGHTFV] = "eefc", [VX_OP_GET_MATERIALFV] = "efc", [VX_OP_GET_LOOKUP_TABLE] = "iff",
-};
-
-static const char *const rec_kinds[TRACE_REC_END - TRACE_REC_FIRST] = { "uiiii", "u", "f" };
-
+/* Integer slot kinds come from the opcode lists (api/vx_opcodes.h explains the
+** letters); the reader has refused any op without an entry. */
 static bool slots_ok(trace_replay *tr, const trace_call *c)
 {
-    const char *k = c->op < VX_OP_COUNT ? slot_kinds[c->op]
-                  : c->op >= TRACE_REC_FIRST && c->op < TRACE_REC_END ? rec_kinds[c->op - TRACE_REC_FIRST]
-                  : "";
+    const trace_opinfo *info = trace_op_info(c->op);
+    const char *k = info ? info->kinds : "";
     for (int s = 0; k && k[s]; s++) {
         int64_t v = c->i[s], lo = 0, hi = 0;
         switch (k[s]) {

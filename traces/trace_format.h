@@ -41,17 +41,28 @@ enum {
     TRACE_TRAILER_BYTES = 32
 };
 
-/* Records the recorder adds to the call stream beside the API's opcodes. */
+/* Records the recorder adds to the call stream beside the API's opcodes, listed
+** once as api/vx_opcodes.h lists those: X(enum, number, name, kinds), kinds as
+** there. Numbered from TRACE_REC_FIRST so they never meet an API opcode. */
 #define TRACE_REC_FIRST    0x8000u
-#define TRACE_REC_CONTEXT  0x8000u  /* i0 context id, i1 block edge, i2 LUT size, i3 width,
-                                       i4 height: the machine a context was captured on;
-                                       blob: its renderer name with the NUL. Precedes the
-                                       context's VX_OP_CREATE_CONTEXT record. */
-#define TRACE_REC_SNAPSHOT 0x8001u  /* i0 context id: the records that follow recreate a
-                                       context that existed before vxBeginCapture */
-#define TRACE_REC_CARRY    0x8002u  /* i0 1: begin, 0: end of the calls `vxtrace cut` carried
-                                       over from before its first frame (replayed, not checked) */
-#define TRACE_REC_END      0x8003u
+#define TRACE_REC_LIST(X)                                                                   \
+    /* i0 context id, i1 block edge, i2 LUT size, i3 width, i4 height: the machine a       \
+       context was captured on; blob: its renderer name with the NUL. Precedes the         \
+       context's VX_OP_CREATE_CONTEXT record. */                                            \
+    X(TRACE_REC_CONTEXT,  0x8000, "trace.context",  "uiiii")                                \
+    /* i0 context id: the records that follow recreate a context that existed before      \
+       vxBeginCapture */                                                                    \
+    X(TRACE_REC_SNAPSHOT, 0x8001, "trace.snapshot", "u")                                    \
+    /* i0 1: begin, 0: end of the calls `vxtrace cut` carried over from before its first   \
+       frame (replayed, not checked) */                                                     \
+    X(TRACE_REC_CARRY,    0x8002, "trace.carry",    "f")
+
+#define TRACE_REC_ENUM_ENTRY(rec, number, name, kinds) rec = number,
+enum trace_rec {
+    TRACE_REC_LIST(TRACE_REC_ENUM_ENTRY)
+    TRACE_REC_END                   /* one more than the last recorder record */
+};
+#undef TRACE_REC_ENUM_ENTRY
 
 /* One record: an API call (op < TRACE_REC_FIRST, a vx_opcode) or a recorder
 ** record, with vx_capture_args' slots and the ids of its blobs (0: empty). */
@@ -68,6 +79,19 @@ typedef struct trace_call {
     uint64_t        body_offset;    /* offset of the record inside the chunk's body */
 } trace_call;
 
+/* What the opcode lists (api/vx_opcodes.h, TRACE_REC_LIST) say about one op;
+** the tables are generated from them (traces/trace_opcodes.c). */
+typedef struct trace_opinfo {
+    uint32_t    op;
+    const char *name;               /* "vxDrawVolume", "trace.context" */
+    bool        recorded;           /* a trace may hold it */
+    const char *kinds;              /* the replay's integer slot kinds */
+    bool        draws;
+    const char *dump;               /* vxtrace dump's argument layout; NULL: its own printer */
+} trace_opinfo;
+
+/* The entry of an API opcode (1..VX_OP_COUNT-1) or a recorder record; NULL otherwise. */
+const trace_opinfo *trace_op_info(uint32_t op);
 /* "vxDrawVolume", "trace.context", ...; "?" for an unknown op. */
 const char *trace_op_name(uint32_t op);
 /* True for the ops a trace may hold (recorded API calls and recorder records). */

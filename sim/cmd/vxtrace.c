@@ -239,10 +239,12 @@ static const char *factor(int64_t v, char *buf, size_t n)
     return v == 0 ? "VX_ZERO" : v == 1 ? "VX_ONE" : en(v, buf, n);
 }
 
-static void print_blob(trace_reader *r, uint64_t id)
+/* Blob k of a record; " -" when empty or missing (a corrupt record may have fewer). */
+static void print_blob(trace_reader *r, const trace_call *c, uint32_t k)
 {
     const void *d;
     size_t n;
+    uint64_t id = k < c->nblobs ? c->blobs[k] : 0;
     if (id == 0)
         printf(" -");
     else if (trace_reader_blob(r, id, &d, &n))
@@ -269,12 +271,45 @@ static void print_d(const double *d, int n)
         printf("%s%.9g", k ? ", " : "", d[k]);
 }
 
+/* The arguments as the opcode list's dump layout says (api/vx_opcodes.h): each
+** letter takes the next integer or double slot; "=" closes the call, the result follows. */
+static void print_layout(const trace_call *c, const char *layout)
+{
+    char b[40];
+    int ni = 0, nd = 0;
+    bool result = false;
+    for (const char *p = layout; *p; p++) {
+        if (*p == '=') {
+            printf(") = ");
+            result = true;
+            continue;
+        }
+        if (p != layout && p[-1] != '=')
+            printf(", ");
+        switch (*p) {
+        case 'i': printf("%" PRId64, c->i[ni++ & 7]); break;
+        case 'e': printf("%s", en(c->i[ni++ & 7], b, sizeof b)); break;
+        case 'F': printf("%s", factor(c->i[ni++ & 7], b, sizeof b)); break;
+        case 'd': printf("%.9g", c->d[nd++ & 15]); break;
+        default:  printf("?"); break;
+        }
+    }
+    if (!result)
+        printf(")");
+}
+
 static void print_call(trace_reader *r, const trace_call *c)
 {
     char b1[40], b2[40];
     const int64_t *i = c->i;
     const double *d = c->d;
     printf("%8" PRIu64 "  ctx%-3" PRIu64 " %s(", c->index, c->context, trace_op_name(c->op));
+    const trace_opinfo *info = trace_op_info(c->op);
+    if (info && info->dump) {
+        print_layout(c, info->dump);
+        printf("\n");
+        return;
+    }
     switch (c->op) {
     case VX_OP_CREATE_CONTEXT:
         print_string_blob(r, c, 0);
@@ -286,41 +321,23 @@ static void print_call(trace_reader *r, const trace_call *c)
     case VX_OP_GET_ERROR:
         printf(") = %s", i[0] ? en(i[0], b1, sizeof b1) : "VX_NO_ERROR");
         break;
-    case VX_OP_ENABLE: case VX_OP_DISABLE: case VX_OP_VOLUME_FORMAT: case VX_OP_MATRIX_MODE:
-    case VX_OP_INTERPOLATION: case VX_OP_ORDERING: case VX_OP_DEPTH_FUNC: case VX_OP_BLEND_EQUATION:
-    case VX_OP_SHADE_MODEL:
-        printf("%s)", en(i[0], b1, sizeof b1));
-        break;
-    case VX_OP_IS_ENABLED:
-        printf("%s) = %" PRId64, en(i[0], b1, sizeof b1), i[1]);
-        break;
     case VX_OP_GET_STRING:
         printf("%s) = ", en(i[0], b1, sizeof b1));
         print_string_blob(r, c, 0);
-        break;
-    case VX_OP_VOLUME_SIZE: case VX_OP_CLASSIFY_FIELD:
-        if (c->op == VX_OP_CLASSIFY_FIELD)
-            printf("%s, %" PRId64 ", %" PRId64 ")", en(i[0], b1, sizeof b1), i[1], i[2]);
-        else
-            printf("%" PRId64 ", %" PRId64 ", %" PRId64 ")", i[0], i[1], i[2]);
-        break;
-    case VX_OP_VOLUME_SPACING: case VX_OP_TRANSLATED: case VX_OP_SCALED:
-        print_d(d, 3);
-        printf(")");
         break;
     case VX_OP_DRAW_VOLUME:
         printf("%" PRId64 " blocks%s%s%s)", i[0], i[1] ? "" : ", blocks NULL", i[2] ? "" : ", actions NULL",
                i[3] ? ", sizes" : "");
         if (i[4]) {
             printf(" actions");
-            print_blob(r, c->blobs[0]);
+            print_blob(r, c, 0);
             printf(" sizes");
-            print_blob(r, c->blobs[1]);
+            print_blob(r, c, 1);
             printf(" mask");
-            print_blob(r, c->blobs[2]);
+            print_blob(r, c, 2);
             printf(" blocks");
             for (uint32_t k = 3; k < c->nblobs && k < 11; k++)
-                print_blob(r, c->blobs[k]);
+                print_blob(r, c, k);
             if (c->nblobs > 11)
                 printf(" ... (%u more)", c->nblobs - 11);
         } else {
@@ -330,14 +347,10 @@ static void print_call(trace_reader *r, const trace_call *c)
     case VX_OP_VISIBILITY_MASK:
         printf("%s)", i[0] ? "mask" : "NULL");
         break;
-    case VX_OP_GRADIENTF: case VX_OP_CLASSIFYF: case VX_OP_MATERIALF: case VX_OP_ORDERINGF:
-    case VX_OP_ALPHA_FUNC:
-        printf("%s, %.9g)", en(i[0], b1, sizeof b1), d[0]);
-        break;
     case VX_OP_LOOKUP_TABLE:
         printf("%" PRId64 ", %s, %s)", i[0], en(i[1], b1, sizeof b1), i[2] ? "table" : "NULL");
         if (i[3])
-            print_blob(r, c->blobs[0]);
+            print_blob(r, c, 0);
         break;
     case VX_OP_LIGHTFV: case VX_OP_GET_LIGHTFV:
         printf("%s, %s, ", en(i[0], b1, sizeof b1), en(i[1], b2, sizeof b2));
@@ -349,9 +362,6 @@ static void print_call(trace_reader *r, const trace_call *c)
             printf(c->op == VX_OP_LIGHTFV ? "})" : "}");
         }
         break;
-    case VX_OP_LIGHTF:
-        printf("%s, %s, %.9g)", en(i[0], b1, sizeof b1), en(i[1], b2, sizeof b2), d[0]);
-        break;
     case VX_OP_LIGHT_MODELFV: case VX_OP_MATERIALFV: case VX_OP_GET_MATERIALFV:
         printf("%s, ", en(i[0], b1, sizeof b1));
         if (!i[1])
@@ -362,9 +372,6 @@ static void print_call(trace_reader *r, const trace_call *c)
             printf(c->op == VX_OP_GET_MATERIALFV ? "}" : "})");
         }
         break;
-    case VX_OP_LIGHT_MODELI:
-        printf("%s, %" PRId64 ")", en(i[0], b1, sizeof b1), i[1]);
-        break;
     case VX_OP_LOAD_MATRIXD: case VX_OP_MULT_MATRIXD:
         if (!i[0])
             printf("NULL)");
@@ -374,37 +381,6 @@ static void print_call(trace_reader *r, const trace_call *c)
             printf("})");
         }
         break;
-    case VX_OP_ROTATED:
-        print_d(d, 4);
-        printf(")");
-        break;
-    case VX_OP_ORTHO: case VX_OP_FRUSTUM:
-        print_d(d, 6);
-        printf(")");
-        break;
-    case VX_OP_VIEWPORT: case VX_OP_COLOR_MASK:
-        printf("%" PRId64 ", %" PRId64 ", %" PRId64 ", %" PRId64 ")", i[0], i[1], i[2], i[3]);
-        break;
-    case VX_OP_DEPTH_RANGE:
-        print_d(d, 2);
-        printf(")");
-        break;
-    case VX_OP_SAMPLE_DISTANCE: case VX_OP_CLEAR_DEPTH:
-        print_d(d, 1);
-        printf(")");
-        break;
-    case VX_OP_DEPTH_MASK: case VX_OP_LOAD_IDENTITY:
-        if (c->op == VX_OP_DEPTH_MASK)
-            printf("%" PRId64, i[0]);
-        printf(")");
-        break;
-    case VX_OP_BLEND_FUNC:
-        printf("%s, %s)", factor(i[0], b1, sizeof b1), factor(i[1], b2, sizeof b2));
-        break;
-    case VX_OP_CLEAR_COLOR:
-        print_d(d, 4);
-        printf(")");
-        break;
     case VX_OP_CLEAR:
         printf("0x%" PRIx64 "%s%s)", i[0], i[0] & VX_COLOR_BUFFER_BIT ? " color" : "",
                i[0] & VX_DEPTH_BUFFER_BIT ? " depth" : "");
@@ -412,7 +388,7 @@ static void print_call(trace_reader *r, const trace_call *c)
     case VX_OP_DRAW_TRIANGLES:
         printf("%s, %" PRId64 ",", en(i[0], b1, sizeof b1), i[1]);
         for (uint32_t k = 0; k < 3; k++)
-            print_blob(r, k < c->nblobs ? c->blobs[k] : 0);
+            print_blob(r, c, k);
         printf(")");
         break;
     case VX_OP_READ_PIXELS:
@@ -420,7 +396,7 @@ static void print_call(trace_reader *r, const trace_call *c)
                en(i[4], b1, sizeof b1), en(i[5], b2, sizeof b2), i[6] ? "out" : "NULL");
         if (i[7]) {
             printf(" =");
-            print_blob(r, c->blobs[0]);
+            print_blob(r, c, 0);
         }
         break;
     case VX_OP_GET_INTEGERV: case VX_OP_GET_DOUBLEV: case VX_OP_GET_BOOLEANV:
@@ -435,7 +411,7 @@ static void print_call(trace_reader *r, const trace_call *c)
         printf("%" PRId64 ", %s)", i[0], i[1] ? "table" : "NULL");
         if (i[2]) {
             printf(" =");
-            print_blob(r, c->blobs[0]);
+            print_blob(r, c, 0);
         }
         break;
     case TRACE_REC_CONTEXT:
