@@ -110,11 +110,12 @@ bench: deps
 # libFuzzer harness for the trace reader (clang only).
 # The harness needs only the trace reader.
 fuzz: build-fuzz/fuzz_reader
-build-fuzz/fuzz_reader: traces/fuzz_reader.c traces/trace_format.c traces/trace_format.h
+build-fuzz/fuzz_reader: traces/fuzz_reader.c traces/trace_format.c traces/trace_opcodes.c \
+                        traces/trace_format.h api/vx_opcodes.h
 	@sh tools/deps.sh fuzz
 	@mkdir -p build-fuzz
 	clang -std=c11 -D_POSIX_C_SOURCE=200809L -g -O1 -I. -fsanitize=fuzzer,address,undefined \
-	  traces/fuzz_reader.c traces/trace_format.c -o $@ -lzstd -lm
+	  traces/fuzz_reader.c traces/trace_format.c traces/trace_opcodes.c -o $@ -lzstd -lm
 
 install: all
 	install -d $(DESTDIR)$(PREFIX)/lib $(DESTDIR)$(PREFIX)/bin $(DESTDIR)$(PREFIX)/include/vxsim \
