@@ -5,7 +5,8 @@
 ** bit for bit, and on the simulated board ("vis48xp", run.image=true) to the
 ** image and statistics of a live run of the same application in this process.
 ** Also: capturing changes nothing the program sees; VX_TRACE at start-up and a
-** crash mid-run; vxBeginCapture on a context already in use (the snapshot);
+** crash mid-run; vxBeginCapture on a context already in use (the snapshot,
+** recording the exact machine and settings);
 ** frame ranges and `cut` carrying state over; capture from two threads; the
 ** replay re-blocking for another block edge; and the vxtrace command.
 ** Run from the repository root (the traces are read from traces/).
@@ -485,6 +486,92 @@ static void test_begin_capture_midway(void **state)
     trace_replay_close(tr);
 }
 
+/* A blob of a record as bytes; the record's blob k must exist. */
+static void blob_bytes(trace_reader *r, const trace_call *c, uint32_t k, const void **d, size_t *n)
+{
+    assert_true(k < c->nblobs);
+    assert_true(trace_reader_blob(r, c->blobs[k], d, n));
+}
+
+typedef struct machine_seen {
+    char machine[128];
+    char settings[256];         /* "a;b;" */
+} machine_seen;
+
+static VXcontext *seen_create(void *arg, const char *machine, int w, int h, const char *const *set)
+{
+    machine_seen *m = arg;
+    snprintf(m->machine, sizeof m->machine, "%s", machine ? machine : "NULL");
+    m->settings[0] = '\0';
+    for (int k = 0; set && set[k]; k++) {
+        size_t l = strlen(m->settings);
+        snprintf(m->settings + l, sizeof m->settings - l, "%s;", set[k]);
+    }
+    return vxCreateContext(machine, w, h, set);
+}
+
+/* A snapshot records the machine string and the settings the context was made
+** with, not a guess from its renderer: an INI path and --set style overrides
+** survive, and the replay is asked for exactly them. */
+static void test_snapshot_records_machine(void **state)
+{
+    (void)state;
+    static const char *const set[] = { "volchip.chipsets=2", "driver.pipeline=false", NULL };
+    const char *machine = "sim/configs/gsc1x.ini";
+    VXcontext *ctx = vxCreateContext(machine, 32, 32, set);
+    assert_non_null(ctx);
+    vxClearColor(0.25, 0.5, 0.75, 1);
+    const char *path = tmp_path("machine.vxt");
+    assert_int_equal(vxBeginCapture(path), VX_NO_ERROR);
+    vxClear(VX_COLOR_BUFFER_BIT);
+    vxSwapBuffers();
+    assert_int_equal(vxEndCapture(), VX_NO_ERROR);
+    vxDestroyContext(ctx);
+
+    char err[512];
+    trace_reader *r = trace_reader_open(path, NULL, err, sizeof err);
+    assert_non_null(r);
+    trace_call c;
+    bool snapshot = false, info = false, create = false;
+    while (!create && trace_reader_next(r, &c) == 1) {
+        const void *d;
+        size_t n;
+        if (c.op == TRACE_REC_SNAPSHOT)
+            snapshot = true;
+        if (c.op == TRACE_REC_CONTEXT) {
+            blob_bytes(r, &c, 0, &d, &n);
+            assert_int_equal(n, strlen(machine) + 1);
+            assert_memory_equal(d, machine, n);
+            info = true;
+        }
+        if (c.op == VX_OP_CREATE_CONTEXT) {
+            assert_int_equal(c.i[0], 32);
+            assert_int_equal(c.i[1], 32);
+            assert_int_equal(c.i[2], 1);                /* machine != NULL */
+            assert_int_equal(c.i[3], 2);                /* both settings, nothing added */
+            blob_bytes(r, &c, 0, &d, &n);
+            assert_int_equal(n, strlen(machine) + 1);
+            assert_memory_equal(d, machine, n);
+            static const char want[] = "volchip.chipsets=2\0driver.pipeline=false";
+            blob_bytes(r, &c, 1, &d, &n);
+            assert_int_equal(n, sizeof want);
+            assert_memory_equal(d, want, n);
+            create = true;
+        }
+    }
+    assert_true(snapshot && info && create);
+    trace_reader_close(r);
+
+    /* The replay asks for the same machine and settings. */
+    trace_replay *tr = open_replay(path);
+    machine_seen seen = { "", "" };
+    trace_replay_callbacks cb = { seen_create, NULL, &seen };
+    assert_true(trace_replay_run(tr, 0, -1, &cb, err, sizeof err));
+    assert_string_equal(seen.machine, machine);
+    assert_string_equal(seen.settings, "volchip.chipsets=2;driver.pipeline=false;");
+    trace_replay_close(tr);
+}
+
 static void test_capture_errors(void **state)
 {
     (void)state;
@@ -749,6 +836,7 @@ int main(int argc, char **argv)
         cmocka_unit_test(test_replay_again),
         cmocka_unit_test(test_capture_is_transparent),
         cmocka_unit_test(test_begin_capture_midway),
+        cmocka_unit_test(test_snapshot_records_machine),
         cmocka_unit_test(test_capture_errors),
         cmocka_unit_test(test_frame_range_and_cut),
         cmocka_unit_test(test_reblock),

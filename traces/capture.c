@@ -133,18 +133,41 @@ static void syn_fv(recorder *r, uint32_t op, uint64_t ctx, int64_t i0, int64_t i
         syn(r, op, ctx, i0, 1, n, 0, v, n);
 }
 
+/* The machine a context was made with, exactly as vxCreateContext was given it
+** (an INI path, a registry kind), not guessed from its renderer string. */
 static void rec_context_info(recorder *r, uint64_t id, VXcontext *c)
 {
     const vx_state *s = vx_context_state(c);
-    const char *name = vxGetString(VX_RENDERER);
+    const char *machine = vx_context_machine(c);
     int64_t i[8] = { (int64_t)id, s->block, s->lut_size, s->width, s->height, 0, 0, 0 };
     double d[16] = { 0 };
-    vx_capture_blob b = { name, name ? strlen(name) + 1 : 0 };
+    vx_capture_blob b = { machine, machine ? strlen(machine) + 1 : 0 };
     rec_write(r, TRACE_REC_CONTEXT, 0, i, d, &b, 1);
 }
 
-/* Recreates the current context (id) from its state: a vxCreateContext on the
-** same kind of machine, then one call per piece of state. */
+/* The context's settings as VX_OP_CREATE_CONTEXT carries them: each string with
+** its NUL, concatenated. *bytes 0 (and NULL) when there are none. */
+static char *settings_blob(const char *const *set, int64_t *count, size_t *bytes)
+{
+    size_t n = 0;
+    int64_t k = 0;
+    for (; set && set[k]; k++)
+        n += strlen(set[k]) + 1;
+    *count = k;
+    *bytes = 0;
+    char *b = n ? malloc(n) : NULL;
+    if (!b)
+        return NULL;
+    for (int64_t j = 0; j < k; j++) {
+        size_t l = strlen(set[j]) + 1;
+        memcpy(b + *bytes, set[j], l);
+        *bytes += l;
+    }
+    return b;
+}
+
+/* Recreates the current context (id) from its state: a vxCreateContext with the
+** machine and settings it was created with, then one call per piece of state. */
 static void rec_snapshot(recorder *r, uint64_t id)
 {
     VXcontext *c = vxGetCurrentContext();
@@ -155,14 +178,19 @@ static void rec_snapshot(recorder *r, uint64_t id)
     double zd[16] = { 0 };
     rec_write(r, TRACE_REC_SNAPSHOT, 0, si, zd, NULL, 0);
     rec_context_info(r, id, c);
-    const char *name = vxGetString(VX_RENDERER);
-    bool ref = name && strcmp(name, "reference") == 0;
-    const char *machine = ref ? "reference" : "vis48xp";
-    char set[64];
-    snprintf(set, sizeof set, "%s.block=%d", ref ? "reference" : "driver", s->block);
-    int64_t ci[8] = { s->width, s->height, 1, 1, (int64_t)id, 0, 0, 0 };
-    vx_capture_blob cb[2] = { { machine, strlen(machine) + 1 }, { set, strlen(set) + 1 } };
+    const char *machine = vx_context_machine(c);
+    int64_t nset;
+    size_t setbytes;
+    char *set = settings_blob(vx_context_settings(c), &nset, &setbytes);
+    if (nset > 0 && !set) {
+        fprintf(stderr, "voxelator: trace %s: out of memory; recording stopped\n", r->path);
+        r->failed = true;
+        return;
+    }
+    int64_t ci[8] = { s->width, s->height, machine != NULL, nset, (int64_t)id, 0, 0, 0 };
+    vx_capture_blob cb[2] = { { machine, machine ? strlen(machine) + 1 : 0 }, { set, setbytes } };
     rec_write(r, VX_OP_CREATE_CONTEXT, 0, ci, zd, cb, 2);
+    free(set);
 
     uint64_t x = id;
     syn(r, VX_OP_VOLUME_SIZE, x, s->nx, s->ny, s->nz, 0, NULL, 0);
