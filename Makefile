@@ -108,14 +108,16 @@ bench: deps
 	@for b in $(BENCHBIN); do echo "== $$b"; ./$$b || exit 1; done
 
 # libFuzzer harness for the trace reader (clang only).
-# The harness needs only the trace reader.
+# The harness needs only the trace reader: its files, the opcode tables, sim_errf.
 fuzz: build-fuzz/fuzz_reader
-build-fuzz/fuzz_reader: traces/fuzz_reader.c traces/trace_format.c traces/trace_opcodes.c \
-                        traces/trace_format.h api/vx_opcodes.h
+TRACE_READER_SRC := traces/trace_codec.c traces/trace_checksum.c traces/trace_opcodes.c \
+                    traces/trace_index.c traces/trace_reader.c traces/trace_check.c sim/error.c
+build-fuzz/fuzz_reader: traces/fuzz_reader.c $(TRACE_READER_SRC) traces/trace_format.h \
+                        traces/trace_private.h api/vx_opcodes.h
 	@sh tools/deps.sh fuzz
 	@mkdir -p build-fuzz
 	clang -std=c11 -D_POSIX_C_SOURCE=200809L -g -O1 -I. -fsanitize=fuzzer,address,undefined \
-	  traces/fuzz_reader.c traces/trace_format.c traces/trace_opcodes.c -o $@ -lzstd -lm
+	  traces/fuzz_reader.c $(TRACE_READER_SRC) -o $@ -lzstd -lm
 
 install: all
 	install -d $(DESTDIR)$(PREFIX)/lib $(DESTDIR)$(PREFIX)/bin $(DESTDIR)$(PREFIX)/include/vxsim \

@@ -7,10 +7,14 @@
 ** to it. Payloads of BLOB, CALL and INDX are zstd frames.
 **
 ** This module knows the bytes only: it never calls the API, so the libFuzzer
-** harness (traces/fuzz_reader.c) links it alone. The writer is used by the
-** recorder (traces/capture.c) and by `vxtrace cut`; the reader by the replayer
-** (traces/replay.c) and the vxtrace command. Neither is thread-safe: the
-** recorder serialises its writer with a mutex.
+** harness (traces/fuzz_reader.c) links its reader alone. One job per file:
+** trace_codec.c (shared bytes, the record encoding), trace_checksum.c (CRC-32,
+** content hash), trace_opcodes.c (the opcode tables), trace_writer.c,
+** trace_index.c (opening: the tables), trace_reader.c (chunks, blobs, records),
+** trace_check.c and trace_cut.c; traces/trace_private.h is what they share.
+** The writer is used by the recorder (traces/capture.c) and by `vxtrace cut`;
+** the reader by the replayer (traces/replay.c) and the vxtrace command. Neither
+** is thread-safe: the recorder serialises its writer with a mutex.
 **
 ** Every length and count read from a file is checked against the bytes that
 ** remain and against the limits in trace_reader_opts before anything is
