@@ -1,6 +1,6 @@
 /*
 ** traces/fuzz_reader.c -- libFuzzer harness for the trace reader
-** (traces/trace_format.c): opens the input as a trace, checks every chunk,
+** (traces/trace_format.h): opens the input as a trace, checks every chunk,
 ** record and blob, walks every frame and cuts nothing (no file output).
 **
 **   make fuzz
