@@ -37,7 +37,8 @@ PKGS    := inih libcjson libpng libzstd
 CFLAGS  += -std=c11 -D_POSIX_C_SOURCE=200809L -Wall -Wextra $(OPT) -fPIC -I. \
            $(shell pkg-config --cflags $(PKGS) 2>/dev/null)
 LDLIBS  += $(shell pkg-config --libs $(PKGS) 2>/dev/null || echo -linih -lcjson -lpng -lzstd) -lm -lpthread
-LDFLAGS += $(LDSAN)
+# The trace recorder installs itself (a constructor); -u keeps it in static links.
+LDFLAGS += $(LDSAN) -Wl,-u,vx_trace_recorder
 
 # Every .c under the library's folders; the commands' folder is linked only into them.
 MAINS    := sim/cmd/vxsim.c sim/cmd/vxtrace.c

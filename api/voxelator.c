@@ -29,6 +29,17 @@
 
 
 vx_capture_sink *vx_capture = NULL;
+static const vx_capture_recorder *vx_recorder;     /* installed by the recorder */
+
+void vx_capture_install(const vx_capture_recorder *r)
+{
+    vx_recorder = r;
+}
+
+const vx_capture_recorder *vx_capture_recorder_installed(void)
+{
+    return vx_recorder;
+}
 
 
 _Thread_local struct vx_context *vx_cur;
@@ -135,7 +146,7 @@ static bool vx_registered(const struct vx_context *c)
 static void vx_close_capture_at_exit(void)
 {
     if (vx_capture)
-        vx_capture_close();
+        vx_recorder->close();
 }
 
 /* VX_TRACE=path starts a capture at the process's first vxCreateContext. */
@@ -150,7 +161,9 @@ static void vx_check_trace_env(void)
     const char *path = getenv("VX_TRACE");
     if (!path || !*path || vx_capture)
         return;
-    if (vx_capture_open(path) != VX_NO_ERROR)
+    if (!vx_recorder)
+        fprintf(stderr, "voxelator: VX_TRACE=%s: no trace recorder in this program; not capturing\n", path);
+    else if (vx_recorder->open(path) != VX_NO_ERROR)
         fprintf(stderr, "voxelator: VX_TRACE=%s: %s\n", path, vxuErrorDetail());
     else
         atexit(vx_close_capture_at_exit);
@@ -637,7 +650,11 @@ VXenum vxBeginCapture(const char *path)
         vx_set_detail("vxBeginCapture: a capture is already active");
         return VX_INVALID_OPERATION;
     }
-    return vx_capture_open(path);
+    if (!vx_recorder) {
+        vx_set_detail("vxBeginCapture: no trace recorder in this program");
+        return VX_INVALID_OPERATION;
+    }
+    return vx_recorder->open(path);
 }
 
 VXenum vxEndCapture(void)
@@ -646,6 +663,6 @@ VXenum vxEndCapture(void)
         vx_set_detail("vxEndCapture: no capture is active");
         return VX_INVALID_OPERATION;
     }
-    vx_capture_close();
+    vx_recorder->close();
     return VX_NO_ERROR;
 }

@@ -58,22 +58,32 @@ typedef struct vx_capture_sink {
                    const vx_capture_blob *blobs, int nblobs);
     /* A frame boundary (vxSwapBuffers of context `context`), after its record. */
     void (*frame)(void *ctx, uint64_t context);
-    /* Ends the recording; called by vx_capture_close(), never by the API itself. */
+    /* Ends the recording; called by the recorder's close, never by the API itself. */
     void (*stop)(void *ctx);
     void *ctx;
 } vx_capture_sink;
 
-/* The active recorder, NULL when not capturing. Defined in api/voxelator.c, set
-** and cleared by vx_capture_open/close. Change it only while no other thread
+/* The active recording, NULL when not capturing. Defined in api/voxelator.c, set
+** and cleared by the recorder's open/close. Change it only while no other thread
 ** is calling the API. */
 extern vx_capture_sink *vx_capture;
 
-/* Defined by traces/capture.c. open: start recording into path (vxBeginCapture,
-** or VX_TRACE at the first vxCreateContext); VX_NO_ERROR or an error with the
-** reason set through vx_set_detail. close: finish the file and set vx_capture
-** to NULL (vxEndCapture; also run at exit for a VX_TRACE capture). */
-VXenum vx_capture_open(const char *path);
-void   vx_capture_close(void);
+/* The trace recorder, as the API sees it: the API calls open and close (from
+** vxBeginCapture/vxEndCapture, and for VX_TRACE at the first vxCreateContext and at
+** exit) and knows nothing else of it. open starts recording into path: VX_NO_ERROR,
+** or an error with the reason set through vx_set_detail. close finishes the file
+** and sets vx_capture to NULL. */
+typedef struct vx_capture_recorder {
+    VXenum (*open)(const char *path);
+    void   (*close)(void);
+} vx_capture_recorder;
+
+/* Installed by the recorder itself (traces/capture.c, when the library loads);
+** the API names no recorder. Without one, vxBeginCapture is VX_INVALID_OPERATION
+** ("no trace recorder in this program") and VX_TRACE is ignored with a message.
+** vx_capture_recorder_installed() is what installed it, or NULL. */
+void vx_capture_install(const vx_capture_recorder *r);
+const vx_capture_recorder *vx_capture_recorder_installed(void);
 
 /* Sets the calling thread's error detail, the text vxuErrorDetail() returns
 ** (api/utilities.c). Shared by the API layer, the utilities and the recorder. */

@@ -43,6 +43,9 @@ enum { MAX_FRAMES = 8 };
 
 /* ---- the applications behind one interface ---- */
 
+/* traces/capture.c's recorder (what it installs). */
+extern const vx_capture_recorder vx_trace_recorder;
+
 static VXenum ctv_setup_v(void *a) { return ctv_setup(a); }
 static VXenum ctv_frame_v(void *a, int n, int nf, uint8_t *p) { return ctv_frame(a, n, nf, p); }
 static void ctv_free_v(void *a) { ctv_free(a); }
@@ -823,6 +826,24 @@ static int suite_teardown(void **state)
     return system(cmd) == 0 ? 0 : -1;
 }
 
+/* The API names no recorder: traces/capture.c installs itself at load, and
+** without one vxBeginCapture is an error, not a silent no-op. */
+static void test_recorder_installs_itself(void **st)
+{
+    (void)st;
+    const vx_capture_recorder *r = vx_capture_recorder_installed();
+    assert_non_null(r);
+    assert_ptr_equal(r, &vx_trace_recorder);
+    vx_capture_install(NULL);
+    assert_int_equal(vxBeginCapture("/tmp/vx_no_recorder.vxt"), VX_INVALID_OPERATION);
+    printf("  %s\n", vxuErrorDetail());
+    assert_non_null(strstr(vxuErrorDetail(), "no trace recorder"));
+    vx_capture_install(r);
+    assert_int_equal(vxBeginCapture("/tmp/vx_no_recorder.vxt"), VX_NO_ERROR);
+    assert_int_equal(vxEndCapture(), VX_NO_ERROR);
+    unlink("/tmp/vx_no_recorder.vxt");
+}
+
 int main(int argc, char **argv)
 {
     (void)argc;
@@ -839,6 +860,7 @@ int main(int argc, char **argv)
         cmocka_unit_test(test_begin_capture_midway),
         cmocka_unit_test(test_snapshot_records_machine),
         cmocka_unit_test(test_capture_errors),
+        cmocka_unit_test(test_recorder_installs_itself),
         cmocka_unit_test(test_frame_range_and_cut),
         cmocka_unit_test(test_reblock),
         cmocka_unit_test(test_threads),

@@ -145,6 +145,13 @@ static void test_counters_client(void **st)
     assert_string_equal(out, want);
     assert_non_null(strstr(out, "cache misses 8"));     /* 8 blocks load on the first frame */
     free(out);
+    /* The trace recorder installs itself in the shared library too: VX_TRACE captures. */
+    char cmd[1024], trace[128];
+    snprintf(trace, sizeof trace, "%s/client.vxt", g_prefix);
+    snprintf(cmd, sizeof cmd, "VX_TRACE=%s LD_LIBRARY_PATH=%s/lib %s/counters_client >/dev/null 2>/tmp/vxsim_install.log"
+             " && %s/bin/vxtrace info %s >/tmp/vxsim_install.log 2>&1", trace, g_prefix, g_prefix, g_prefix, trace);
+    sh(cmd);
+    assert_int_equal(access(trace, R_OK), 0);
 }
 
 static void test_toy_machine(void **st)

@@ -362,7 +362,7 @@ static int env_int(const char *name, int lo, int hi, int def)
     return (int)n;
 }
 
-VXenum vx_capture_open(const char *path)
+static VXenum rec_open(const char *path)
 {
     if (!path || !*path) {
         vx_set_detail("capture: no path");
@@ -399,10 +399,20 @@ VXenum vx_capture_open(const char *path)
     return VX_NO_ERROR;
 }
 
-void vx_capture_close(void)
+static void rec_close(void)
 {
     vx_capture_sink *s = vx_capture;
     vx_capture = NULL;
     if (s && s->stop)
         s->stop(s->ctx);
+}
+
+/* The API names no recorder: this file installs itself when the library loads.
+** A static link keeps this object only if something refers to it, so the
+** Makefile and vxsim.pc pass -Wl,-u,vx_trace_recorder. */
+const vx_capture_recorder vx_trace_recorder = { rec_open, rec_close };
+
+__attribute__((constructor)) static void rec_install(void)
+{
+    vx_capture_install(&vx_trace_recorder);
 }
