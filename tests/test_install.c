@@ -41,7 +41,7 @@ static int setup(void **st)
     if (!mkdtemp(g_prefix))
         return 1;
     char cmd[512];
-    snprintf(cmd, sizeof cmd, "env -u MAKEFLAGS -u MFLAGS -u MAKELEVEL make --no-print-directory install"
+    snprintf(cmd, sizeof cmd, "env -u MAKEFLAGS -u MFLAGS -u MAKELEVEL make --no-print-directory SAN=0 install"
              " PREFIX=%s >/tmp/vxsim_install.log 2>&1", g_prefix);
     printf("$ %s\n", cmd);
     return system(cmd) == 0 ? 0 : 1;
