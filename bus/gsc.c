@@ -5,12 +5,12 @@
 */
 #include "bus/gsc.h"
 
-#include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
 #include "sim/clock.h"
+#include "sim/error.h"
 
 #define OFF(f) offsetof(gsc_params, f)
 
@@ -69,21 +69,10 @@ void gsc_params_default(gsc_params *p)
     cfg_section_defaults(&gsc_section, p);
 }
 
-static bool fail(char *err, size_t errlen, const char *fmt, ...)
-{
-    if (err && errlen) {
-        va_list ap;
-        va_start(ap, fmt);
-        vsnprintf(err, errlen, fmt, ap);
-        va_end(ap);
-    }
-    return false;
-}
-
 bool gsc_params_check(const gsc_params *p, char *err, size_t errlen)
 {
     if (!p)
-        return fail(err, errlen, "bus: no parameters given");
+        return sim_errf(err, errlen, "bus: no parameters given");
     for (size_t i = 0; i < gsc_section.nparams; i++) {
         const cfg_param *q = &gsc_param_table[i];
         const char *f = (const char *)p + q->offset;
@@ -98,30 +87,30 @@ bool gsc_params_check(const gsc_params *p, char *err, size_t errlen)
             v = (double)u;
         }
         if (v < q->min || v > q->max)
-            return fail(err, errlen, "bus.%s = %.0f is outside [%.0f, %.0f]",
+            return sim_errf(err, errlen, "bus.%s = %.0f is outside [%.0f, %.0f]",
                         q->key, v, q->min, q->max);
     }
     uint64_t word = p->width_bits / 8;
     if (p->width_bits % 8)
-        return fail(err, errlen, "bus.width = %llu bits is not a whole number of bytes",
+        return sim_errf(err, errlen, "bus.width = %llu bits is not a whole number of bytes",
                     (unsigned long long)p->width_bits);
     if (p->dma_burst_bytes % word)
-        return fail(err, errlen, "bus.dma_burst_bytes = %llu is not a multiple of the %llu-byte word",
+        return sim_errf(err, errlen, "bus.dma_burst_bytes = %llu is not a multiple of the %llu-byte word",
                     (unsigned long long)p->dma_burst_bytes, (unsigned long long)word);
     if (p->pio_write_bytes % word)
-        return fail(err, errlen, "bus.pio_write_bytes = %llu is not a multiple of the %llu-byte word",
+        return sim_errf(err, errlen, "bus.pio_write_bytes = %llu is not a multiple of the %llu-byte word",
                     (unsigned long long)p->pio_write_bytes, (unsigned long long)word);
     if (p->pio_read_bytes % word)
-        return fail(err, errlen, "bus.pio_read_bytes = %llu is not a multiple of the %llu-byte word",
+        return sim_errf(err, errlen, "bus.pio_read_bytes = %llu is not a multiple of the %llu-byte word",
                     (unsigned long long)p->pio_read_bytes, (unsigned long long)word);
     if (p->page_bytes % p->dma_burst_bytes)
-        return fail(err, errlen, "bus.page_bytes = %llu is not a multiple of bus.dma_burst_bytes = %llu",
+        return sim_errf(err, errlen, "bus.page_bytes = %llu is not a multiple of bus.dma_burst_bytes = %llu",
                     (unsigned long long)p->page_bytes, (unsigned long long)p->dma_burst_bytes);
     if (p->dma_tenure_bytes % p->dma_burst_bytes)
-        return fail(err, errlen, "bus.dma_tenure_bytes = %llu is not a multiple of bus.dma_burst_bytes = %llu",
+        return sim_errf(err, errlen, "bus.dma_tenure_bytes = %llu is not a multiple of bus.dma_burst_bytes = %llu",
                     (unsigned long long)p->dma_tenure_bytes, (unsigned long long)p->dma_burst_bytes);
     if (p->pio_tenure_bytes % p->pio_write_bytes || p->pio_tenure_bytes % p->pio_read_bytes)
-        return fail(err, errlen, "bus.pio_tenure_bytes = %llu is not a multiple of bus.pio_write_bytes"
+        return sim_errf(err, errlen, "bus.pio_tenure_bytes = %llu is not a multiple of bus.pio_write_bytes"
                     " = %llu and bus.pio_read_bytes = %llu", (unsigned long long)p->pio_tenure_bytes,
                     (unsigned long long)p->pio_write_bytes, (unsigned long long)p->pio_read_bytes);
     return true;
@@ -265,18 +254,18 @@ gsc_bus *gsc_create(sim_kernel *k, const gsc_params *p, const char *name,
     if (!name)
         name = "bus";
     if (!k) {
-        fail(err, errlen, "gsc_create(%s): no kernel", name);
+        sim_errf(err, errlen, "gsc_create(%s): no kernel", name);
         return NULL;
     }
     if (strlen(name) == 0 || strlen(name) >= sizeof ((gsc_bus *)0)->name) {
-        fail(err, errlen, "gsc_create: bus name '%s' must have 1 to 47 characters", name);
+        sim_errf(err, errlen, "gsc_create: bus name '%s' must have 1 to 47 characters", name);
         return NULL;
     }
     if (!gsc_params_check(p, err, errlen))
         return NULL;
     gsc_bus *b = calloc(1, sizeof *b);
     if (!b) {
-        fail(err, errlen, "gsc_create(%s): out of memory", name);
+        sim_errf(err, errlen, "gsc_create(%s): out of memory", name);
         return NULL;
     }
     b->k = k;
@@ -357,27 +346,27 @@ bool gsc_submit(gsc_bus *b, const gsc_xfer *x)
     if (!b)
         return false;
     if (!x)
-        return fail(b->err, sizeof b->err, "%s: gsc_submit without a transfer", b->name);
+        return sim_errf(b->err, sizeof b->err, "%s: gsc_submit without a transfer", b->name);
     if ((unsigned)x->master >= GSC_NMASTERS)
-        return fail(b->err, sizeof b->err, "%s: unknown master %d (pio, dma, board are 0..2)",
+        return sim_errf(b->err, sizeof b->err, "%s: unknown master %d (pio, dma, board are 0..2)",
                     b->name, (int)x->master);
     if ((unsigned)x->dir > GSC_READ)
-        return fail(b->err, sizeof b->err, "%s: unknown direction %d from master %s",
+        return sim_errf(b->err, sizeof b->err, "%s: unknown direction %d from master %s",
                     b->name, (int)x->dir, master_names[x->master]);
     if (x->bytes == 0)
-        return fail(b->err, sizeof b->err, "%s: transfer of 0 bytes from master %s"
+        return sim_errf(b->err, sizeof b->err, "%s: transfer of 0 bytes from master %s"
                     " (a transfer moves at least one byte)", b->name, master_names[x->master]);
     if (x->bytes > GSC_MAX_BYTES)
-        return fail(b->err, sizeof b->err, "%s: transfer of %llu bytes from master %s exceeds"
+        return sim_errf(b->err, sizeof b->err, "%s: transfer of %llu bytes from master %s exceeds"
                     " the %llu-byte limit", b->name, (unsigned long long)x->bytes,
                     master_names[x->master], (unsigned long long)GSC_MAX_BYTES);
     if (x->addr > UINT64_MAX - x->bytes)
-        return fail(b->err, sizeof b->err, "%s: transfer at 0x%llx of %llu bytes from master %s"
+        return sim_errf(b->err, sizeof b->err, "%s: transfer at 0x%llx of %llu bytes from master %s"
                     " wraps the address space", b->name, (unsigned long long)x->addr,
                     (unsigned long long)x->bytes, master_names[x->master]);
     gsc_req r = { *x, x->addr, sim_now(b->k), false };
     if (!queue_push(&b->q[x->master], &r))
-        return fail(b->err, sizeof b->err, "%s: out of memory queueing a transfer from master %s",
+        return sim_errf(b->err, sizeof b->err, "%s: out of memory queueing a transfer from master %s",
                     b->name, master_names[x->master]);
     sim_time now = sim_now(b->k);
     if (b->busy) {

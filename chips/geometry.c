@@ -16,6 +16,7 @@
 
 #include "sim/clock.h"
 #include "sim/link.h"
+#include "sim/error.h"
 
 const cfg_section *const geom_sections[GEOM_NSECTIONS] = {
     &distributor_section, &chip2d_section, &lightchip_section, &concentrator_section
@@ -107,12 +108,6 @@ static void internal_error(const char *what)
     /* A broken invariant of this file, never bad input: stop loudly. */
     fprintf(stderr, "chips/geometry.c: internal error: %s\n", what);
     abort();
-}
-
-static void set_err(char *err, size_t errlen, const char *msg)
-{
-    if (err && errlen)
-        snprintf(err, errlen, "%s", msg);
 }
 
 /* ------------------------------------------------------------ coverage */
@@ -563,11 +558,8 @@ static bool fill_section(const cfg *c, const cfg_section *sec, void *out,
         defaults(out);
         return true;
     }
-    if (!cfg_fill(c, sec->name, out)) {
-        if (err && errlen)
-            snprintf(err, errlen, "geom_create: the configuration has no [%s] section", sec->name);
-        return false;
-    }
+    if (!cfg_fill(c, sec->name, out))
+        return sim_errf(err, errlen, "geom_create: the configuration has no [%s] section", sec->name);
     return true;
 }
 
@@ -593,7 +585,7 @@ geom_path *geom_create(sim_kernel *k, gsc_bus *bus, raster_array *r, const cfg *
     concentrator_params cp;
     chip2d_params tp;
     if (!k || !r) {
-        set_err(err, errlen, k ? "geom_create: no rasterizers" : "geom_create: no kernel");
+        sim_errf(err, errlen, "geom_create: no %s", k ? "rasterizers" : "kernel");
         return NULL;
     }
     if (!fill_section(c, &distributor_section, &dp, dist_defaults, err, errlen) ||
@@ -606,7 +598,7 @@ geom_path *geom_create(sim_kernel *k, gsc_bus *bus, raster_array *r, const cfg *
         return NULL;
     geom_path *g = calloc(1, sizeof *g);
     if (!g) {
-        set_err(err, errlen, "geom_create: out of memory");
+        sim_errf(err, errlen, "geom_create: out of memory");
         return NULL;
     }
     g->k = k;
@@ -646,7 +638,7 @@ geom_path *geom_create(sim_kernel *k, gsc_bus *bus, raster_array *r, const cfg *
         ok = ok && g->unit_in[u] && g->unit_out[u];
     }
     if (!ok) {
-        set_err(err, errlen, "geom_create: cannot create the stage queues (out of memory)");
+        sim_errf(err, errlen, "geom_create: cannot create the stage queues (out of memory)");
         geom_destroy(g);
         return NULL;
     }

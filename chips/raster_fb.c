@@ -8,25 +8,12 @@
 ** result saturates to [0, M].
 */
 #include <math.h>
-#include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include "chips/raster_fb.h"
 #include "api/vx_math.h"
-
-static void set_err(char *err, size_t errlen, const char *fmt, ...)
-    __attribute__((format(printf, 3, 4)));
-
-static void set_err(char *err, size_t errlen, const char *fmt, ...)
-{
-    if (!err || errlen == 0)
-        return;
-    va_list ap;
-    va_start(ap, fmt);
-    vsnprintf(err, errlen, fmt, ap);
-    va_end(ap);
-}
+#include "sim/error.h"
 
 static double clamp01(double x)
 {
@@ -39,27 +26,27 @@ raster_fb *rfb_create(int w, int h, int color_bits, int z_bits, int subpixel_bit
                       char *err, size_t errlen)
 {
     if (w < 1 || h < 1 || w > RFB_MAX_DIM || h > RFB_MAX_DIM) {
-        set_err(err, errlen, "raster_fb: size %dx%d outside 1..%d", w, h, RFB_MAX_DIM);
+        sim_errf(err, errlen, "raster_fb: size %dx%d outside 1..%d", w, h, RFB_MAX_DIM);
         return NULL;
     }
     if (color_bits < RFB_MIN_COLOR_BITS || color_bits > RFB_MAX_COLOR_BITS) {
-        set_err(err, errlen, "raster_fb: color_bits %d outside %d..%d", color_bits,
+        sim_errf(err, errlen, "raster_fb: color_bits %d outside %d..%d", color_bits,
                 RFB_MIN_COLOR_BITS, RFB_MAX_COLOR_BITS);
         return NULL;
     }
     if (z_bits < RFB_MIN_Z_BITS || z_bits > RFB_MAX_Z_BITS) {
-        set_err(err, errlen, "raster_fb: z_bits %d outside %d..%d", z_bits, RFB_MIN_Z_BITS,
+        sim_errf(err, errlen, "raster_fb: z_bits %d outside %d..%d", z_bits, RFB_MIN_Z_BITS,
                 RFB_MAX_Z_BITS);
         return NULL;
     }
     if (subpixel_bits < RFB_MIN_SUBPIXEL || subpixel_bits > RFB_MAX_SUBPIXEL) {
-        set_err(err, errlen, "raster_fb: subpixel_bits %d outside %d..%d", subpixel_bits,
+        sim_errf(err, errlen, "raster_fb: subpixel_bits %d outside %d..%d", subpixel_bits,
                 RFB_MIN_SUBPIXEL, RFB_MAX_SUBPIXEL);
         return NULL;
     }
     raster_fb *fb = calloc(1, sizeof *fb);
     if (!fb) {
-        set_err(err, errlen, "raster_fb: out of memory");
+        sim_errf(err, errlen, "raster_fb: out of memory");
         return NULL;
     }
     size_t n = (size_t)w * (size_t)h;
@@ -74,7 +61,7 @@ raster_fb *rfb_create(int w, int h, int color_bits, int z_bits, int subpixel_bit
     fb->depth = malloc(n * sizeof *fb->depth);
     if (!fb->rgba || !fb->depth) {
         rfb_destroy(fb);
-        set_err(err, errlen, "raster_fb: out of memory for %dx%d", w, h);
+        sim_errf(err, errlen, "raster_fb: out of memory for %dx%d", w, h);
         return NULL;
     }
     for (size_t i = 0; i < n; i++)
@@ -131,7 +118,7 @@ uint8_t rfb_to_ubyte(const raster_fb *fb, uint32_t v)
 VXenum rfb_clear(raster_fb *fb, const vx_state *s, VXbitfield mask, char *err, size_t errlen)
 {
     if (mask & ~(VXbitfield)(VX_COLOR_BUFFER_BIT | VX_DEPTH_BUFFER_BIT)) {
-        set_err(err, errlen, "raster_fb: clear mask 0x%x has unknown bits", mask);
+        sim_errf(err, errlen, "raster_fb: clear mask 0x%x has unknown bits", mask);
         return VX_INVALID_VALUE;
     }
     size_t n = (size_t)fb->w * (size_t)fb->h;
@@ -637,22 +624,22 @@ VXenum rfb_draw_triangles(raster_fb *fb, const vx_state *s, const vx_tri_batch *
     if (err && errlen)
         err[0] = '\0';
     if (tb->mode != VX_TRIANGLES && tb->mode != VX_TRIANGLE_STRIP) {
-        set_err(err, errlen, "raster_fb: unknown triangle mode 0x%x", tb->mode);
+        sim_errf(err, errlen, "raster_fb: unknown triangle mode 0x%x", tb->mode);
         return VX_INVALID_ENUM;
     }
     if (tb->count < 0 || (tb->count > 0 && !tb->pos)) {
-        set_err(err, errlen, "raster_fb: triangle batch of %d vertices has no positions", tb->count);
+        sim_errf(err, errlen, "raster_fb: triangle batch of %d vertices has no positions", tb->count);
         return VX_INVALID_VALUE;
     }
     int64_t lim = (int64_t)1 << (29 - fb->subpixel_bits);
     if (s->viewport[2] > lim || s->viewport[3] > lim) {
-        set_err(err, errlen, "raster_fb: viewport %dx%d exceeds %lld pixels, the limit of %d"
+        sim_errf(err, errlen, "raster_fb: viewport %dx%d exceeds %lld pixels, the limit of %d"
                 " sub-pixel bits", s->viewport[2], s->viewport[3], (long long)lim,
                 fb->subpixel_bits);
         return VX_INVALID_VALUE;
     }
     if (frags_per_chip && (!il || il->nchips < 1)) {
-        set_err(err, errlen, "raster_fb: fragment counts need an interleave with >= 1 chip");
+        sim_errf(err, errlen, "raster_fb: fragment counts need an interleave with >= 1 chip");
         return VX_INVALID_VALUE;
     }
     rfb_tri_ctx t;

@@ -6,6 +6,7 @@
 ** to the chip's component lazily, in time order, whenever the array is touched.
 */
 #include "chips/rasterizer.h"
+#include "sim/error.h"
 
 #include <stdio.h>
 #include <stdlib.h>
@@ -86,12 +87,6 @@ struct raster_array {
 
 #define RASTER_NO_SLOT UINT32_MAX
 
-static void set_err(char *err, size_t errlen, const char *msg)
-{
-    if (err && errlen)
-        snprintf(err, errlen, "%s", msg);
-}
-
 void raster_params_default(raster_params *p)
 {
     cfg_section_defaults(&raster_section, p);
@@ -105,14 +100,14 @@ bool raster_params_check(const raster_params *p, char *err, size_t errlen)
 raster_array *raster_create(sim_kernel *k, const raster_params *p, char *err, size_t errlen)
 {
     if (!k) {
-        set_err(err, errlen, "raster_create: no kernel");
+        sim_errf(err, errlen, "raster_create: no kernel");
         return NULL;
     }
     if (!raster_params_check(p, err, errlen))
         return NULL;
     raster_array *r = calloc(1, sizeof *r);
     if (!r) {
-        set_err(err, errlen, "raster_create: out of memory");
+        sim_errf(err, errlen, "raster_create: out of memory");
         return NULL;
     }
     r->k = k;
@@ -124,7 +119,7 @@ raster_array *raster_create(sim_kernel *k, const raster_params *p, char *err, si
     r->entries = calloc((size_t)r->n * (size_t)p->queue_depth, sizeof *r->entries);
     if (!r->chips || !r->entries) {
         raster_destroy(r);
-        set_err(err, errlen, "raster_create: out of memory");
+        sim_errf(err, errlen, "raster_create: out of memory");
         return NULL;
     }
     for (int i = 0; i < r->n; i++) {

@@ -9,12 +9,12 @@
 */
 #include "chips/texchip.h"
 
-#include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
 #include "sim/clock.h"
+#include "sim/error.h"
 
 #define OFF(f) offsetof(texchip_params, f)
 
@@ -70,17 +70,6 @@ struct texchip {
     texchip_counts  n;
 };
 
-static bool fail(char *err, size_t errlen, const char *fmt, ...)
-{
-    if (err && errlen) {
-        va_list ap;
-        va_start(ap, fmt);
-        vsnprintf(err, errlen, fmt, ap);
-        va_end(ap);
-    }
-    return false;
-}
-
 void texchip_params_default(texchip_params *p)
 {
     cfg_section_defaults(&texchip_section, p);
@@ -89,22 +78,22 @@ void texchip_params_default(texchip_params *p)
 bool texchip_params_check(const texchip_params *p, char *err, size_t errlen)
 {
     if (!p)
-        return fail(err, errlen, "texchip: no parameters given");
+        return sim_errf(err, errlen, "texchip: no parameters given");
     if (p->chips < 1 || p->chips > TEXCHIP_MAX_CHIPS)
-        return fail(err, errlen, "texchip.chips = %llu is outside [1, %d]",
+        return sim_errf(err, errlen, "texchip.chips = %llu is outside [1, %d]",
                     (unsigned long long)p->chips, TEXCHIP_MAX_CHIPS);
     if (p->copies < 1 || p->copies > p->chips)
-        return fail(err, errlen, "texchip.copies = %llu must be in [1, texchip.chips = %llu]",
+        return sim_errf(err, errlen, "texchip.copies = %llu must be in [1, texchip.chips = %llu]",
                     (unsigned long long)p->copies, (unsigned long long)p->chips);
     if (p->ram_bytes < 64 * 1024)
-        return fail(err, errlen, "texchip.ram = %llu B is below 64 KiB",
+        return sim_errf(err, errlen, "texchip.ram = %llu B is below 64 KiB",
                     (unsigned long long)p->ram_bytes);
     if (p->clock_hz < 1000000 || p->width_bits < 8 || p->width_bits % 8)
-        return fail(err, errlen, "texchip: clock %llu Hz / width %llu bits invalid (>= 1 MHz,"
+        return sim_errf(err, errlen, "texchip: clock %llu Hz / width %llu bits invalid (>= 1 MHz,"
                     " a multiple of 8 bits)", (unsigned long long)p->clock_hz,
                     (unsigned long long)p->width_bits);
     if (p->policy < TEX_LRU || p->policy > TEX_RANDOM)
-        return fail(err, errlen, "texchip.policy = %d is not lru, fifo or random", p->policy);
+        return sim_errf(err, errlen, "texchip.policy = %d is not lru, fifo or random", p->policy);
     return true;
 }
 
@@ -123,7 +112,7 @@ texchip *texchip_create(sim_kernel *k, const texchip_params *p, uint64_t block_b
     uint64_t cap = texchip_slots(p, block_bytes);
     if (cap < TEXCHIP_MIN_SLOTS) {
         /* A command's neighbourhood could never be held at once: say what would do. */
-        fail(err, errlen, "texchip.ram = %llu B / texchip.copies = %llu holds %llu blocks of %llu B;"
+        sim_errf(err, errlen, "texchip.ram = %llu B / texchip.copies = %llu holds %llu blocks of %llu B;"
              " a block and its 26 neighbours need %d, i.e. texchip.ram >= %llu B",
              (unsigned long long)p->ram_bytes, (unsigned long long)p->copies,
              (unsigned long long)cap, (unsigned long long)block_bytes, TEXCHIP_MIN_SLOTS,
@@ -131,7 +120,7 @@ texchip *texchip_create(sim_kernel *k, const texchip_params *p, uint64_t block_b
         return NULL;
     }
     if (cap > (1u << 26)) {
-        fail(err, errlen, "texchip: %llu slots is beyond the model's limit of 2^26",
+        sim_errf(err, errlen, "texchip: %llu slots is beyond the model's limit of 2^26",
              (unsigned long long)cap);
         return NULL;
     }
@@ -145,7 +134,7 @@ texchip *texchip_create(sim_kernel *k, const texchip_params *p, uint64_t block_b
         !(t->pos = malloc(sizeof *t->pos * (size_t)cap)) ||
         !(t->fen = calloc((size_t)cap + 1, sizeof *t->fen))) {
         texchip_destroy(t);
-        fail(err, errlen, "texchip: out of memory for %llu slots", (unsigned long long)cap);
+        sim_errf(err, errlen, "texchip: out of memory for %llu slots", (unsigned long long)cap);
         return NULL;
     }
     for (uint64_t i = 0; i < cap; i++)

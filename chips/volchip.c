@@ -8,12 +8,12 @@
 #include "chips/volchip.h"
 #include "chips/lutmem.h"
 
-#include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
 #include "sim/clock.h"
+#include "sim/error.h"
 
 #define OFF(f) offsetof(volchip_params, f)
 
@@ -79,17 +79,6 @@ struct volchip {
     volchip_counts n;
 };
 
-static bool fail(char *err, size_t errlen, const char *fmt, ...)
-{
-    if (err && errlen) {
-        va_list ap;
-        va_start(ap, fmt);
-        vsnprintf(err, errlen, fmt, ap);
-        va_end(ap);
-    }
-    return false;
-}
-
 void volchip_params_default(volchip_params *p)
 {
     cfg_section_defaults(&volchip_section, p);
@@ -98,19 +87,19 @@ void volchip_params_default(volchip_params *p)
 bool volchip_params_check(const volchip_params *p, char *err, size_t errlen)
 {
     if (!p)
-        return fail(err, errlen, "volchip: no parameters given");
+        return sim_errf(err, errlen, "volchip: no parameters given");
     if (p->chipsets < 1 || p->chipsets > VOLCHIP_MAX_CHIPSETS)
-        return fail(err, errlen, "volchip.chipsets = %llu is outside [1, %d]",
+        return sim_errf(err, errlen, "volchip.chipsets = %llu is outside [1, %d]",
                     (unsigned long long)p->chipsets, VOLCHIP_MAX_CHIPSETS);
     if (p->clock_hz < 1000000)
-        return fail(err, errlen, "volchip.clock = %llu Hz is below 1 MHz",
+        return sim_errf(err, errlen, "volchip.clock = %llu Hz is below 1 MHz",
                     (unsigned long long)p->clock_hz);
     if (!p->voxels_per_clock || !p->samples_per_clock || !p->decode_voxels_per_clock ||
         !p->accum_pixels_per_clock)
-        return fail(err, errlen, "volchip: voxels_per_clock, samples_per_clock,"
+        return sim_errf(err, errlen, "volchip: voxels_per_clock, samples_per_clock,"
                     " decode_voxels_per_clock and accum_pixels_per_clock must be >= 1");
     if (p->fragment_path != VOLCHIP_PATH_RASTERIZER && p->fragment_path != VOLCHIP_PATH_ACCUMULATION)
-        return fail(err, errlen, "volchip.fragment_path = %d is not rasterizer or accumulation",
+        return sim_errf(err, errlen, "volchip.fragment_path = %d is not rasterizer or accumulation",
                     p->fragment_path);
     return true;
 }
@@ -134,7 +123,7 @@ volchip *volchip_create(sim_kernel *k, const volchip_params *p, texchip *tex,
     volchip *v = calloc(1, sizeof *v);
     if (!v || !(v->set = calloc((size_t)p->chipsets, sizeof *v->set))) {
         free(v);
-        fail(err, errlen, "volchip: out of memory");
+        sim_errf(err, errlen, "volchip: out of memory");
         return NULL;
     }
     v->k = k;

@@ -6,6 +6,7 @@
 ** so that inih's continuation-line and line-length quirks cannot bite.
 */
 #include "sim/config.h"
+#include "sim/error.h"
 
 #include <cjson/cJSON.h>
 #include <ctype.h>
@@ -13,7 +14,6 @@
 #include <ini.h>
 #include <inttypes.h>
 #include <math.h>
-#include <stdarg.h>
 #include <stdlib.h>
 #include <string.h>
 #include <strings.h>
@@ -40,19 +40,6 @@ struct cfg {
 };
 
 /* ---------------------------------------------------------------- helpers */
-
-static void fmt_err(char *err, size_t errlen, const char *fmt, ...)
-    __attribute__((format(printf, 3, 4)));
-
-static void fmt_err(char *err, size_t errlen, const char *fmt, ...)
-{
-    if (!err || errlen == 0)
-        return;
-    va_list ap;
-    va_start(ap, fmt);
-    vsnprintf(err, errlen, fmt, ap);
-    va_end(ap);
-}
 
 static char *dup_str(const char *s)
 {
@@ -225,7 +212,7 @@ static bool lex_number(const char *text, num_lex *lx, char *why, size_t whylen)
     while (isspace((unsigned char)*p))
         p++;
     if (!*p) {
-        fmt_err(why, whylen, "empty value");
+        sim_errf(why, whylen, "empty value");
         return false;
     }
     lx->num = p;
@@ -245,9 +232,9 @@ static bool lex_number(const char *text, num_lex *lx, char *why, size_t whylen)
         /* Give NaN and infinity their own message: strtod would accept them. */
         const char *w = lx->num + (*lx->num == '+' || *lx->num == '-');
         if (ci_eq(w, "nan") || ci_eq(w, "inf") || ci_eq(w, "infinity"))
-            fmt_err(why, whylen, "NaN and infinity are not allowed");
+            sim_errf(why, whylen, "NaN and infinity are not allowed");
         else
-            fmt_err(why, whylen, "not a number");
+            sim_errf(why, whylen, "not a number");
         return false;
     }
     lx->mant_end = p;
@@ -276,7 +263,7 @@ static bool lex_number(const char *text, num_lex *lx, char *why, size_t whylen)
     while (isspace((unsigned char)*rest))
         rest++;
     if (*rest) {
-        fmt_err(why, whylen, "unexpected text \"%s\" after the value", rest);
+        sim_errf(why, whylen, "unexpected text \"%s\" after the value", rest);
         return false;
     }
     return true;
@@ -295,12 +282,12 @@ static bool find_unit(const num_lex *lx, cfg_type t, cfg_unit u, uint64_t *mul,
             return true;
         }
     if (u == CFG_UNIT_NONE) {
-        fmt_err(why, whylen, "unexpected unit \"%.*s\" (this key takes a plain number)",
+        sim_errf(why, whylen, "unexpected unit \"%.*s\" (this key takes a plain number)",
                 (int)lx->n_unit, lx->unit);
     } else {
         char list[128];
         unit_list(u, list, sizeof list);
-        fmt_err(why, whylen, "unknown unit \"%.*s\" (expected %s)", (int)lx->n_unit, lx->unit, list);
+        sim_errf(why, whylen, "unknown unit \"%.*s\" (expected %s)", (int)lx->n_unit, lx->unit, list);
     }
     (void)t;
     return false;
@@ -325,7 +312,7 @@ static bool exact_u64(const num_lex *lx, uint64_t mul, const char *base, uint64_
         if (nd == sizeof digits) {
             /* Only trailing zeros may follow; they shift the exponent. */
             if (ch != '0') {
-                fmt_err(why, whylen, "too many significant digits for an integer");
+                sim_errf(why, whylen, "too many significant digits for an integer");
                 return false;
             }
             e10++;
@@ -342,11 +329,11 @@ static bool exact_u64(const num_lex *lx, uint64_t mul, const char *base, uint64_
         return true;
     }
     if (lx->neg) {
-        fmt_err(why, whylen, "negative value not allowed");
+        sim_errf(why, whylen, "negative value not allowed");
         return false;
     }
     if (nd > 26) {          /* keeps D * mul (mul < 2^40) inside 128 bits */
-        fmt_err(why, whylen, "too many significant digits for an integer");
+        sim_errf(why, whylen, "too many significant digits for an integer");
         return false;
     }
     cfg_u128 d = 0;
@@ -379,11 +366,11 @@ static bool exact_u64(const num_lex *lx, uint64_t mul, const char *base, uint64_
     *out = (uint64_t)n;
     return true;
 too_big:
-    fmt_err(why, whylen, "too large (the maximum is %" PRIu64 "%s%s)", UINT64_MAX,
+    sim_errf(why, whylen, "too large (the maximum is %" PRIu64 "%s%s)", UINT64_MAX,
             *base ? " " : "", base);
     return false;
 not_whole:
-    fmt_err(why, whylen, "not a whole number%s%s", *base ? " of " : "", base);
+    sim_errf(why, whylen, "not a whole number%s%s", *base ? " of " : "", base);
     return false;
 }
 
@@ -407,19 +394,19 @@ static bool parse_f64(const num_lex *lx, cfg_type t, cfg_unit u, uint64_t mul, d
     bmul = (double)m;
     size_t n = (size_t)(lx->mant_end - lx->num);
     if (n >= 120) {
-        fmt_err(why, whylen, "number too long");
+        sim_errf(why, whylen, "number too long");
         return false;
     }
     snprintf(buf, sizeof buf, "%.*se%ld", (int)n, lx->num, lx->exp + shift);
     errno = 0;
     double v = strtod(buf, NULL);
     if (errno == ERANGE || !isfinite(v)) {
-        fmt_err(why, whylen, "number out of the range of a double");
+        sim_errf(why, whylen, "number out of the range of a double");
         return false;
     }
     v *= bmul;
     if (!isfinite(v)) {
-        fmt_err(why, whylen, "number out of the range of a double");
+        sim_errf(why, whylen, "number out of the range of a double");
         return false;
     }
     *out = v;
@@ -431,7 +418,7 @@ static bool parse_typed(const char *text, cfg_type t, cfg_unit u, const char *ch
 {
     memset(out, 0, sizeof *out);
     if (!text) {
-        fmt_err(why, whylen, "empty value");
+        sim_errf(why, whylen, "empty value");
         return false;
     }
     if (t == CFG_BOOL || t == CFG_ENUM) {
@@ -443,7 +430,7 @@ static bool parse_typed(const char *text, cfg_type t, cfg_unit u, const char *ch
             e--;
         size_t n = (size_t)(e - s);
         if (n == 0) {
-            fmt_err(why, whylen, "empty value");
+            sim_errf(why, whylen, "empty value");
             return false;
         }
         if (t == CFG_BOOL) {
@@ -459,14 +446,14 @@ static bool parse_typed(const char *text, cfg_type t, cfg_unit u, const char *ch
                     return true;
                 }
             }
-            fmt_err(why, whylen, "expected a boolean (true/false, on/off, yes/no, 1/0)");
+            sim_errf(why, whylen, "expected a boolean (true/false, on/off, yes/no, 1/0)");
             return false;
         }
         int idx = choices ? choice_index(choices, s, n) : -1;
         if (idx < 0) {
             char list[256];
             choices_list(choices ? choices : "", list, sizeof list);
-            fmt_err(why, whylen, "unknown choice \"%.*s\" (expected one of %s)", (int)n, s, list);
+            sim_errf(why, whylen, "unknown choice \"%.*s\" (expected one of %s)", (int)n, s, list);
             return false;
         }
         out->i = idx;
@@ -578,7 +565,7 @@ static bool check_range(const cfg_param *p, const cfg_parsed *v, char *why, size
             fmt_double(v->f, val, sizeof val);
         fmt_bound(p->min, lo, sizeof lo);
         fmt_bound(p->max, hi, sizeof hi);
-        fmt_err(why, whylen, "%s%s%s is out of range [%s, %s]%s%s", val, *unit ? " " : "", unit,
+        sim_errf(why, whylen, "%s%s%s is out of range [%s, %s]%s%s", val, *unit ? " " : "", unit,
                 lo, hi, *unit ? " " : "", unit);
         return false;
     }
@@ -840,7 +827,7 @@ static void unknown_key_err(const cfg_section *s, const char *where, const char 
 {
     const char *sug = suggest_key(s, key);
     if (sug) {
-        fmt_err(err, errlen, "%s: [%s] %s: unknown key (did you mean \"%s\"?)", where, s->name, key, sug);
+        sim_errf(err, errlen, "%s: [%s] %s: unknown key (did you mean \"%s\"?)", where, s->name, key, sug);
     } else {
         char keys[512];
         size_t o = 0;
@@ -851,7 +838,7 @@ static void unknown_key_err(const cfg_section *s, const char *where, const char 
                 break;
             o += (size_t)n;
         }
-        fmt_err(err, errlen, "%s: [%s] %s: unknown key (known keys: %s)", where, s->name, key,
+        sim_errf(err, errlen, "%s: [%s] %s: unknown key (known keys: %s)", where, s->name, key,
                 s->nparams ? keys : "none");
     }
 }
@@ -861,9 +848,9 @@ static void unknown_section_err(const cfg *c, const char *where, const char *nam
 {
     const char *sug = suggest_section(c, name);
     if (sug)
-        fmt_err(err, errlen, "%s: unknown section [%s] (did you mean [%s]?)", where, name, sug);
+        sim_errf(err, errlen, "%s: unknown section [%s] (did you mean [%s]?)", where, name, sug);
     else
-        fmt_err(err, errlen, "%s: unknown section [%s]", where, name);
+        sim_errf(err, errlen, "%s: unknown section [%s]", where, name);
 }
 
 /* Parse, range-check and store one value; origin_line 0 for --set. */
@@ -877,13 +864,13 @@ static bool assign(cfg *c, size_t sec, size_t key, const char *value, const char
     where_str(origin, line, where, sizeof where);
     if (!parse_typed(value, p->type, p->unit, p->choices, &v, why, sizeof why) ||
         !check_range(p, &v, why, sizeof why)) {
-        fmt_err(err, errlen, "%s: [%s] %s = \"%s\": %s", where, s->name, p->key, value, why);
+        sim_errf(err, errlen, "%s: [%s] %s = \"%s\": %s", where, s->name, p->key, value, why);
         return false;
     }
     cfg_value *dst = &c->vals[c->first[sec] + key];
     char *o = dup_str(where);
     if (!o) {
-        fmt_err(err, errlen, "%s: out of memory", where);
+        sim_errf(err, errlen, "%s: out of memory", where);
         return false;
     }
     free(dst->origin);
@@ -918,7 +905,7 @@ static bool is_machine_section(const char *name, size_t n)
 static int machine_key(load_state *st, const char *where, const char *name, const char *value)
 {
     if (strcmp(name, "kind") != 0) {
-        fmt_err(st->err, st->errlen, "%s: [machine] %s: unknown key (the only key is kind)", where, name);
+        sim_errf(st->err, st->errlen, "%s: [machine] %s: unknown key (the only key is kind)", where, name);
         st->failed = true;
         return 0;
     }
@@ -927,7 +914,7 @@ static int machine_key(load_state *st, const char *where, const char *name, cons
     for (size_t i = 0; ok && i < n; i++)
         ok = (value[i] >= 'a' && value[i] <= 'z') || (value[i] >= '0' && value[i] <= '9') || value[i] == '_';
     if (!ok) {
-        fmt_err(st->err, st->errlen, "%s: [machine] kind = \"%s\": not a machine name (see `vxsim machines`)",
+        sim_errf(st->err, st->errlen, "%s: [machine] kind = \"%s\": not a machine name (see `vxsim machines`)",
                 where, value);
         st->failed = true;
         return 0;
@@ -963,7 +950,7 @@ static char *load_reader(char *buf, int num, void *user)
     char where[300];
     where_str(st->origin, st->line, where, sizeof where);
     if (num < 3 || n > (size_t)num - 2) {
-        fmt_err(st->err, st->errlen, "%s: line too long (at most %d characters, comments excluded)",
+        sim_errf(st->err, st->errlen, "%s: line too long (at most %d characters, comments excluded)",
                 where, num - 2);
         st->failed = true;
         return NULL;
@@ -971,12 +958,12 @@ static char *load_reader(char *buf, int num, void *user)
     if (n > 0 && *b == '[') {
         const char *close = memchr(b, ']', n);
         if (!close) {
-            fmt_err(st->err, st->errlen, "%s: section header \"%.*s\" has no closing ']'", where, (int)n, b);
+            sim_errf(st->err, st->errlen, "%s: section header \"%.*s\" has no closing ']'", where, (int)n, b);
             st->failed = true;
             return NULL;
         }
         if (close + 1 != e) {
-            fmt_err(st->err, st->errlen, "%s: unexpected text \"%.*s\" after section header",
+            sim_errf(st->err, st->errlen, "%s: unexpected text \"%.*s\" after section header",
                     where, (int)(e - close - 1), close + 1);
             st->failed = true;
             return NULL;
@@ -1011,7 +998,7 @@ static int load_handler(void *user, const char *section, const char *name, const
         return 1;
     where_str(st->origin, st->line, where, sizeof where);
     if (!section || !*section) {
-        fmt_err(st->err, st->errlen, "%s: key \"%s\" before any [section]", where, name);
+        sim_errf(st->err, st->errlen, "%s: key \"%s\" before any [section]", where, name);
         st->failed = true;
         return 0;
     }
@@ -1032,7 +1019,7 @@ static int load_handler(void *user, const char *section, const char *name, const
     }
     int *seen = &st->seen[st->c->first[sec] + (size_t)key];
     if (*seen) {
-        fmt_err(st->err, st->errlen, "%s: [%s] %s: duplicate key (first set on line %d)",
+        sim_errf(st->err, st->errlen, "%s: [%s] %s: duplicate key (first set on line %d)",
                 where, s->name, name, *seen);
         st->failed = true;
         return 0;
@@ -1073,7 +1060,7 @@ static bool load_text(cfg *c, const char *text, const char *origin, char *err, s
     if (!origin)
         origin = "<string>";
     if (!c || !text) {
-        fmt_err(err, errlen, "%s: no configuration or no text", origin);
+        sim_errf(err, errlen, "%s: no configuration or no text", origin);
         return false;
     }
     if ((unsigned char)text[0] == 0xEF && (unsigned char)text[1] == 0xBB &&
@@ -1084,7 +1071,7 @@ static bool load_text(cfg *c, const char *text, const char *origin, char *err, s
     if (!n || !seen) {
         cfg_destroy(n);
         free(seen);
-        fmt_err(err, errlen, "%s: out of memory", origin);
+        sim_errf(err, errlen, "%s: out of memory", origin);
         return false;
     }
     load_state st = { n, origin, text, text, 0, seen, false, err, errlen };
@@ -1095,10 +1082,10 @@ static bool load_text(cfg *c, const char *text, const char *origin, char *err, s
     if (rc > 0 && (!st.failed || rc < st.line)) {
         char q[80];
         quote_line(text, rc, q, sizeof q);
-        fmt_err(err, errlen, "%s:%d: expected \"key = value\" or \"[section]\", got \"%s\"", origin, rc, q);
+        sim_errf(err, errlen, "%s:%d: expected \"key = value\" or \"[section]\", got \"%s\"", origin, rc, q);
         st.failed = true;
     } else if (rc < 0 && !st.failed) {
-        fmt_err(err, errlen, "%s: parser error %d (out of memory?)", origin, rc);
+        sim_errf(err, errlen, "%s: parser error %d (out of memory?)", origin, rc);
         st.failed = true;
     }
     if (st.failed) {
@@ -1119,19 +1106,19 @@ bool cfg_load_file(cfg *c, const char *path, char *err, size_t errlen)
     if (err && errlen)
         err[0] = '\0';
     if (!path) {
-        fmt_err(err, errlen, "cfg_load_file: no path");
+        sim_errf(err, errlen, "cfg_load_file: no path");
         return false;
     }
     FILE *f = fopen(path, "rb");
     if (!f) {
-        fmt_err(err, errlen, "%s: cannot open: %s", path, strerror(errno));
+        sim_errf(err, errlen, "%s: cannot open: %s", path, strerror(errno));
         return false;
     }
     /* Read at most CFG_FILE_MAX bytes plus one, to tell "too large" apart. */
     char *buf = malloc(CFG_FILE_MAX + 2);
     if (!buf) {
         fclose(f);
-        fmt_err(err, errlen, "%s: out of memory", path);
+        sim_errf(err, errlen, "%s: out of memory", path);
         return false;
     }
     size_t n = fread(buf, 1, CFG_FILE_MAX + 1, f);
@@ -1139,11 +1126,11 @@ bool cfg_load_file(cfg *c, const char *path, char *err, size_t errlen)
     fclose(f);
     bool ok = false;
     if (rerr)
-        fmt_err(err, errlen, "%s: cannot read: %s", path, strerror(rerr));
+        sim_errf(err, errlen, "%s: cannot read: %s", path, strerror(rerr));
     else if (n > CFG_FILE_MAX)
-        fmt_err(err, errlen, "%s: file too large (more than %u bytes)", path, CFG_FILE_MAX);
+        sim_errf(err, errlen, "%s: file too large (more than %u bytes)", path, CFG_FILE_MAX);
     else if (memchr(buf, '\0', n))
-        fmt_err(err, errlen, "%s: contains a NUL byte (not a text file?)", path);
+        sim_errf(err, errlen, "%s: contains a NUL byte (not a text file?)", path);
     else {
         buf[n] = '\0';
         ok = load_text(c, buf, path, err, errlen);
@@ -1159,12 +1146,12 @@ bool cfg_set(cfg *c, const char *assignment, const char *origin, char *err, size
     if (!origin)
         origin = "--set";
     if (!c || !assignment) {
-        fmt_err(err, errlen, "%s: nothing to set", origin);
+        sim_errf(err, errlen, "%s: nothing to set", origin);
         return false;
     }
     const char *eq = strchr(assignment, '=');
     if (!eq) {
-        fmt_err(err, errlen, "%s: \"%s\": expected section.key=value (no '=')", origin, assignment);
+        sim_errf(err, errlen, "%s: \"%s\": expected section.key=value (no '=')", origin, assignment);
         return false;
     }
     const char *lb = assignment, *le = eq;
@@ -1174,13 +1161,13 @@ bool cfg_set(cfg *c, const char *assignment, const char *origin, char *err, size
         le--;
     const char *dot = memchr(lb, '.', (size_t)(le - lb));
     if (!dot || dot == lb || dot + 1 == le) {
-        fmt_err(err, errlen, "%s: \"%s\": expected section.key=value (no '.' between section and key)",
+        sim_errf(err, errlen, "%s: \"%s\": expected section.key=value (no '.' between section and key)",
                 origin, assignment);
         return false;
     }
     char key[128], value[512];
     if ((size_t)(le - dot - 1) >= sizeof key || strlen(eq + 1) >= sizeof value) {
-        fmt_err(err, errlen, "%s: \"%.60s...\": too long", origin, assignment);
+        sim_errf(err, errlen, "%s: \"%.60s...\": too long", origin, assignment);
         return false;
     }
     snprintf(key, sizeof key, "%.*s", (int)(le - dot - 1), dot + 1);
@@ -1409,12 +1396,8 @@ static size_t count_choices(const char *choices)
 
 bool cfg_section_check(const cfg_section *sec, const void *in, char *err, size_t errlen)
 {
-    char dummy[1];
-    if (!err || errlen == 0) { err = dummy; errlen = sizeof dummy; }
-    if (!in) {
-        snprintf(err, errlen, "%s: no parameters", sec->name);
-        return false;
-    }
+    if (!in)
+        return sim_errf(err, errlen, "%s: no parameters", sec->name);
     for (size_t i = 0; i < sec->nparams; i++) {
         const cfg_param *q = &sec->params[i];
         const char *f = (const char *)in + q->offset;
@@ -1422,26 +1405,20 @@ bool cfg_section_check(const cfg_section *sec, const void *in, char *err, size_t
         if (q->type == CFG_U64) { uint64_t u; memcpy(&u, f, sizeof u); v = (double)u; }
         else if (q->type == CFG_F64) {
             memcpy(&v, f, sizeof v);
-            if (!isfinite(v)) {
-                snprintf(err, errlen, "%s.%s is not finite", sec->name, q->key);
-                return false;
-            }
+            if (!isfinite(v))
+                return sim_errf(err, errlen, "%s.%s is not finite", sec->name, q->key);
         } else if (q->type == CFG_BOOL) continue;
         else {
             int e;
             memcpy(&e, f, sizeof e);
-            if (e < 0 || (size_t)e >= count_choices(q->choices)) {
-                snprintf(err, errlen, "%s.%s = %d is not one of %s", sec->name, q->key, e, q->choices);
-                return false;
-            }
+            if (e < 0 || (size_t)e >= count_choices(q->choices))
+                return sim_errf(err, errlen, "%s.%s = %d is not one of %s", sec->name, q->key, e,
+                                q->choices);
             continue;
         }
-        if (v < q->min || v > q->max) {
-            snprintf(err, errlen, "%s.%s = %.17g is out of range [%.17g, %.17g]", sec->name, q->key,
-                     v, q->min, q->max);
-            return false;
-        }
+        if (v < q->min || v > q->max)
+            return sim_errf(err, errlen, "%s.%s = %.17g is out of range [%.17g, %.17g]", sec->name,
+                            q->key, v, q->min, q->max);
     }
     return true;
 }
-

@@ -5,12 +5,12 @@
 */
 #include "driver/vis48xp/cmdstream.h"
 
-#include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
 #include "sim/clock.h"
+#include "sim/error.h"
 
 enum { ACT_NONE = 0, ACT_SETUP, ACT_STATE, ACT_BUILD, ACT_PIO, ACT_IRQ, ACT_WAKE };
 
@@ -65,17 +65,6 @@ struct drv_stream {
     sim_time         t0;
     drv_stream_counts n;
 };
-
-static bool fail(char *err, size_t errlen, const char *fmt, ...)
-{
-    if (err && errlen) {
-        va_list ap;
-        va_start(ap, fmt);
-        vsnprintf(err, errlen, fmt, ap);
-        va_end(ap);
-    }
-    return false;
-}
 
 static bool ring_push(ptr_ring *r, void *p)
 {
@@ -595,7 +584,7 @@ drv_stream *drv_stream_create(drv_machine *m, char *err, size_t errlen)
 {
     drv_stream *s = calloc(1, sizeof *s);
     if (!s) {
-        fail(err, errlen, "driver: out of memory");
+        sim_errf(err, errlen, "driver: out of memory");
         return NULL;
     }
     s->m = m;
@@ -691,7 +680,7 @@ bool drv_stream_check_idle(const drv_stream *s, char *err, size_t errlen)
     if (!s->nflight)
         return true;
     const drv_draw *d = s->head;
-    return fail(err, errlen, "driver: the timing model stopped with %zu draw(s) unfinished; the"
+    return sim_errf(err, errlen, "driver: the timing model stopped with %zu draw(s) unfinished; the"
                 " oldest has %zu of %zu block commands finished (%zu written), %zu fragment"
                 " batches pending; %zu interrupts queued, %zu commands awaiting cache slots",
                 s->nflight, d->nfinished, d->ncmds, d->written, d->frags_pending, s->irq_n,

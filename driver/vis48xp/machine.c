@@ -5,13 +5,13 @@
 #include "driver/vis48xp/machine.h"
 
 #include <errno.h>
-#include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
 #include "chips/volchip_datapath.h"
 #include "driver/vis48xp/traversal.h"
+#include "sim/error.h"
 
 #define HOFF(f) offsetof(drv_host_params, f)
 #define DOFF(f) offsetof(drv_driver_params, f)
@@ -109,16 +109,6 @@ const cfg_section *const *drv_machine_sections(size_t *n)
     return machine_sections;
 }
 
-static void put_err(char *err, size_t errlen, const char *fmt, ...)
-{
-    if (!err || !errlen)
-        return;
-    va_list ap;
-    va_start(ap, fmt);
-    vsnprintf(err, errlen, fmt, ap);
-    va_end(ap);
-}
-
 cfg *drv_machine_config(const char *base, const char *ini_path, const char *const *settings,
                         char *err, size_t errlen)
 {
@@ -126,7 +116,7 @@ cfg *drv_machine_config(const char *base, const char *ini_path, const char *cons
     const cfg_section *const *secs = drv_machine_sections(&n);
     cfg *c = cfg_create(secs, n);
     if (!c) {
-        put_err(err, errlen, "machine: cannot build the configuration registry");
+        sim_errf(err, errlen, "machine: cannot build the configuration registry");
         return NULL;
     }
     if (base && !cfg_load_string(c, base, "built-in", err, errlen)) {
@@ -136,7 +126,7 @@ cfg *drv_machine_config(const char *base, const char *ini_path, const char *cons
     if (ini_path) {
         FILE *f = fopen(ini_path, "r");
         if (!f) {
-            put_err(err, errlen, "machine description \"%s\": cannot read it (%s)", ini_path,
+            sim_errf(err, errlen, "machine description \"%s\": cannot read it (%s)", ini_path,
                     strerror(errno));
             cfg_destroy(c);
             return NULL;
@@ -158,13 +148,13 @@ cfg *drv_machine_config(const char *base, const char *ini_path, const char *cons
 drv_machine *drv_machine_create(cfg *c, char *err, size_t errlen)
 {
     if (!c) {
-        put_err(err, errlen, "machine: no configuration");
+        sim_errf(err, errlen, "machine: no configuration");
         return NULL;
     }
     drv_machine *m = calloc(1, sizeof *m);
     if (!m) {
         cfg_destroy(c);
-        put_err(err, errlen, "machine: out of memory");
+        sim_errf(err, errlen, "machine: out of memory");
         return NULL;
     }
     m->cfg = c;
@@ -183,7 +173,7 @@ drv_machine *drv_machine_create(cfg *c, char *err, size_t errlen)
         goto fail;
     m->k = sim_create();
     if (!m->k) {
-        put_err(err, errlen, "machine: out of memory for the kernel");
+        sim_errf(err, errlen, "machine: out of memory for the kernel");
         goto fail;
     }
     m->bus = gsc_create(m->k, &m->bus_p, "bus", err, errlen);
