@@ -69,27 +69,11 @@ void gsc_params_default(gsc_params *p)
     cfg_section_defaults(&gsc_section, p);
 }
 
-bool gsc_params_check(const gsc_params *p, char *err, size_t errlen)
+/* What the table's ranges cannot say: the transaction sizes are whole bus words,
+** and pages and tenures whole bursts. */
+static bool gsc_relations(const void *params, char *err, size_t errlen)
 {
-    if (!p)
-        return sim_errf(err, errlen, "bus: no parameters given");
-    for (size_t i = 0; i < gsc_section.nparams; i++) {
-        const cfg_param *q = &gsc_param_table[i];
-        const char *f = (const char *)p + q->offset;
-        double v;
-        if (q->type == CFG_ENUM) {
-            int e;
-            memcpy(&e, f, sizeof e);
-            v = e;
-        } else {
-            uint64_t u;
-            memcpy(&u, f, sizeof u);
-            v = (double)u;
-        }
-        if (v < q->min || v > q->max)
-            return sim_errf(err, errlen, "bus.%s = %.0f is outside [%.0f, %.0f]",
-                        q->key, v, q->min, q->max);
-    }
+    const gsc_params *p = params;
     uint64_t word = p->width_bits / 8;
     if (p->width_bits % 8)
         return sim_errf(err, errlen, "bus.width = %llu bits is not a whole number of bytes",
@@ -114,6 +98,11 @@ bool gsc_params_check(const gsc_params *p, char *err, size_t errlen)
                     " = %llu and bus.pio_read_bytes = %llu", (unsigned long long)p->pio_tenure_bytes,
                     (unsigned long long)p->pio_write_bytes, (unsigned long long)p->pio_read_bytes);
     return true;
+}
+
+bool gsc_params_check(const gsc_params *p, char *err, size_t errlen)
+{
+    return sim_model_check(&gsc_model, p, err, errlen);
 }
 
 /* ---- the cost formulas ------------------------------------------------- */
@@ -603,3 +592,44 @@ void gsc_report(const gsc_bus *b, stats *s, sim_time end)
     /* After a reset the component's books cover only the window: give its length. */
     stats_component(s, "", &c, end - b->window_start);
 }
+
+/* ------------------------------------------------------------------ model */
+
+static void gsc_model_reset(void *inst, sim_time now)
+{
+    gsc_reset_stats(inst, now);
+}
+
+static void gsc_model_report(void *inst, stats *s, sim_time t0, sim_time end)
+{
+    (void)t0;   /* the bus keeps its own window start */
+    gsc_report(inst, s, end);
+}
+
+/* The bus is busy while in a tenure. Its cause is whichever master moved more
+** bytes; DMA carries either texture-cache misses (the texture chips' load port)
+** or vertex data (the geometry path), whichever its clients report more of. */
+static void gsc_model_utilization(const void *inst, const stats *s, sim_util *out)
+{
+    const gsc_bus *b = inst;
+    char key[64];
+    snprintf(key, sizeof key, "%s.utilization", b->name);
+    out->busy = sim_model_stat(s, key);
+    snprintf(key, sizeof key, "%s.bytes_dma", b->name);
+    double dma = sim_model_stat(s, key);
+    snprintf(key, sizeof key, "%s.bytes_board", b->name);
+    dma += sim_model_stat(s, key);
+    snprintf(key, sizeof key, "%s.bytes_pio", b->name);
+    double pio = sim_model_stat(s, key);
+    const char *cause = "PIO commands";
+    if (dma >= pio)
+        cause = sim_model_stat(s, "texchip.bytes_loaded") >= sim_model_stat(s, "geom.dma_bytes")
+                    ? "DMA of cache misses" : "DMA of vertex data";
+    snprintf(out->cause, sizeof out->cause, "%s bus (%s)", b->p.edges == 2 ? "GSC-2X" : "GSC-1X",
+             cause);
+}
+
+const sim_model gsc_model = {
+    "bus", &gsc_section, gsc_relations,
+    gsc_model_reset, gsc_model_report, gsc_model_utilization
+};

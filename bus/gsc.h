@@ -29,6 +29,7 @@
 #include "sim/component.h"
 #include "sim/config.h"
 #include "sim/event.h"
+#include "sim/model.h"
 #include "sim/stats.h"
 
 /* Bus masters. PIO: host CPU loads and stores; DMA: the host-side DMA engine
@@ -70,11 +71,14 @@ typedef struct gsc_params {
 
 /* The parameter table (section "bus"), for the configuration registry. */
 extern const cfg_section gsc_section;
+/* The bus as a model (sim/model.h): its section, relations, window reset, report
+** and utilization by cause. */
+extern const sim_model gsc_model;
 
 /* Fill p with the table's defaults (the GSC-2X of the VISUALIZE-48XP). */
 void gsc_params_default(gsc_params *p);
-/* Check ranges and the relations between fields; false with a message naming
-** the key in err (at most errlen bytes, always terminated). */
+/* Check ranges (the table's) and the relations between fields (sizes whole words
+** and bursts); false with a message naming "bus.key" in err. */
 bool gsc_params_check(const gsc_params *p, char *err, size_t errlen);
 
 /* Largest transfer accepted (1 TiB): bounds every time computation. */

@@ -32,9 +32,12 @@ void chip2d_params_default(chip2d_params *p)
     cfg_section_defaults(&chip2d_section, p);
 }
 
+/* Parameters only here: the geometry path creates, resets and reports the stage. */
+const sim_model chip2d_model = { "chip2d", &chip2d_section, NULL, NULL, NULL, NULL };
+
 bool chip2d_params_check(const chip2d_params *p, char *err, size_t errlen)
 {
-    return cfg_section_check(&chip2d_section, p, err, errlen);
+    return sim_model_check(&chip2d_model, p, err, errlen);
 }
 
 void chip2d_init(chip2d *c, const chip2d_params *p, const char *name)

@@ -15,6 +15,7 @@
 
 #include "sim/component.h"
 #include "sim/config.h"
+#include "sim/model.h"
 
 typedef enum { CHIP2D_FILL = 0, CHIP2D_BLIT = 1 } chip2d_op;
 
@@ -28,6 +29,8 @@ typedef struct chip2d_params {
 } chip2d_params;
 
 extern const cfg_section chip2d_section;
+/* The stage as a model (sim/model.h); the geometry path owns its instances. */
+extern const sim_model chip2d_model;
 
 void chip2d_params_default(chip2d_params *p);
 bool chip2d_params_check(const chip2d_params *p, char *err, size_t errlen);

@@ -31,9 +31,12 @@ void concentrator_params_default(concentrator_params *p)
     cfg_section_defaults(&concentrator_section, p);
 }
 
+/* Parameters only here: the geometry path creates, resets and reports the stage. */
+const sim_model concentrator_model = { "concentrator", &concentrator_section, NULL, NULL, NULL, NULL };
+
 bool concentrator_params_check(const concentrator_params *p, char *err, size_t errlen)
 {
-    return cfg_section_check(&concentrator_section, p, err, errlen);
+    return sim_model_check(&concentrator_model, p, err, errlen);
 }
 
 void concentrator_init(concentrator *c, const concentrator_params *p, const char *name)

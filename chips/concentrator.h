@@ -14,6 +14,7 @@
 
 #include "sim/component.h"
 #include "sim/config.h"
+#include "sim/model.h"
 
 /* The [concentrator] section. */
 typedef struct concentrator_params {
@@ -24,6 +25,8 @@ typedef struct concentrator_params {
 } concentrator_params;
 
 extern const cfg_section concentrator_section;
+/* The stage as a model (sim/model.h); the geometry path owns its instances. */
+extern const sim_model concentrator_model;
 
 void concentrator_params_default(concentrator_params *p);
 bool concentrator_params_check(const concentrator_params *p, char *err, size_t errlen);

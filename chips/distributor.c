@@ -40,9 +40,12 @@ void distributor_params_default(distributor_params *p)
     cfg_section_defaults(&distributor_section, p);
 }
 
+/* Parameters only here: the geometry path creates, resets and reports the stage. */
+const sim_model distributor_model = { "distributor", &distributor_section, NULL, NULL, NULL, NULL };
+
 bool distributor_params_check(const distributor_params *p, char *err, size_t errlen)
 {
-    return cfg_section_check(&distributor_section, p, err, errlen);
+    return sim_model_check(&distributor_model, p, err, errlen);
 }
 
 void distributor_init(distributor *d, const distributor_params *p, const char *name)

@@ -15,6 +15,7 @@
 
 #include "sim/component.h"
 #include "sim/config.h"
+#include "sim/model.h"
 
 /* The [distributor] section; see distributor_section for sources. */
 typedef struct distributor_params {
@@ -28,6 +29,8 @@ typedef struct distributor_params {
 } distributor_params;
 
 extern const cfg_section distributor_section;
+/* The stage as a model (sim/model.h); the geometry path owns its instances. */
+extern const sim_model distributor_model;
 
 void distributor_params_default(distributor_params *p);
 bool distributor_params_check(const distributor_params *p, char *err, size_t errlen);

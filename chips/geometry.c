@@ -1026,3 +1026,57 @@ void geom_reset(geom_path *g, sim_time now)
     g->n_batches = g->n_cmds = g->n_tris = g->n_verts = g->n_strips = g->n_pixels = 0;
     g->dma_bytes = g->tris_done = g->verts_done = 0;
 }
+
+/* ------------------------------------------------------------------ model */
+
+static void geom_model_reset(void *inst, sim_time now)
+{
+    geom_reset(inst, now);
+}
+
+static void geom_model_report(void *inst, stats *s, sim_time t0, sim_time end)
+{
+    (void)t0;   /* the path keeps its own window start */
+    geom_report(inst, s, end);
+}
+
+static double reported_busy(const stats *s, const sim_component *c)
+{
+    char key[80];
+    snprintf(key, sizeof key, "chips.%s.busy_frac", c->name);
+    return sim_model_stat(s, key);
+}
+
+/* The busiest stage, as reported; ties go to the lighting chips (the busiest of
+** them), then the distributor, the concentrator, the 2D chip. The bus and the
+** rasterizers are models of their own. */
+static void geom_model_utilization(const void *inst, const stats *s, sim_util *out)
+{
+    const geom_path *g = inst;
+    double light = 0;
+    for (int i = 0; i < g->nlight; i++) {
+        double v = reported_busy(s, &g->light[i].comp);
+        if (v > light)
+            light = v;
+    }
+    const struct { const sim_component *c; const char *what; } stage[3] = {
+        { &g->dist.comp, "distributor (command routing)" },
+        { &g->conc.comp, "concentrator (merging, float to fixed)" },
+        { &g->c2d.comp, "2D chip" },
+    };
+    out->busy = light;
+    snprintf(out->cause, sizeof out->cause, "lighting chips (transform and lighting)");
+    for (int i = 0; i < 3; i++) {
+        double v = reported_busy(s, stage[i].c);
+        if (v > out->busy) {
+            out->busy = v;
+            snprintf(out->cause, sizeof out->cause, "%s", stage[i].what);
+        }
+    }
+}
+
+/* The stages own their sections (geom_sections); the path has none of its own. */
+const sim_model geom_model = {
+    "geom", NULL, NULL,
+    geom_model_reset, geom_model_report, geom_model_utilization
+};

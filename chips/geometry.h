@@ -33,6 +33,7 @@
 #include "chips/lightchip.h"
 #include "chips/rasterizer.h"
 #include "sim/config.h"
+#include "sim/model.h"
 #include "sim/event.h"
 #include "sim/stats.h"
 
@@ -42,6 +43,10 @@ extern const cfg_section *const geom_sections[];
 #define GEOM_NSECTIONS 4
 
 typedef struct geom_path geom_path;
+
+/* The geometry path as a model (sim/model.h): resets and reports its stages, and
+** its utilization is its busiest stage's. */
+extern const sim_model geom_model;
 
 /* bus: vertex data is DMA'd (GSC_DMA) over it; NULL = no bus cost (tests).
 ** r: the rasterizers (required, borrowed). c: the machine description; NULL =

@@ -35,9 +35,12 @@ void lightchip_params_default(lightchip_params *p)
     cfg_section_defaults(&lightchip_section, p);
 }
 
+/* Parameters only here: the geometry path creates, resets and reports the stage. */
+const sim_model lightchip_model = { "lightchip", &lightchip_section, NULL, NULL, NULL, NULL };
+
 bool lightchip_params_check(const lightchip_params *p, char *err, size_t errlen)
 {
-    return cfg_section_check(&lightchip_section, p, err, errlen);
+    return sim_model_check(&lightchip_model, p, err, errlen);
 }
 
 void lightchip_init(lightchip *l, const lightchip_params *p, const char *name)

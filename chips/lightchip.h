@@ -17,6 +17,7 @@
 
 #include "sim/component.h"
 #include "sim/config.h"
+#include "sim/model.h"
 
 #define LIGHTCHIP_MAX 16
 
@@ -31,6 +32,8 @@ typedef struct lightchip_params {
 } lightchip_params;
 
 extern const cfg_section lightchip_section;
+/* The stage as a model (sim/model.h); the geometry path owns its instances. */
+extern const sim_model lightchip_model;
 
 void lightchip_params_default(lightchip_params *p);
 bool lightchip_params_check(const lightchip_params *p, char *err, size_t errlen);

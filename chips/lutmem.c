@@ -3,8 +3,9 @@
 ** One memory per chipset (each chipset classifies its own blocks), so it scales
 ** with the chipsets as the paper's linear scaling needs.
 */
-#include <stdio.h>
 #include "chips/lutmem.h"
+
+#include "sim/error.h"
 
 #define LOFF(f) offsetof(lutmem_params, f)
 
@@ -27,18 +28,22 @@ void lutmem_params_default(lutmem_params *p)
     cfg_section_defaults(&lutmem_section, p);
 }
 
+/* What the table's range cannot say: the table is indexed by whole bits. */
+static bool lutmem_relations(const void *params, char *err, size_t errlen)
+{
+    const lutmem_params *p = params;
+    if (p->entries & (p->entries - 1))
+        return sim_errf(err, errlen, "lutmem.entries = %llu is not a power of two",
+                        (unsigned long long)p->entries);
+    return true;
+}
+
+/* Parameters only: the volume chipsets charge its lookups (volchip_set_lutmem). */
+const sim_model lutmem_model = { "lutmem", &lutmem_section, lutmem_relations, NULL, NULL, NULL };
+
 bool lutmem_params_check(const lutmem_params *p, char *err, size_t errlen)
 {
-    if (p->entries < 65536 || (p->entries & (p->entries - 1))) {
-        snprintf(err, errlen, "lutmem.entries = %llu: must be a power of two >= 65536",
-                 (unsigned long long)p->entries);
-        return false;
-    }
-    if (p->clock_hz == 0 || p->lookups_per_clock == 0) {
-        snprintf(err, errlen, "lutmem: clock and lookups_per_clock must be > 0");
-        return false;
-    }
-    return true;
+    return sim_model_check(&lutmem_model, p, err, errlen);
 }
 
 uint64_t lutmem_entry_bytes(uint64_t lut_bits)

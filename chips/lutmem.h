@@ -13,6 +13,7 @@
 #include <stddef.h>
 #include <stdint.h>
 #include "sim/config.h"
+#include "sim/model.h"
 
 typedef struct lutmem_params {
     uint64_t entries;               /* table entries (a power of two, >= 65536) */
@@ -21,8 +22,11 @@ typedef struct lutmem_params {
 } lutmem_params;
 
 extern const cfg_section lutmem_section;
+/* The LUT memory as a model (sim/model.h): parameters and their relations only. */
+extern const sim_model lutmem_model;
 
 void     lutmem_params_default(lutmem_params *p);
+/* The table's ranges, then entries a power of two; the message names "lutmem.key". */
 bool     lutmem_params_check(const lutmem_params *p, char *err, size_t errlen);
 /* Bytes of one entry: four channels (RGBA) of lut_bits each, rounded up to bytes. */
 uint64_t lutmem_entry_bytes(uint64_t lut_bits);

@@ -92,9 +92,10 @@ void raster_params_default(raster_params *p)
     cfg_section_defaults(&raster_section, p);
 }
 
+/* Every constraint on the rasterizers is a range of one key (the table's). */
 bool raster_params_check(const raster_params *p, char *err, size_t errlen)
 {
-    return cfg_section_check(&raster_section, p, err, errlen);
+    return sim_model_check(&raster_model, p, err, errlen);
 }
 
 raster_array *raster_create(sim_kernel *k, const raster_params *p, char *err, size_t errlen)
@@ -519,3 +520,57 @@ void raster_reset(raster_array *r, sim_time now)
     }
     r->pixels = r->frags = r->clears = r->setups = r->batches = r->refused = 0;
 }
+
+/* ------------------------------------------------------------------ model */
+
+static void raster_model_reset(void *inst, sim_time now)
+{
+    raster_reset(inst, now);
+}
+
+/* raster_report, then each chip's fractions again over the window [t0, end]
+** (raster_report divides by the time since each chip's own start). */
+static void raster_model_report(void *inst, stats *s, sim_time t0, sim_time end)
+{
+    raster_array *r = inst;
+    sim_time span = end > t0 ? end - t0 : 0;
+    raster_report(r, s, end);
+    double rmax = 0, rsum = 0;
+    int nr = raster_nchips(r);
+    for (int c = 0; c < nr; c++) {
+        sim_component comp;
+        if (!raster_component_at(r, c, end, &comp))
+            continue;
+        stats_component(s, "chips.", &comp, span);
+        double b = span ? (double)comp.busy_ps / (double)span : 0;
+        rsum += b;
+        if (b > rmax)
+            rmax = b;
+    }
+    stats_set_f64(s, "raster.busy_frac_max", rmax, "fraction", "busy fraction of the busiest rasterizer chip");
+    stats_set_f64(s, "raster.busy_frac_mean", nr ? rsum / nr : 0, "fraction",
+                  "mean busy fraction of the rasterizer chips");
+}
+
+/* The busiest chip; its cause is whichever kind of work cost the chips most
+** cycles (ties: fragments, then triangle pixels). */
+static void raster_model_utilization(const void *inst, const stats *s, sim_util *out)
+{
+    const raster_array *r = inst;
+    out->busy = sim_model_stat(s, "raster.busy_frac_max");
+    double px = sim_model_stat(s, "raster.pixels") * (double)r->p.pixel_cycles;
+    double fr = sim_model_stat(s, "raster.fragments") * (double)r->p.frag_cycles;
+    double cl = sim_model_stat(s, "raster.clear_pixels") /
+                (double)(r->p.clear_pixels_per_cycle ? r->p.clear_pixels_per_cycle : 1);
+    const char *cause = "volume fragment blending";
+    if (px > fr && px >= cl)
+        cause = "triangle pixels";
+    else if (cl > fr && cl > px)
+        cause = "clears";
+    snprintf(out->cause, sizeof out->cause, "rasterizers (%s)", cause);
+}
+
+const sim_model raster_model = {
+    "raster", &raster_section, NULL,
+    raster_model_reset, raster_model_report, raster_model_utilization
+};

@@ -29,6 +29,7 @@
 
 #include "sim/component.h"
 #include "sim/config.h"
+#include "sim/model.h"
 #include "sim/event.h"
 #include "sim/stats.h"
 
@@ -54,6 +55,9 @@ typedef struct raster_params {
 } raster_params;
 
 extern const cfg_section raster_section;
+/* The rasterizer chips as a model (sim/model.h); its report adds the chips'
+** fractions over the machine's window. */
+extern const sim_model raster_model;
 
 void raster_params_default(raster_params *p);
 /* Ranges and relations (y_step coprime to chips is NOT required, only reported

@@ -75,26 +75,23 @@ void texchip_params_default(texchip_params *p)
     cfg_section_defaults(&texchip_section, p);
 }
 
+/* What the table's ranges cannot say: a texture is stored at most once per chip,
+** and each chip's RAM port moves whole bytes. */
+static bool texchip_relations(const void *params, char *err, size_t errlen)
+{
+    const texchip_params *p = params;
+    if (p->copies > p->chips)
+        return sim_errf(err, errlen, "texchip.copies = %llu is more than texchip.chips = %llu",
+                        (unsigned long long)p->copies, (unsigned long long)p->chips);
+    if (p->width_bits % 8)
+        return sim_errf(err, errlen, "texchip.width = %llu bits is not a whole number of bytes",
+                        (unsigned long long)p->width_bits);
+    return true;
+}
+
 bool texchip_params_check(const texchip_params *p, char *err, size_t errlen)
 {
-    if (!p)
-        return sim_errf(err, errlen, "texchip: no parameters given");
-    if (p->chips < 1 || p->chips > TEXCHIP_MAX_CHIPS)
-        return sim_errf(err, errlen, "texchip.chips = %llu is outside [1, %d]",
-                    (unsigned long long)p->chips, TEXCHIP_MAX_CHIPS);
-    if (p->copies < 1 || p->copies > p->chips)
-        return sim_errf(err, errlen, "texchip.copies = %llu must be in [1, texchip.chips = %llu]",
-                    (unsigned long long)p->copies, (unsigned long long)p->chips);
-    if (p->ram_bytes < 64 * 1024)
-        return sim_errf(err, errlen, "texchip.ram = %llu B is below 64 KiB",
-                    (unsigned long long)p->ram_bytes);
-    if (p->clock_hz < 1000000 || p->width_bits < 8 || p->width_bits % 8)
-        return sim_errf(err, errlen, "texchip: clock %llu Hz / width %llu bits invalid (>= 1 MHz,"
-                    " a multiple of 8 bits)", (unsigned long long)p->clock_hz,
-                    (unsigned long long)p->width_bits);
-    if (p->policy < TEX_LRU || p->policy > TEX_RANDOM)
-        return sim_errf(err, errlen, "texchip.policy = %d is not lru, fifo or random", p->policy);
-    return true;
+    return sim_model_check(&texchip_model, p, err, errlen);
 }
 
 uint64_t texchip_slots(const texchip_params *p, uint64_t block_bytes)
@@ -636,3 +633,34 @@ void texchip_reset(texchip *t, sim_time now)
         t->comp[c].since = now;
     }
 }
+
+/* ------------------------------------------------------------------ model */
+
+static void texchip_model_reset(void *inst, sim_time now)
+{
+    texchip_reset(inst, now);
+}
+
+/* Before the first volume draw there are no texture chips (their slots depend on
+** the block size): only the figure the bottleneck reads is reported, as idle. */
+static void texchip_model_report(void *inst, stats *s, sim_time t0, sim_time end)
+{
+    (void)t0;   /* the chips keep their own window start */
+    const texchip *t = inst;
+    if (t)
+        texchip_report(t, s, end);
+    stats_set_f64(s, "texchip.busy_frac_max", t ? texchip_busy_frac(t, end) : 0, "fraction",
+                  "busy fraction of the busiest texture chip's RAM");
+}
+
+static void texchip_model_utilization(const void *inst, const stats *s, sim_util *out)
+{
+    (void)inst;
+    out->busy = sim_model_stat(s, "texchip.busy_frac_max");
+    snprintf(out->cause, sizeof out->cause, "texture RAM (read bandwidth to the volume chips)");
+}
+
+const sim_model texchip_model = {
+    "texchip", &texchip_section, texchip_relations,
+    texchip_model_reset, texchip_model_report, texchip_model_utilization
+};

@@ -31,6 +31,7 @@
 
 #include "sim/component.h"
 #include "sim/config.h"
+#include "sim/model.h"
 #include "sim/event.h"
 #include "sim/stats.h"
 
@@ -53,7 +54,12 @@ typedef struct texchip_params {
 
 extern const cfg_section texchip_section;
 
+/* The texture chips as a model (sim/model.h). */
+extern const sim_model texchip_model;
+
 void texchip_params_default(texchip_params *p);
+/* The table's ranges, then copies <= chips and a whole-byte width; false with a
+** message naming "texchip.key". */
 bool texchip_params_check(const texchip_params *p, char *err, size_t errlen);
 /* Slots for blocks of block_bytes (0 if block_bytes is 0). */
 uint64_t texchip_slots(const texchip_params *p, uint64_t block_bytes);

@@ -84,24 +84,10 @@ void volchip_params_default(volchip_params *p)
     cfg_section_defaults(&volchip_section, p);
 }
 
+/* Every constraint on the volume chipsets is a range of one key (the table's). */
 bool volchip_params_check(const volchip_params *p, char *err, size_t errlen)
 {
-    if (!p)
-        return sim_errf(err, errlen, "volchip: no parameters given");
-    if (p->chipsets < 1 || p->chipsets > VOLCHIP_MAX_CHIPSETS)
-        return sim_errf(err, errlen, "volchip.chipsets = %llu is outside [1, %d]",
-                    (unsigned long long)p->chipsets, VOLCHIP_MAX_CHIPSETS);
-    if (p->clock_hz < 1000000)
-        return sim_errf(err, errlen, "volchip.clock = %llu Hz is below 1 MHz",
-                    (unsigned long long)p->clock_hz);
-    if (!p->voxels_per_clock || !p->samples_per_clock || !p->decode_voxels_per_clock ||
-        !p->accum_pixels_per_clock)
-        return sim_errf(err, errlen, "volchip: voxels_per_clock, samples_per_clock,"
-                    " decode_voxels_per_clock and accum_pixels_per_clock must be >= 1");
-    if (p->fragment_path != VOLCHIP_PATH_RASTERIZER && p->fragment_path != VOLCHIP_PATH_ACCUMULATION)
-        return sim_errf(err, errlen, "volchip.fragment_path = %d is not rasterizer or accumulation",
-                    p->fragment_path);
-    return true;
+    return sim_model_check(&volchip_model, p, err, errlen);
 }
 
 static uint64_t ceil_div(uint64_t a, uint64_t b)
@@ -471,3 +457,35 @@ void volchip_reset(volchip *v, sim_time now)
     memset(&v->n, 0, sizeof v->n);
     v->t0 = now;
 }
+
+/* ------------------------------------------------------------------ model */
+
+static void volchip_model_reset(void *inst, sim_time now)
+{
+    volchip_reset(inst, now);
+}
+
+static void volchip_model_report(void *inst, stats *s, sim_time t0, sim_time end)
+{
+    (void)t0;   /* the chipsets keep their own window start */
+    volchip_report(inst, s, end);
+}
+
+/* The busiest chipset; its cause is the classification-LUT memory when most
+** blocks waited for it, else whichever of the voxel and sample pipes had more
+** clocks of work. */
+static void volchip_model_utilization(const void *inst, const stats *s, sim_util *out)
+{
+    const volchip *v = inst;
+    out->busy = sim_model_stat(s, "volchip.busy_frac_max");
+    double vox = sim_model_stat(s, "volchip.voxels") / (double)v->p.voxels_per_clock;
+    double smp = sim_model_stat(s, "volchip.samples") / (double)v->p.samples_per_clock;
+    snprintf(out->cause, sizeof out->cause, "volume chips (%s)",
+             sim_model_stat(s, "volchip.lut_bound_frac") > 0.5 ? "classification-LUT memory lookups" :
+             smp > vox ? "sample interpolation" : "voxel classification and shading");
+}
+
+const sim_model volchip_model = {
+    "volchip", &volchip_section, NULL,
+    volchip_model_reset, volchip_model_report, volchip_model_utilization
+};

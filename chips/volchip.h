@@ -32,6 +32,7 @@
 #include "chips/texchip.h"
 #include "sim/component.h"
 #include "sim/config.h"
+#include "sim/model.h"
 #include "sim/event.h"
 #include "sim/stats.h"
 
@@ -55,7 +56,11 @@ typedef struct volchip_params {
 
 extern const cfg_section volchip_section;
 
+/* The volume chipsets as a model (sim/model.h). */
+extern const sim_model volchip_model;
+
 void volchip_params_default(volchip_params *p);
+/* The table's ranges; false with a message naming "volchip.key". */
 bool volchip_params_check(const volchip_params *p, char *err, size_t errlen);
 /* Sustained voxels/s of one chipset on back-to-back blocks of block_voxels
 ** (samples <= voxels), from the parameters alone. */

@@ -12,6 +12,34 @@
 #include "sim/clock.h"
 #include "sim/error.h"
 
+/* ---------------------------------------------------------- the host CPU */
+
+#define HOFF(f) offsetof(drv_host_params, f)
+#define US 1e6      /* picoseconds per microsecond */
+
+static const cfg_param host_table[] = {
+    { "clock", CFG_U64, CFG_UNIT_HZ, HOFF(clock_hz), 180e6, 1e6, 100e9, NULL,
+      "host CPU clock; hardware-facts.md: HP C180, PA-8000 at 180 MHz" },
+    { "irq_latency", CFG_U64, CFG_UNIT_TIME, HOFF(irq_latency_ps), 10 * US, 0, 1e12, NULL,
+      "from a cache-miss interrupt to its handler running; assumption: 10 us (design default)" },
+    { "irq_service", CFG_U64, CFG_UNIT_TIME, HOFF(irq_service_ps), 5 * US, 0, 1e12, NULL,
+      "handler cost per interrupt (read miss status, return); assumption: 5 us (design default)" },
+    { "irq_per_block", CFG_U64, CFG_UNIT_TIME, HOFF(irq_block_ps), 0.2 * US, 0, 1e12, NULL,
+      "handler cost per block whose DMA it programs; assumption: 0.2 us (design default)" },
+    { "cmd_cycles", CFG_U64, CFG_UNIT_CYCLES, HOFF(cmd_cycles), 90, 0, 1e9, NULL,
+      "CPU cycles to build one block command (before its PIO write); assumption: 0.5 us at 180 MHz" },
+    { "draw_cycles", CFG_U64, CFG_UNIT_CYCLES, HOFF(draw_cycles), 1800, 0, 1e12, NULL,
+      "CPU cycles of per-draw setup (traversal order, state); assumption: 10 us at 180 MHz" },
+    { "scan_rate", CFG_F64, CFG_UNIT_NONE, HOFF(scan_voxels_per_s), 60e6, 0, 1e12, NULL,
+      "voxels/s of the host's empty-block scan, charged when a classification is new (0: free);"
+      " assumption: about 3 cycles per voxel at 180 MHz" },
+};
+
+const cfg_section drv_host_section = {
+    "host", "the host CPU that runs the driver",
+    host_table, sizeof host_table / sizeof host_table[0], sizeof(drv_host_params)
+};
+
 enum { ACT_NONE = 0, ACT_SETUP, ACT_STATE, ACT_BUILD, ACT_PIO, ACT_IRQ, ACT_WAKE };
 
 typedef struct irq_entry {
@@ -589,6 +617,7 @@ drv_stream *drv_stream_create(drv_machine *m, char *err, size_t errlen)
     }
     s->m = m;
     s->k = m->k;
+    m->stream = s;
     sim_clock_init(&s->host_clk, "host", m->host.clock_hz);
     sim_comp_init(&s->host, "host", "host_cpu", m->host.clock_hz);
     s->host.state = SIM_IDLE;
@@ -604,6 +633,8 @@ void drv_stream_destroy(drv_stream *s)
     if (!s)
         return;
     volchip_set_hooks(s->m->vol, NULL);
+    if (s->m->stream == s)
+        s->m->stream = NULL;
     for (drv_draw *d = s->head, *nx; d; d = nx) {
         nx = d->next;
         drv_draw_free(d);
@@ -746,3 +777,38 @@ void drv_stream_reset(drv_stream *s, sim_time now)
     memset(&s->n, 0, sizeof s->n);
     s->t0 = now;
 }
+
+/* ------------------------------------------------------------------ model */
+
+static void host_model_reset(void *inst, sim_time now)
+{
+    drv_stream_reset(inst, now);
+}
+
+static void host_model_report(void *inst, stats *s, sim_time t0, sim_time end)
+{
+    (void)t0;   /* the stream keeps its own window start */
+    if (inst)
+        drv_stream_report(inst, s, end);
+}
+
+/* The host CPU; its cause is whatever took most of its time (ties: writing
+** commands, interrupt service, the empty-block scan, draw setup). */
+static void host_model_utilization(const void *inst, const stats *s, sim_util *out)
+{
+    (void)inst;
+    out->busy = sim_model_stat(s, "chips.host.busy_frac");
+    double irq = sim_model_stat(s, "host.irq_s"), cmd = sim_model_stat(s, "host.command_s");
+    double scan = sim_model_stat(s, "host.scan_s"), setup = sim_model_stat(s, "host.setup_s") - scan;
+    const char *cause = "writing commands";
+    double top = cmd;
+    if (irq > top) { top = irq; cause = "interrupt service"; }
+    if (scan > top) { top = scan; cause = "empty-block scan"; }
+    if (setup > top) { cause = "draw setup"; }
+    snprintf(out->cause, sizeof out->cause, "host CPU (%s)", cause);
+}
+
+const sim_model drv_host_model = {
+    "host", &drv_host_section, NULL,
+    host_model_reset, host_model_report, host_model_utilization
+};

@@ -123,4 +123,8 @@ void drv_stream_host_component(const drv_stream *s, sim_time end, sim_component 
 void drv_stream_report(const drv_stream *s, stats *st, sim_time end);
 void drv_stream_reset(drv_stream *s, sim_time now);
 
+/* The host CPU as a model (sim/model.h): section [host], instance a drv_stream
+** (drv_stream_create registers it as its machine's `stream`). */
+extern const sim_model drv_host_model;
+
 #endif

@@ -184,13 +184,7 @@ static void reset_windows(void *owner)
     drv_backend *b = owner;
     drv_machine *m = b->m;
     sim_time now = sim_now(m->k);
-    gsc_reset_stats(m->bus, now);
-    raster_reset(m->raster, now);
-    geom_reset(m->geom, now);
-    if (m->tex)
-        texchip_reset(m->tex, now);
-    volchip_reset(m->vol, now);
-    drv_stream_reset(b->st, now);
+    drv_machine_reset(m, now);
     b->window_t0 = now;
 }
 

@@ -1,6 +1,7 @@
 /*
-** driver/vis48xp/machine.c -- the machine's sections, its configuration and its wiring
-** (see machine.h). Each model owns its section; this file only lists them.
+** driver/vis48xp/machine.c -- the machine's sections, its models, its configuration
+** and its wiring (see machine.h). Each model owns its section and its descriptor;
+** this file only lists them.
 */
 #include "driver/vis48xp/machine.h"
 
@@ -10,31 +11,12 @@
 #include <string.h>
 
 #include "chips/volchip_datapath.h"
+#include "driver/vis48xp/cmdstream.h"
 #include "driver/vis48xp/traversal.h"
 #include "sim/error.h"
 
-#define HOFF(f) offsetof(drv_host_params, f)
 #define DOFF(f) offsetof(drv_driver_params, f)
 #define ROFF(f) offsetof(drv_run_params, f)
-#define US 1e6      /* picoseconds per microsecond */
-
-static const cfg_param host_table[] = {
-    { "clock", CFG_U64, CFG_UNIT_HZ, HOFF(clock_hz), 180e6, 1e6, 100e9, NULL,
-      "host CPU clock; hardware-facts.md: HP C180, PA-8000 at 180 MHz" },
-    { "irq_latency", CFG_U64, CFG_UNIT_TIME, HOFF(irq_latency_ps), 10 * US, 0, 1e12, NULL,
-      "from a cache-miss interrupt to its handler running; assumption: 10 us (design default)" },
-    { "irq_service", CFG_U64, CFG_UNIT_TIME, HOFF(irq_service_ps), 5 * US, 0, 1e12, NULL,
-      "handler cost per interrupt (read miss status, return); assumption: 5 us (design default)" },
-    { "irq_per_block", CFG_U64, CFG_UNIT_TIME, HOFF(irq_block_ps), 0.2 * US, 0, 1e12, NULL,
-      "handler cost per block whose DMA it programs; assumption: 0.2 us (design default)" },
-    { "cmd_cycles", CFG_U64, CFG_UNIT_CYCLES, HOFF(cmd_cycles), 90, 0, 1e9, NULL,
-      "CPU cycles to build one block command (before its PIO write); assumption: 0.5 us at 180 MHz" },
-    { "draw_cycles", CFG_U64, CFG_UNIT_CYCLES, HOFF(draw_cycles), 1800, 0, 1e12, NULL,
-      "CPU cycles of per-draw setup (traversal order, state); assumption: 10 us at 180 MHz" },
-    { "scan_rate", CFG_F64, CFG_UNIT_NONE, HOFF(scan_voxels_per_s), 60e6, 0, 1e12, NULL,
-      "voxels/s of the host's empty-block scan, charged when a classification is new (0: free);"
-      " assumption: about 3 cycles per voxel at 180 MHz" },
-};
 
 static const cfg_param driver_table[] = {
     { "block", CFG_U64, CFG_UNIT_NONE, DOFF(block), 32, 2, 256, NULL,
@@ -69,11 +51,6 @@ static const cfg_param run_table[] = {
       "compute the bit-true image (false: timing only, work counted by the fast counter)" },
 };
 
-const cfg_section drv_host_section = {
-    "host", "the host CPU that runs the driver",
-    host_table, sizeof host_table / sizeof host_table[0], sizeof(drv_host_params)
-};
-
 const cfg_section drv_driver_section = {
     "driver", "the host driver's protocol with the volume board",
     driver_table, sizeof driver_table / sizeof driver_table[0], sizeof(drv_driver_params)
@@ -84,29 +61,102 @@ const cfg_section drv_run_section = {
     run_table, sizeof run_table / sizeof run_table[0], sizeof(drv_run_params)
 };
 
-static const cfg_section *machine_sections[16];
-static size_t machine_nsections;
+/* Parameters only: the command stream and the driver read them. */
+const sim_model drv_driver_model = { "driver", &drv_driver_section, NULL, NULL, NULL, NULL };
+const sim_model drv_run_model = { "run", &drv_run_section, NULL, NULL, NULL, NULL };
+/* The datapath's bit widths (chips/volchip_datapath.h): parameters only. */
+const sim_model drv_precision_model = { "precision", &dp_precision_section, NULL, NULL, NULL, NULL };
+
+/* Every section of the machine, in INI order: what a dump lists and vis48xp.ini
+** holds. Constant, so contexts created on several threads share it safely. */
+static const cfg_section *const machine_sections[] = {
+    &gsc_section,
+    &distributor_section, &chip2d_section, &lightchip_section, &concentrator_section,
+    &raster_section,
+    &texchip_section,
+    &volchip_section,
+    &lutmem_section,
+    &dp_precision_section,
+    &drv_host_section,
+    &drv_driver_section,
+    &drv_run_section,
+};
 
 const cfg_section *const *drv_machine_sections(size_t *n)
 {
-    if (!machine_nsections) {
-        size_t k = 0;
-        machine_sections[k++] = &gsc_section;
-        for (size_t i = 0; i < GEOM_NSECTIONS; i++)
-            machine_sections[k++] = geom_sections[i];
-        machine_sections[k++] = &raster_section;
-        machine_sections[k++] = &texchip_section;
-        machine_sections[k++] = &volchip_section;
-        machine_sections[k++] = &lutmem_section;
-        machine_sections[k++] = &dp_precision_section;
-        machine_sections[k++] = &drv_host_section;
-        machine_sections[k++] = &drv_driver_section;
-        machine_sections[k++] = &drv_run_section;
-        machine_nsections = k;
-    }
     if (n)
-        *n = machine_nsections;
+        *n = sizeof machine_sections / sizeof machine_sections[0];
     return machine_sections;
+}
+
+/* Where each model's instance lives (NULL: not created yet). */
+static void *bus_of(const drv_machine *m)    { return m->bus; }
+static void *stream_of(const drv_machine *m) { return m->stream; }
+static void *tex_of(const drv_machine *m)    { return m->tex; }
+static void *vol_of(const drv_machine *m)    { return m->vol; }
+static void *raster_of(const drv_machine *m) { return m->raster; }
+static void *geom_of(const drv_machine *m)   { return m->geom; }
+
+#define PARAMS(f) offsetof(drv_machine, f)
+
+/* The machine's models in report order (the order of their keys in a frame's
+** statistics); rank is the bottleneck's tie order (docs/stats.md). */
+static const drv_model_slot machine_models[] = {
+    { &gsc_model,           PARAMS(bus_p),    bus_of,    1 },
+    { &drv_host_model,      PARAMS(host),     stream_of, 2 },
+    { &drv_driver_model,    PARAMS(drv),      NULL,      0 },
+    { &texchip_model,       PARAMS(tex_p),    tex_of,    4 },
+    { &volchip_model,       PARAMS(vol_p),    vol_of,    3 },
+    { &lutmem_model,        PARAMS(lut_p),    NULL,      0 },
+    { &drv_precision_model, PARAMS(prec),     NULL,      0 },
+    { &raster_model,        PARAMS(raster_p), raster_of, 5 },
+    { &geom_model,          DRV_NO_PARAMS,    geom_of,   6 },
+    { &distributor_model,   DRV_NO_PARAMS,    NULL,      0 },
+    { &lightchip_model,     DRV_NO_PARAMS,    NULL,      0 },
+    { &concentrator_model,  DRV_NO_PARAMS,    NULL,      0 },
+    { &chip2d_model,        DRV_NO_PARAMS,    NULL,      0 },
+    { &drv_run_model,       PARAMS(run),      NULL,      0 },
+};
+
+const drv_model_slot *drv_machine_models(size_t *n)
+{
+    if (n)
+        *n = sizeof machine_models / sizeof machine_models[0];
+    return machine_models;
+}
+
+void *drv_machine_instance(const drv_machine *m, const drv_model_slot *slot)
+{
+    return slot->instance ? slot->instance(m) : NULL;
+}
+
+void drv_machine_reset(drv_machine *m, sim_time now)
+{
+    size_t n;
+    const drv_model_slot *slot = drv_machine_models(&n);
+    for (size_t i = 0; i < n; i++) {
+        void *inst = drv_machine_instance(m, &slot[i]);
+        if (inst && slot[i].model->reset)
+            slot[i].model->reset(inst, now);
+    }
+}
+
+/* Fill and check one model's parameters: into the machine when it keeps them,
+** else into scratch (the geometry stages, whose path fills its own copy). */
+static bool check_model(drv_machine *m, const drv_model_slot *slot, char *err, size_t errlen)
+{
+    const cfg_section *sec = slot->model->section;
+    if (!sec)
+        return true;
+    void *p = slot->params != DRV_NO_PARAMS ? (char *)m + slot->params : calloc(1, sec->struct_size);
+    if (!p)
+        return sim_errf(err, errlen, "machine: out of memory");
+    bool ok = cfg_fill(m->cfg, sec->name, p)
+                  ? sim_model_check(slot->model, p, err, errlen)
+                  : sim_errf(err, errlen, "machine: the configuration has no [%s] section", sec->name);
+    if (slot->params == DRV_NO_PARAMS)
+        free(p);
+    return ok;
 }
 
 cfg *drv_machine_config(const char *base, const char *ini_path, const char *const *settings,
@@ -158,19 +208,11 @@ drv_machine *drv_machine_create(cfg *c, char *err, size_t errlen)
         return NULL;
     }
     m->cfg = c;
-    cfg_fill(c, gsc_section.name, &m->bus_p);
-    cfg_fill(c, raster_section.name, &m->raster_p);
-    cfg_fill(c, texchip_section.name, &m->tex_p);
-    cfg_fill(c, volchip_section.name, &m->vol_p);
-    cfg_fill(c, lutmem_section.name, &m->lut_p);
-    cfg_fill(c, drv_host_section.name, &m->host);
-    cfg_fill(c, drv_driver_section.name, &m->drv);
-    cfg_fill(c, drv_run_section.name, &m->run);
-    cfg_fill(c, dp_precision_section.name, &m->prec);
-    if (!gsc_params_check(&m->bus_p, err, errlen) || !raster_params_check(&m->raster_p, err, errlen) ||
-        !texchip_params_check(&m->tex_p, err, errlen) || !volchip_params_check(&m->vol_p, err, errlen) ||
-        !dp_precision_check(&m->prec, err, errlen) || !lutmem_params_check(&m->lut_p, err, errlen))
-        goto fail;
+    size_t n;
+    const drv_model_slot *slot = drv_machine_models(&n);
+    for (size_t i = 0; i < n; i++)
+        if (!check_model(m, &slot[i], err, errlen))
+            goto fail;
     m->k = sim_create();
     if (!m->k) {
         sim_errf(err, errlen, "machine: out of memory for the kernel");

@@ -27,6 +27,7 @@
 #include "chips/volchip.h"
 #include "sim/config.h"
 #include "sim/event.h"
+#include "sim/model.h"
 #include "sim/stats.h"
 
 /* [host] */
@@ -59,12 +60,17 @@ typedef struct drv_run_params {
     bool image;                     /* compute the bit-true image */
 } drv_run_params;
 
-extern const cfg_section drv_host_section;
+extern const cfg_section drv_host_section;     /* defined with the host model, cmdstream.c */
 extern const cfg_section drv_driver_section;
 extern const cfg_section drv_run_section;
+/* The driver's protocol, the run's mode and the datapath's bit widths as models
+** (sim/model.h): parameters only. */
+extern const sim_model drv_driver_model;
+extern const sim_model drv_run_model;
+extern const sim_model drv_precision_model;
 
 /* Every section of the machine, in INI order (bus, chips, precision, host,
-** driver, run). *n gets the count. */
+** driver, run): a constant table. *n gets the count. */
 const cfg_section *const *drv_machine_sections(size_t *n);
 
 /* The configuration: the tables' defaults, then the INI text base (a built-in
@@ -74,6 +80,8 @@ const cfg_section *const *drv_machine_sections(size_t *n);
 cfg *drv_machine_config(const char *base, const char *ini_path, const char *const *settings,
                         char *err, size_t errlen);
 
+struct drv_stream;
+
 typedef struct drv_machine {
     cfg               *cfg;         /* owned */
     sim_kernel        *k;
@@ -82,6 +90,7 @@ typedef struct drv_machine {
     geom_path         *geom;
     volchip           *vol;         /* hooks set by the command stream */
     texchip           *tex;         /* created for the block size in use (drv_machine_texchip) */
+    struct drv_stream *stream;      /* the host CPU's command stream (drv_stream_create sets it) */
     uint64_t           tex_block_bytes;
     gsc_params         bus_p;
     raster_params      raster_p;
@@ -94,8 +103,31 @@ typedef struct drv_machine {
     drv_run_params     run;
 } drv_machine;
 
+/* One model of the machine (sim/model.h) and where the machine keeps it. */
+#define DRV_NO_PARAMS ((size_t)-1)
+typedef struct drv_model_slot {
+    const sim_model *model;
+    size_t           params;        /* offset of its params struct in drv_machine, or
+                                       DRV_NO_PARAMS (the geometry stages: their path keeps them) */
+    void          *(*instance)(const drv_machine *m);  /* NULL: parameters only */
+    int              rank;          /* place in the bottleneck's tie order, 1 first; 0: none */
+} drv_model_slot;
+
+/* The machine's models, a constant table in report order (the order of their
+** keys in a frame's statistics). Every section of drv_machine_sections belongs to
+** exactly one of them. *n gets the count. */
+const drv_model_slot *drv_machine_models(size_t *n);
+/* A slot's instance in m: NULL for a parameters-only model or a part not created
+** yet (the texture chips before the first volume draw, the stream before the driver
+** makes it). */
+void *drv_machine_instance(const drv_machine *m, const drv_model_slot *slot);
+/* A new measurement window at now for every model that exists. */
+void  drv_machine_reset(drv_machine *m, sim_time now);
+
 /* Wire the board for configuration c (taken over: destroyed with the machine,
-** also on failure). NULL with the reason in err. */
+** also on failure): every model's parameters are filled and checked first
+** (sim_model_check: the table's ranges, then the model's relations). NULL with
+** the reason in err. */
 drv_machine *drv_machine_create(cfg *c, char *err, size_t errlen);
 void         drv_machine_destroy(drv_machine *m);
 /* The texture chips for blocks of block_bytes, re-created (cache flushed) when the

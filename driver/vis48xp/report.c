@@ -1,7 +1,8 @@
 /*
 ** driver/vis48xp/report.c -- the per-frame report (see report.h). The summary comes first
-** so a table starts with the figures people look for; each model then reports
-** its own part, and the bottleneck is decided last from what they reported.
+** so a table starts with the figures people look for; each model of the machine's
+** table then reports its own part, and the bottleneck is decided last, from what
+** they reported, as the maximum of their utilizations.
 */
 #include "driver/vis48xp/report.h"
 
@@ -10,106 +11,34 @@
 
 static double get(const stats *s, const char *name)
 {
-    double v = 0;
-    return stats_get_f64(s, name, &v) ? v : 0;
+    return sim_model_stat(s, name);
 }
 
+/* The maximum of the models' utilizations; equal fractions go to the lower rank. */
 const char *drv_report_bottleneck(const stats *s, const drv_machine *m, char *buf, size_t buflen,
                                   double *busy)
 {
-    double best = -1;
-    char name[160] = "none (idle)";
-    /* 1. the bus */
-    double bus = get(s, "bus.utilization");
-    if (bus > best) {
-        double dma = get(s, "bus.bytes_dma") + get(s, "bus.bytes_board");
-        double pio = get(s, "bus.bytes_pio");
-        const char *cause = "PIO commands";
-        if (dma >= pio)
-            cause = get(s, "summary.cache.bytes_loaded") >= get(s, "geom.dma_bytes")
-                        ? "DMA of cache misses" : "DMA of vertex data";
-        snprintf(name, sizeof name, "%s bus (%s)",
-                 m->bus_p.edges == 2 ? "GSC-2X" : "GSC-1X", cause);
-        best = bus;
-    }
-    /* 2. the host CPU */
-    double host = get(s, "chips.host.busy_frac");
-    if (host > best) {
-        double irq = get(s, "host.irq_s"), cmd = get(s, "host.command_s");
-        double scan = get(s, "host.scan_s"), setup = get(s, "host.setup_s") - scan;
-        const char *cause = "writing commands";
-        double top = cmd;
-        if (irq > top) { top = irq; cause = "interrupt service"; }
-        if (scan > top) { top = scan; cause = "empty-block scan"; }
-        if (setup > top) { cause = "draw setup"; }
-        snprintf(name, sizeof name, "host CPU (%s)", cause);
-        best = host;
-    }
-    /* 3. the volume chipsets */
-    double vol = get(s, "volchip.busy_frac_max");
-    if (vol > best) {
-        double vox = get(s, "volchip.voxels") / (double)m->vol_p.voxels_per_clock;
-        double smp = get(s, "volchip.samples") / (double)m->vol_p.samples_per_clock;
-        snprintf(name, sizeof name, "volume chips (%s)",
-                 get(s, "volchip.lut_bound_frac") > 0.5 ? "classification-LUT memory lookups" :
-                 smp > vox ? "sample interpolation" : "voxel classification and shading");
-        best = vol;
-    }
-    /* 4. the texture RAM */
-    double tex = get(s, "texchip.busy_frac_max");
-    if (tex > best) {
-        snprintf(name, sizeof name, "texture RAM (read bandwidth to the volume chips)");
-        best = tex;
-    }
-    /* 5. the rasterizers */
-    double ras = get(s, "raster.busy_frac_max");
-    if (ras > best) {
-        double px = get(s, "raster.pixels") * (double)m->raster_p.pixel_cycles;
-        double fr = get(s, "raster.fragments") * (double)m->raster_p.frag_cycles;
-        double cl = get(s, "raster.clear_pixels") / (double)(m->raster_p.clear_pixels_per_cycle ?
-                                                            m->raster_p.clear_pixels_per_cycle : 1);
-        const char *cause = "volume fragment blending";
-        if (px > fr && px >= cl)
-            cause = "triangle pixels";
-        else if (cl > fr && cl > px)
-            cause = "clears";
-        snprintf(name, sizeof name, "rasterizers (%s)", cause);
-        best = ras;
-    }
-    /* 6.. the geometry stages */
-    double light = 0;
-    for (int i = 0; i < 64; i++) {
-        char key[48];
-        snprintf(key, sizeof key, "chips.light%d.busy_frac", i);
-        double v;
-        if (!stats_get_f64(s, key, &v))
-            break;
-        if (v > light)
-            light = v;
-    }
-    if (light > best) {
-        snprintf(name, sizeof name, "lighting chips (transform and lighting)");
-        best = light;
-    }
-    static const char *const stage[3][2] = {
-        { "chips.distributor.busy_frac", "distributor (command routing)" },
-        { "chips.concentrator.busy_frac", "concentrator (merging, float to fixed)" },
-        { "chips.chip2d.busy_frac", "2D chip" },
-    };
-    for (int i = 0; i < 3; i++) {
-        double v = get(s, stage[i][0]);
-        if (v > best) {
-            snprintf(name, sizeof name, "%s", stage[i][1]);
-            best = v;
+    sim_util win = { -1, "none (idle)" };
+    int win_rank = 0;
+    size_t n;
+    const drv_model_slot *slot = drv_machine_models(&n);
+    for (size_t i = 0; i < n; i++) {
+        if (!slot[i].model->utilization)
+            continue;
+        sim_util u = { 0, "" };
+        slot[i].model->utilization(drv_machine_instance(m, &slot[i]), s, &u);
+        if (u.busy > win.busy || (u.busy == win.busy && slot[i].rank < win_rank)) {
+            win = u;
+            win_rank = slot[i].rank;
         }
     }
-    if (best <= 0) {
-        snprintf(name, sizeof name, "none (idle)");
-        best = 0;
+    if (win.busy <= 0) {
+        win.busy = 0;
+        snprintf(win.cause, sizeof win.cause, "none (idle)");
     }
     if (busy)
-        *busy = best;
-    snprintf(buf, buflen, "%s", name);
+        *busy = win.busy;
+    snprintf(buf, buflen, "%s", win.cause);
     return buf;
 }
 
@@ -161,42 +90,17 @@ void drv_report_frame(stats *s, drv_machine *m, const drv_stream *st, const drv_
     stats_set_f64(s, "summary.bottleneck_busy_frac", 0, "fraction", "");
     stats_set_f64(s, "summary.raster_imbalance", 1, "ratio", "");
 
-    /* The models. */
-    gsc_report(m->bus, s, fi->end);
+    /* The models, in the machine's table order: the order of their keys. */
+    size_t n;
+    const drv_model_slot *slot = drv_machine_models(&n);
+    for (size_t i = 0; i < n; i++)
+        if (slot[i].model->report)
+            slot[i].model->report(drv_machine_instance(m, &slot[i]), s, fi->t0, fi->end);
     stats_set_u64(s, "summary.bus.bytes", (uint64_t)get(s, "bus.bytes"), "B", "bytes over the GSC bus");
     stats_set_f64(s, "summary.bus.utilization", get(s, "bus.utilization"), "fraction",
                   "fraction of the frame the bus was in a tenure");
     stats_set_f64(s, "summary.bus.saturated_fraction", get(s, "bus.saturated_fraction"), "fraction",
                   "fraction of the frame the bus was busy while another master waited");
-    drv_stream_report(st, s, fi->end);
-    if (m->tex) {
-        texchip_report(m->tex, s, fi->end);
-        stats_set_f64(s, "texchip.busy_frac_max", texchip_busy_frac(m->tex, fi->end), "fraction",
-                      "busy fraction of the busiest texture chip's RAM");
-    } else {
-        stats_set_f64(s, "texchip.busy_frac_max", 0, "fraction",
-                      "busy fraction of the busiest texture chip's RAM");
-    }
-    volchip_report(m->vol, s, fi->end);
-    raster_report(m->raster, s, fi->end);
-    /* Per-chip fractions over this frame's window (the array's own report divides by
-    ** the absolute end time). */
-    double rmax = 0, rsum = 0;
-    int nr = raster_nchips(m->raster);
-    for (int c = 0; c < nr; c++) {
-        sim_component comp;
-        if (!raster_component_at(m->raster, c, fi->end, &comp))
-            continue;
-        stats_component(s, "chips.", &comp, span);
-        double b = span ? (double)comp.busy_ps / (double)span : 0;
-        rsum += b;
-        if (b > rmax)
-            rmax = b;
-    }
-    stats_set_f64(s, "raster.busy_frac_max", rmax, "fraction", "busy fraction of the busiest rasterizer chip");
-    stats_set_f64(s, "raster.busy_frac_mean", nr ? rsum / nr : 0, "fraction",
-                  "mean busy fraction of the rasterizer chips");
-    geom_report(m->geom, s, fi->end);
 
     char buf[192];
     double busy = 0;
