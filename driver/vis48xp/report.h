@@ -3,11 +3,13 @@
 ** statistics registry (sim/stats.h); docs/stats.md documents every key.
 **
 ** The bottleneck is the resource with the highest busy fraction over the frame,
-** in words with its cause (e.g. "GSC-2X bus (DMA of cache misses)"). Candidates,
-** in the fixed order that breaks ties: the bus (utilisation), the host CPU, the
-** volume chipsets (the busiest), the texture RAM (the busiest chip), the
-** rasterizers (the busiest), the lighting chips (the busiest), the distributor,
-** the concentrator, the 2D chip.
+** in words with its cause (e.g. "GSC-2X bus (DMA of cache misses)"): the maximum
+** of the utilizations of the machine's models (sim/model.h), equal fractions going
+** to the lower rank of the model table (drv_machine_models). Candidates, in rank
+** order: the bus (utilisation), the host CPU, the volume chipsets (the busiest),
+** the texture RAM (the busiest chip), the rasterizers (the busiest), the geometry
+** path (its busiest stage; equal ones in the order lighting chips, distributor,
+** concentrator, 2D chip).
 */
 #ifndef DRV_REPORT_H
 #define DRV_REPORT_H
