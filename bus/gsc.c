@@ -77,26 +77,26 @@ static bool gsc_relations(const void *params, char *err, size_t errlen)
     uint64_t word = p->width_bits / 8;
     if (p->width_bits % 8)
         return sim_errf(err, errlen, "bus.width = %llu bits is not a whole number of bytes",
-                    (unsigned long long)p->width_bits);
+                        (unsigned long long)p->width_bits);
     if (p->dma_burst_bytes % word)
         return sim_errf(err, errlen, "bus.dma_burst_bytes = %llu is not a multiple of the %llu-byte word",
-                    (unsigned long long)p->dma_burst_bytes, (unsigned long long)word);
+                        (unsigned long long)p->dma_burst_bytes, (unsigned long long)word);
     if (p->pio_write_bytes % word)
         return sim_errf(err, errlen, "bus.pio_write_bytes = %llu is not a multiple of the %llu-byte word",
-                    (unsigned long long)p->pio_write_bytes, (unsigned long long)word);
+                        (unsigned long long)p->pio_write_bytes, (unsigned long long)word);
     if (p->pio_read_bytes % word)
         return sim_errf(err, errlen, "bus.pio_read_bytes = %llu is not a multiple of the %llu-byte word",
-                    (unsigned long long)p->pio_read_bytes, (unsigned long long)word);
+                        (unsigned long long)p->pio_read_bytes, (unsigned long long)word);
     if (p->page_bytes % p->dma_burst_bytes)
         return sim_errf(err, errlen, "bus.page_bytes = %llu is not a multiple of bus.dma_burst_bytes = %llu",
-                    (unsigned long long)p->page_bytes, (unsigned long long)p->dma_burst_bytes);
+                        (unsigned long long)p->page_bytes, (unsigned long long)p->dma_burst_bytes);
     if (p->dma_tenure_bytes % p->dma_burst_bytes)
         return sim_errf(err, errlen, "bus.dma_tenure_bytes = %llu is not a multiple of bus.dma_burst_bytes = %llu",
-                    (unsigned long long)p->dma_tenure_bytes, (unsigned long long)p->dma_burst_bytes);
+                        (unsigned long long)p->dma_tenure_bytes, (unsigned long long)p->dma_burst_bytes);
     if (p->pio_tenure_bytes % p->pio_write_bytes || p->pio_tenure_bytes % p->pio_read_bytes)
         return sim_errf(err, errlen, "bus.pio_tenure_bytes = %llu is not a multiple of bus.pio_write_bytes"
-                    " = %llu and bus.pio_read_bytes = %llu", (unsigned long long)p->pio_tenure_bytes,
-                    (unsigned long long)p->pio_write_bytes, (unsigned long long)p->pio_read_bytes);
+                        " = %llu and bus.pio_read_bytes = %llu", (unsigned long long)p->pio_tenure_bytes,
+                        (unsigned long long)p->pio_write_bytes, (unsigned long long)p->pio_read_bytes);
     return true;
 }
 
@@ -338,25 +338,25 @@ bool gsc_submit(gsc_bus *b, const gsc_xfer *x)
         return sim_errf(b->err, sizeof b->err, "%s: gsc_submit without a transfer", b->name);
     if ((unsigned)x->master >= GSC_NMASTERS)
         return sim_errf(b->err, sizeof b->err, "%s: unknown master %d (pio, dma, board are 0..2)",
-                    b->name, (int)x->master);
+                        b->name, (int)x->master);
     if ((unsigned)x->dir > GSC_READ)
         return sim_errf(b->err, sizeof b->err, "%s: unknown direction %d from master %s",
-                    b->name, (int)x->dir, master_names[x->master]);
+                        b->name, (int)x->dir, master_names[x->master]);
     if (x->bytes == 0)
         return sim_errf(b->err, sizeof b->err, "%s: transfer of 0 bytes from master %s"
-                    " (a transfer moves at least one byte)", b->name, master_names[x->master]);
+                        " (a transfer moves at least one byte)", b->name, master_names[x->master]);
     if (x->bytes > GSC_MAX_BYTES)
         return sim_errf(b->err, sizeof b->err, "%s: transfer of %llu bytes from master %s exceeds"
-                    " the %llu-byte limit", b->name, (unsigned long long)x->bytes,
-                    master_names[x->master], (unsigned long long)GSC_MAX_BYTES);
+                        " the %llu-byte limit", b->name, (unsigned long long)x->bytes,
+                        master_names[x->master], (unsigned long long)GSC_MAX_BYTES);
     if (x->addr > UINT64_MAX - x->bytes)
         return sim_errf(b->err, sizeof b->err, "%s: transfer at 0x%llx of %llu bytes from master %s"
-                    " wraps the address space", b->name, (unsigned long long)x->addr,
-                    (unsigned long long)x->bytes, master_names[x->master]);
+                        " wraps the address space", b->name, (unsigned long long)x->addr,
+                        (unsigned long long)x->bytes, master_names[x->master]);
     gsc_req r = { *x, x->addr, sim_now(b->k), false };
     if (!queue_push(&b->q[x->master], &r))
         return sim_errf(b->err, sizeof b->err, "%s: out of memory queueing a transfer from master %s",
-                    b->name, master_names[x->master]);
+                        b->name, master_names[x->master]);
     sim_time now = sim_now(b->k);
     if (b->busy) {
         if (!b->sat && (int)x->master != b->owner) {

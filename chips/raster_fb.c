@@ -31,17 +31,17 @@ raster_fb *rfb_create(int w, int h, int color_bits, int z_bits, int subpixel_bit
     }
     if (color_bits < RFB_MIN_COLOR_BITS || color_bits > RFB_MAX_COLOR_BITS) {
         sim_errf(err, errlen, "raster_fb: color_bits %d outside %d..%d", color_bits,
-                RFB_MIN_COLOR_BITS, RFB_MAX_COLOR_BITS);
+                 RFB_MIN_COLOR_BITS, RFB_MAX_COLOR_BITS);
         return NULL;
     }
     if (z_bits < RFB_MIN_Z_BITS || z_bits > RFB_MAX_Z_BITS) {
         sim_errf(err, errlen, "raster_fb: z_bits %d outside %d..%d", z_bits, RFB_MIN_Z_BITS,
-                RFB_MAX_Z_BITS);
+                 RFB_MAX_Z_BITS);
         return NULL;
     }
     if (subpixel_bits < RFB_MIN_SUBPIXEL || subpixel_bits > RFB_MAX_SUBPIXEL) {
         sim_errf(err, errlen, "raster_fb: subpixel_bits %d outside %d..%d", subpixel_bits,
-                RFB_MIN_SUBPIXEL, RFB_MAX_SUBPIXEL);
+                 RFB_MIN_SUBPIXEL, RFB_MAX_SUBPIXEL);
         return NULL;
     }
     raster_fb *fb = calloc(1, sizeof *fb);
@@ -634,8 +634,8 @@ VXenum rfb_draw_triangles(raster_fb *fb, const vx_state *s, const vx_tri_batch *
     int64_t lim = (int64_t)1 << (29 - fb->subpixel_bits);
     if (s->viewport[2] > lim || s->viewport[3] > lim) {
         sim_errf(err, errlen, "raster_fb: viewport %dx%d exceeds %lld pixels, the limit of %d"
-                " sub-pixel bits", s->viewport[2], s->viewport[3], (long long)lim,
-                fb->subpixel_bits);
+                 " sub-pixel bits", s->viewport[2], s->viewport[3], (long long)lim,
+                 fb->subpixel_bits);
         return VX_INVALID_VALUE;
     }
     if (frags_per_chip && (!il || il->nchips < 1)) {

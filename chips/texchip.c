@@ -110,15 +110,15 @@ texchip *texchip_create(sim_kernel *k, const texchip_params *p, uint64_t block_b
     if (cap < TEXCHIP_MIN_SLOTS) {
         /* A command's neighbourhood could never be held at once: say what would do. */
         sim_errf(err, errlen, "texchip.ram = %llu B / texchip.copies = %llu holds %llu blocks of %llu B;"
-             " a block and its 26 neighbours need %d, i.e. texchip.ram >= %llu B",
-             (unsigned long long)p->ram_bytes, (unsigned long long)p->copies,
-             (unsigned long long)cap, (unsigned long long)block_bytes, TEXCHIP_MIN_SLOTS,
-             (unsigned long long)(TEXCHIP_MIN_SLOTS * block_bytes * p->copies));
+                 " a block and its 26 neighbours need %d, i.e. texchip.ram >= %llu B",
+                 (unsigned long long)p->ram_bytes, (unsigned long long)p->copies,
+                 (unsigned long long)cap, (unsigned long long)block_bytes, TEXCHIP_MIN_SLOTS,
+                 (unsigned long long)(TEXCHIP_MIN_SLOTS * block_bytes * p->copies));
         return NULL;
     }
     if (cap > (1u << 26)) {
         sim_errf(err, errlen, "texchip: %llu slots is beyond the model's limit of 2^26",
-             (unsigned long long)cap);
+                 (unsigned long long)cap);
         return NULL;
     }
     uint64_t hsize = 1;

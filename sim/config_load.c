@@ -105,7 +105,7 @@ static void unknown_key_err(const cfg_section *s, const char *where, const char 
             o += (size_t)n;
         }
         sim_errf(err, errlen, "%s: [%s] %s: unknown key (known keys: %s)", where, s->name, key,
-                s->nparams ? keys : "none");
+                 s->nparams ? keys : "none");
     }
 }
 
@@ -181,7 +181,7 @@ static int machine_key(load_state *st, const char *where, const char *name, cons
         ok = (value[i] >= 'a' && value[i] <= 'z') || (value[i] >= '0' && value[i] <= '9') || value[i] == '_';
     if (!ok) {
         sim_errf(st->err, st->errlen, "%s: [machine] kind = \"%s\": not a machine name (see `vxsim machines`)",
-                where, value);
+                 where, value);
         st->failed = true;
         return 0;
     }
@@ -217,7 +217,7 @@ static char *load_reader(char *buf, int num, void *user)
     where_str(st->origin, st->line, where, sizeof where);
     if (num < 3 || n > (size_t)num - 2) {
         sim_errf(st->err, st->errlen, "%s: line too long (at most %d characters, comments excluded)",
-                where, num - 2);
+                 where, num - 2);
         st->failed = true;
         return NULL;
     }
@@ -230,7 +230,7 @@ static char *load_reader(char *buf, int num, void *user)
         }
         if (close + 1 != e) {
             sim_errf(st->err, st->errlen, "%s: unexpected text \"%.*s\" after section header",
-                    where, (int)(e - close - 1), close + 1);
+                     where, (int)(e - close - 1), close + 1);
             st->failed = true;
             return NULL;
         }
@@ -286,7 +286,7 @@ static int load_handler(void *user, const char *section, const char *name, const
     int *seen = &st->seen[st->c->first[sec] + (size_t)key];
     if (*seen) {
         sim_errf(st->err, st->errlen, "%s: [%s] %s: duplicate key (first set on line %d)",
-                where, s->name, name, *seen);
+                 where, s->name, name, *seen);
         st->failed = true;
         return 0;
     }
@@ -428,7 +428,7 @@ bool cfg_set(cfg *c, const char *assignment, const char *origin, char *err, size
     const char *dot = memchr(lb, '.', (size_t)(le - lb));
     if (!dot || dot == lb || dot + 1 == le) {
         sim_errf(err, errlen, "%s: \"%s\": expected section.key=value (no '.' between section and key)",
-                origin, assignment);
+                 origin, assignment);
         return false;
     }
     char key[128], value[512];

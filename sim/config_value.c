@@ -252,7 +252,7 @@ static bool find_unit(const num_lex *lx, cfg_type t, cfg_unit u, uint64_t *mul,
         }
     if (u == CFG_UNIT_NONE) {
         sim_errf(why, whylen, "unexpected unit \"%.*s\" (this key takes a plain number)",
-                (int)lx->n_unit, lx->unit);
+                 (int)lx->n_unit, lx->unit);
     } else {
         char list[128];
         unit_list(u, list, sizeof list);
@@ -336,7 +336,7 @@ static bool exact_u64(const num_lex *lx, uint64_t mul, const char *base, uint64_
     return true;
 too_big:
     sim_errf(why, whylen, "too large (the maximum is %" PRIu64 "%s%s)", UINT64_MAX,
-            *base ? " " : "", base);
+             *base ? " " : "", base);
     return false;
 not_whole:
     sim_errf(why, whylen, "not a whole number%s%s", *base ? " of " : "", base);
@@ -535,7 +535,7 @@ bool cfg_check_range(const cfg_param *p, const cfg_parsed *v, char *why, size_t 
         fmt_bound(p->min, lo, sizeof lo);
         fmt_bound(p->max, hi, sizeof hi);
         sim_errf(why, whylen, "%s%s%s is out of range [%s, %s]%s%s", val, *unit ? " " : "", unit,
-                lo, hi, *unit ? " " : "", unit);
+                 lo, hi, *unit ? " " : "", unit);
         return false;
     }
     return true;

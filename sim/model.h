@@ -30,8 +30,9 @@ typedef struct sim_model {
     ** theirs (the geometry path: its stages). */
     const cfg_section *section;
     /* Relations between keys that the per-key ranges of the table cannot express
-    ** (a size a multiple of another, a power of two); NULL: none. The message
-    ** names "section.key". */
+    ** (a size a multiple of another, a power of two); NULL: none. Called only on
+    ** params inside their ranges (so it may divide by a key whose minimum is 1).
+    ** The message names "section.key". */
     bool (*relations)(const void *params, char *err, size_t errlen);
     /* Operations on an instance; all NULL for a model that is parameters only
     ** (a memory or a set of widths another model charges, the driver's protocol).

@@ -712,10 +712,10 @@ bool drv_stream_check_idle(const drv_stream *s, char *err, size_t errlen)
         return true;
     const drv_draw *d = s->head;
     return sim_errf(err, errlen, "driver: the timing model stopped with %zu draw(s) unfinished; the"
-                " oldest has %zu of %zu block commands finished (%zu written), %zu fragment"
-                " batches pending; %zu interrupts queued, %zu commands awaiting cache slots",
-                s->nflight, d->nfinished, d->ncmds, d->written, d->frags_pending, s->irq_n,
-                s->reserve_q.n);
+                    " oldest has %zu of %zu block commands finished (%zu written), %zu fragment"
+                    " batches pending; %zu interrupts queued, %zu commands awaiting cache slots",
+                    s->nflight, d->nfinished, d->ncmds, d->written, d->frags_pending, s->irq_n,
+                    s->reserve_q.n);
 }
 
 drv_stream_counts drv_stream_get_counts(const drv_stream *s)

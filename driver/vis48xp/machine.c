@@ -177,7 +177,7 @@ cfg *drv_machine_config(const char *base, const char *ini_path, const char *cons
         FILE *f = fopen(ini_path, "r");
         if (!f) {
             sim_errf(err, errlen, "machine description \"%s\": cannot read it (%s)", ini_path,
-                    strerror(errno));
+                     strerror(errno));
             cfg_destroy(c);
             return NULL;
         }
