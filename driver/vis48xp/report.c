@@ -9,11 +9,6 @@
 #include <stdio.h>
 #include <string.h>
 
-static double get(const stats *s, const char *name)
-{
-    return sim_model_stat(s, name);
-}
-
 /* The maximum of the models' utilizations; equal fractions go to the lower rank. */
 const char *drv_report_bottleneck(const stats *s, const drv_machine *m, char *buf, size_t buflen,
                                   double *busy)
@@ -96,10 +91,10 @@ void drv_report_frame(stats *s, drv_machine *m, const drv_stream *st, const drv_
     for (size_t i = 0; i < n; i++)
         if (slot[i].model->report)
             slot[i].model->report(drv_machine_instance(m, &slot[i]), s, fi->t0, fi->end);
-    stats_set_u64(s, "summary.bus.bytes", (uint64_t)get(s, "bus.bytes"), "B", "bytes over the GSC bus");
-    stats_set_f64(s, "summary.bus.utilization", get(s, "bus.utilization"), "fraction",
+    stats_set_u64(s, "summary.bus.bytes", (uint64_t)sim_model_stat(s, "bus.bytes"), "B", "bytes over the GSC bus");
+    stats_set_f64(s, "summary.bus.utilization", sim_model_stat(s, "bus.utilization"), "fraction",
                   "fraction of the frame the bus was in a tenure");
-    stats_set_f64(s, "summary.bus.saturated_fraction", get(s, "bus.saturated_fraction"), "fraction",
+    stats_set_f64(s, "summary.bus.saturated_fraction", sim_model_stat(s, "bus.saturated_fraction"), "fraction",
                   "fraction of the frame the bus was busy while another master waited");
 
     char buf[192];
@@ -108,7 +103,7 @@ void drv_report_frame(stats *s, drv_machine *m, const drv_stream *st, const drv_
     stats_set_str(s, "summary.bottleneck", buf,
                   "the resource with the highest busy fraction, and why it is busy");
     stats_set_f64(s, "summary.bottleneck_busy_frac", busy, "fraction", "that resource's busy fraction");
-    stats_set_f64(s, "summary.raster_imbalance", get(s, "raster.imbalance"), "ratio",
+    stats_set_f64(s, "summary.raster_imbalance", sim_model_stat(s, "raster.imbalance"), "ratio",
                   "busiest rasterizer chip's work / mean chip work");
     stats_set_f64(s, "host.wall_s", fi->wall_s, "s", "host wall-clock time the simulator spent on the frame");
     stats_set_f64(s, "host.real_time_factor", fi->wall_s > 0 ? secs / fi->wall_s : 0, "ratio",
