@@ -16,6 +16,7 @@
 
 #include "sim/clock.h"
 #include "sim/link.h"
+#include "sim/error.h"
 
 const cfg_section *const geom_sections[GEOM_NSECTIONS] = {
     &distributor_section, &chip2d_section, &lightchip_section, &concentrator_section
@@ -107,12 +108,6 @@ static void internal_error(const char *what)
     /* A broken invariant of this file, never bad input: stop loudly. */
     fprintf(stderr, "chips/geometry.c: internal error: %s\n", what);
     abort();
-}
-
-static void set_err(char *err, size_t errlen, const char *msg)
-{
-    if (err && errlen)
-        snprintf(err, errlen, "%s", msg);
 }
 
 /* ------------------------------------------------------------ coverage */
@@ -563,11 +558,8 @@ static bool fill_section(const cfg *c, const cfg_section *sec, void *out,
         defaults(out);
         return true;
     }
-    if (!cfg_fill(c, sec->name, out)) {
-        if (err && errlen)
-            snprintf(err, errlen, "geom_create: the configuration has no [%s] section", sec->name);
-        return false;
-    }
+    if (!cfg_fill(c, sec->name, out))
+        return sim_errf(err, errlen, "geom_create: the configuration has no [%s] section", sec->name);
     return true;
 }
 
@@ -593,7 +585,7 @@ geom_path *geom_create(sim_kernel *k, gsc_bus *bus, raster_array *r, const cfg *
     concentrator_params cp;
     chip2d_params tp;
     if (!k || !r) {
-        set_err(err, errlen, k ? "geom_create: no rasterizers" : "geom_create: no kernel");
+        sim_errf(err, errlen, "geom_create: no %s", k ? "rasterizers" : "kernel");
         return NULL;
     }
     if (!fill_section(c, &distributor_section, &dp, dist_defaults, err, errlen) ||
@@ -606,7 +598,7 @@ geom_path *geom_create(sim_kernel *k, gsc_bus *bus, raster_array *r, const cfg *
         return NULL;
     geom_path *g = calloc(1, sizeof *g);
     if (!g) {
-        set_err(err, errlen, "geom_create: out of memory");
+        sim_errf(err, errlen, "geom_create: out of memory");
         return NULL;
     }
     g->k = k;
@@ -646,7 +638,7 @@ geom_path *geom_create(sim_kernel *k, gsc_bus *bus, raster_array *r, const cfg *
         ok = ok && g->unit_in[u] && g->unit_out[u];
     }
     if (!ok) {
-        set_err(err, errlen, "geom_create: cannot create the stage queues (out of memory)");
+        sim_errf(err, errlen, "geom_create: cannot create the stage queues (out of memory)");
         geom_destroy(g);
         return NULL;
     }
@@ -1034,3 +1026,57 @@ void geom_reset(geom_path *g, sim_time now)
     g->n_batches = g->n_cmds = g->n_tris = g->n_verts = g->n_strips = g->n_pixels = 0;
     g->dma_bytes = g->tris_done = g->verts_done = 0;
 }
+
+/* ------------------------------------------------------------------ model */
+
+static void geom_model_reset(void *inst, sim_time now)
+{
+    geom_reset(inst, now);
+}
+
+static void geom_model_report(void *inst, stats *s, sim_time t0, sim_time end)
+{
+    (void)t0;   /* the path keeps its own window start */
+    geom_report(inst, s, end);
+}
+
+static double reported_busy(const stats *s, const sim_component *c)
+{
+    char key[80];
+    snprintf(key, sizeof key, "chips.%s.busy_frac", c->name);
+    return sim_model_stat(s, key);
+}
+
+/* The busiest stage, as reported; ties go to the lighting chips (the busiest of
+** them), then the distributor, the concentrator, the 2D chip. The bus and the
+** rasterizers are models of their own. */
+static void geom_model_utilization(const void *inst, const stats *s, sim_util *out)
+{
+    const geom_path *g = inst;
+    double light = 0;
+    for (int i = 0; i < g->nlight; i++) {
+        double v = reported_busy(s, &g->light[i].comp);
+        if (v > light)
+            light = v;
+    }
+    const struct { const sim_component *c; const char *what; } stage[3] = {
+        { &g->dist.comp, "distributor (command routing)" },
+        { &g->conc.comp, "concentrator (merging, float to fixed)" },
+        { &g->c2d.comp, "2D chip" },
+    };
+    out->busy = light;
+    snprintf(out->cause, sizeof out->cause, "lighting chips (transform and lighting)");
+    for (int i = 0; i < 3; i++) {
+        double v = reported_busy(s, stage[i].c);
+        if (v > out->busy) {
+            out->busy = v;
+            snprintf(out->cause, sizeof out->cause, "%s", stage[i].what);
+        }
+    }
+}
+
+/* The stages own their sections (geom_sections); the path has none of its own. */
+const sim_model geom_model = {
+    "geom", NULL, NULL,
+    geom_model_reset, geom_model_report, geom_model_utilization
+};
