@@ -46,26 +46,15 @@ const cfg_section dp_precision_section = {
 
 void dp_precision_default(dp_precision *p)
 {
-    for (size_t i = 0; i < dp_precision_section.nparams; i++) {
-        const cfg_param *q = &dp_prec_table[i];
-        *(uint64_t *)((char *)p + q->offset) = (uint64_t)q->def;
-    }
+    cfg_section_defaults(&dp_precision_section, p);
 }
 
+/* The table's ranges, by the one shared check; the widths have no relations. */
 bool dp_precision_check(const dp_precision *p, char *err, size_t errlen)
 {
-    if (!p) {
+    if (!p)
         return sim_errf(err, errlen, "precision: NULL");
-    }
-    for (size_t i = 0; i < dp_precision_section.nparams; i++) {
-        const cfg_param *q = &dp_prec_table[i];
-        uint64_t v = *(const uint64_t *)((const char *)p + q->offset);
-        if ((double)v < q->min || (double)v > q->max) {
-            return sim_errf(err, errlen, "precision.%s = %llu bits outside %g..%g", q->key,
-                           (unsigned long long)v, q->min, q->max);
-        }
-    }
-    return true;
+    return cfg_section_check(&dp_precision_section, p, err, errlen);
 }
 
 raster_fb *dp_fb_create(const dp_precision *p, int w, int h, char *err, size_t errlen)
