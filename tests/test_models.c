@@ -64,7 +64,7 @@ static void test_every_model_is_complete(void **state)
         else
             assert_string_equal(m->name, "geom");
         /* A part that exists at run time has the whole contract and a rank. */
-        if (slot[i].instance) {
+        if (slot[i].instance != DRV_NO_INSTANCE) {
             assert_non_null(m->reset);
             assert_non_null(m->report);
             assert_non_null(m->utilization);

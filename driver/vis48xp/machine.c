@@ -89,33 +89,26 @@ const cfg_section *const *drv_machine_sections(size_t *n)
     return machine_sections;
 }
 
-/* Where each model's instance lives (NULL: not created yet). */
-static void *bus_of(const drv_machine *m)    { return m->bus; }
-static void *stream_of(const drv_machine *m) { return m->stream; }
-static void *tex_of(const drv_machine *m)    { return m->tex; }
-static void *vol_of(const drv_machine *m)    { return m->vol; }
-static void *raster_of(const drv_machine *m) { return m->raster; }
-static void *geom_of(const drv_machine *m)   { return m->geom; }
-
 #define PARAMS(f) offsetof(drv_machine, f)
+#define INST(f)   offsetof(drv_machine, f)      /* a model's instance pointer */
 
 /* The machine's models in report order (the order of their keys in a frame's
 ** statistics); rank is the bottleneck's tie order (docs/stats.md). */
 static const drv_model_slot machine_models[] = {
-    { &gsc_model,           PARAMS(bus_p),    bus_of,    1 },
-    { &drv_host_model,      PARAMS(host),     stream_of, 2 },
-    { &drv_driver_model,    PARAMS(drv),      NULL,      0 },
-    { &texchip_model,       PARAMS(tex_p),    tex_of,    4 },
-    { &volchip_model,       PARAMS(vol_p),    vol_of,    3 },
-    { &lutmem_model,        PARAMS(lut_p),    NULL,      0 },
-    { &drv_precision_model, PARAMS(prec),     NULL,      0 },
-    { &raster_model,        PARAMS(raster_p), raster_of, 5 },
-    { &geom_model,          DRV_NO_PARAMS,    geom_of,   6 },
-    { &distributor_model,   DRV_NO_PARAMS,    NULL,      0 },
-    { &lightchip_model,     DRV_NO_PARAMS,    NULL,      0 },
-    { &concentrator_model,  DRV_NO_PARAMS,    NULL,      0 },
-    { &chip2d_model,        DRV_NO_PARAMS,    NULL,      0 },
-    { &drv_run_model,       PARAMS(run),      NULL,      0 },
+    { &gsc_model,            PARAMS(bus_p),    INST(bus),       1 },
+    { &drv_host_model,       PARAMS(host),     INST(stream),    2 },
+    { &drv_driver_model,     PARAMS(drv),      DRV_NO_INSTANCE, 0 },
+    { &texchip_model,        PARAMS(tex_p),    INST(tex),       4 },
+    { &volchip_model,        PARAMS(vol_p),    INST(vol),       3 },
+    { &lutmem_model,         PARAMS(lut_p),    DRV_NO_INSTANCE, 0 },
+    { &drv_precision_model,  PARAMS(prec),     DRV_NO_INSTANCE, 0 },
+    { &raster_model,         PARAMS(raster_p), INST(raster),    5 },
+    { &geom_model,           DRV_NO_PARAMS,    INST(geom),      6 },
+    { &distributor_model,    DRV_NO_PARAMS,    DRV_NO_INSTANCE, 0 },
+    { &lightchip_model,      DRV_NO_PARAMS,    DRV_NO_INSTANCE, 0 },
+    { &concentrator_model,   DRV_NO_PARAMS,    DRV_NO_INSTANCE, 0 },
+    { &chip2d_model,         DRV_NO_PARAMS,    DRV_NO_INSTANCE, 0 },
+    { &drv_run_model,        PARAMS(run),      DRV_NO_INSTANCE, 0 },
 };
 
 const drv_model_slot *drv_machine_models(size_t *n)
@@ -127,7 +120,7 @@ const drv_model_slot *drv_machine_models(size_t *n)
 
 void *drv_machine_instance(const drv_machine *m, const drv_model_slot *slot)
 {
-    return slot->instance ? slot->instance(m) : NULL;
+    return slot->instance == DRV_NO_INSTANCE ? NULL : *(void *const *)((const char *)m + slot->instance);
 }
 
 void drv_machine_reset(drv_machine *m, sim_time now)

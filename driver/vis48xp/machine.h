@@ -104,12 +104,14 @@ typedef struct drv_machine {
 } drv_machine;
 
 /* One model of the machine (sim/model.h) and where the machine keeps it. */
-#define DRV_NO_PARAMS ((size_t)-1)
+#define DRV_NO_PARAMS   ((size_t)-1)
+#define DRV_NO_INSTANCE ((size_t)-1)
 typedef struct drv_model_slot {
     const sim_model *model;
     size_t           params;        /* offset of its params struct in drv_machine, or
                                        DRV_NO_PARAMS (the geometry stages: their path keeps them) */
-    void          *(*instance)(const drv_machine *m);  /* NULL: parameters only */
+    size_t           instance;      /* offset of its instance pointer in drv_machine, or
+                                       DRV_NO_INSTANCE: parameters only */
     int              rank;          /* place in the bottleneck's tie order, 1 first; 0: none */
 } drv_model_slot;
 
