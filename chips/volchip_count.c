@@ -734,7 +734,7 @@ VXenum dp_count_begin(const vx_state *s, const vx_block_list *bl, const dp_optio
     if (!dp_options_valid(o, err, errlen))
         return VX_INVALID_VALUE;
     dp_count_job *j = calloc(1, sizeof *j);
-    dp_ctx *x = calloc(1, sizeof *x);
+    dp_ctx *x = dp_ctx_alloc();
     if (!j || !x) {
         free(j);
         free(x);

@@ -82,6 +82,15 @@ bool dp_work_reset(dp_work *w, int nblocks, int nchips)
     return true;
 }
 
+dp_ctx *dp_ctx_alloc(void)
+{
+    size_t a = _Alignof(dp_ctx), n = (sizeof(dp_ctx) + a - 1) / a * a;
+    dp_ctx *x = aligned_alloc(a, n);
+    if (x)
+        memset(x, 0, n);
+    return x;
+}
+
 void dp_ctx_free(dp_ctx *x)
 {
     dp_pool_stop(x);

@@ -73,8 +73,11 @@ typedef struct dp_light_fx {
     double  Ld[3];                  /* directional: unit L in double */
 } dp_light_fx;
 
+/* Each thread's own: cache-line aligned, so one thread's counters (written per
+** segment) never share a line with the other thread's pointers; at 136 bytes the
+** two used to share one. */
 typedef struct dp_thread {
-    int       tid;
+    _Alignas(64) int tid;
     uint16_t *raw;                  /* gather buffer (intensity, voxel_bits values) */
     uint8_t  *idx;                  /* gather buffer (labels) */
     uint8_t  *mrow;                 /* one row's visible-and-not-skipped flags */
@@ -259,6 +262,9 @@ bool   dp_work_reset(dp_work *w, int nblocks, int nchips);
 VXenum dp_ctx_init(dp_ctx *x, const vx_state *s, const vx_block_list *bl, const dp_options *o,
                    char *err, size_t errlen);
 void   dp_ctx_free(dp_ctx *x);
+/* A zeroed context at its type's alignment (the threads' parts are cache-line
+** aligned, which calloc does not promise); release with free after dp_ctx_free. */
+dp_ctx *dp_ctx_alloc(void);
 /* The pixels a draw visits: the viewport clipped to the drawable. */
 void   dp_draw_rect(const vx_state *s, int r[4]);
 /* The per-thread counts into w; false (err set) when one does not fit. */

@@ -193,7 +193,7 @@ VXenum dp_render_volume(raster_fb *fb, const vx_state *s, const vx_block_list *b
                 " %d / %d", fb->color_bits, fb->z_bits, (int)p->color_bits, (int)p->z_bits);
         return VX_INVALID_VALUE;
     }
-    dp_ctx *x = calloc(1, sizeof *x);
+    dp_ctx *x = dp_ctx_alloc();
     if (!x) {
         sim_errf(err, errlen, "volchip: out of memory");
         return VX_OUT_OF_MEMORY;
