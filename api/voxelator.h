@@ -408,8 +408,10 @@ typedef struct VXcounter {
 /* Frames closed so far on the current context (0, 1, ...). */
 VXint       vxGetFrameCount(void);
 /* The counters of closed frame `frame` (0-based, or VX_LAST_FRAME): how many, one by
-** index (0 .. count-1, in the report's order), or one by name. Strings stay valid
-** while the context lives. A frame not closed, an index outside the range, a NULL
+** index (0 .. count-1, in the report's order), or one by name. A machine keeps its
+** most recent frames only (the board: run.frame_history, 64): an older frame is
+** VX_INVALID_VALUE; read every frame in the callback to see them all. Strings stay
+** valid while the frame is kept. A frame not closed, an index outside the range, a NULL
 ** out or an unknown name: VX_INVALID_VALUE, and -1 / VX_FALSE. */
 VXint       vxGetCounterCount(VXint frame);
 VXboolean   vxGetCounter(VXint frame, VXint index, VXcounter *out);

@@ -31,8 +31,8 @@ struct stats;                       /* sim/stats.h: a frame's named figures */
 
 typedef struct vx_backend vx_backend;
 
-/* Called as each frame closes, with its figures (valid during the call and
-** afterwards through frame_stats, while the backend lives). */
+/* Called as each frame closes, with its figures (valid during the call, and
+** afterwards through frame_stats while the machine keeps that frame). */
 typedef void (*vx_frame_fn)(void *ctx, uint64_t frame, const struct stats *s);
 
 typedef struct vx_backend_ops {

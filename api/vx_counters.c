@@ -36,7 +36,9 @@ static const stats *frame_of(struct vx_context *c, VXint frame, const char *fn)
     }
     const stats *s = c->be->ops->frame_stats(c->be, (size_t)frame);
     if (!s)
-        vx_error(c, VX_INVALID_VALUE, fn, "frame %d: no report kept", frame);
+        vx_error(c, VX_INVALID_VALUE, fn, "frame %d: its report is no longer kept (the machine keeps"
+                 " the most recent frames; see its frame history setting, run.frame_history on"
+                 " the board)", frame);
     return s;
 }
 

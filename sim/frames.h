@@ -8,6 +8,8 @@
 ** host issue frame n+1 while frame n still runs, but frame n+1 never closes
 ** first. At each close the machine writes the frame's report (report op) into a
 ** fresh statistics registry, which the ledger keeps and hands to the callback.
+** It keeps the most recent `keep` reports (a ring), so memory stays bounded on
+** runs of any length; a tool that wants every frame takes each from the callback.
 **
 ** Invariants: open frames are numbered next_frame, next_frame + 1, ...; the last
 ** one is the frame being issued, never swapped; only the oldest can close.
@@ -47,8 +49,10 @@ typedef void (*sim_frame_fn)(void *ctx, uint64_t frame, const stats *s);
 
 typedef struct sim_ledger sim_ledger;
 
-/* The ledger with frame 0 open; NULL without memory. ops and owner are borrowed. */
-sim_ledger *sim_ledger_create(const sim_ledger_ops *ops, void *owner);
+/* The ledger with frame 0 open, keeping the last `keep` closed frames' reports
+** (0: every one, for tests and tools that ask); NULL without memory. ops and
+** owner are borrowed. */
+sim_ledger *sim_ledger_create(const sim_ledger_ops *ops, void *owner, size_t keep);
 void        sim_ledger_destroy(sim_ledger *l);
 
 /* The frame the application is issuing into. */
@@ -63,8 +67,10 @@ void        sim_ledger_item_done(sim_ledger *l, uint64_t frame);
 /* Close every leading frame that is swapped and complete. */
 void        sim_ledger_try_close(sim_ledger *l);
 
-/* Closed frames' reports, kept for the ledger's life. */
+/* Frames closed so far, and frame i's report: NULL when i is not closed yet or
+** no longer kept (i < sim_ledger_oldest). */
 size_t       sim_ledger_count(const sim_ledger *l);
+size_t       sim_ledger_oldest(const sim_ledger *l);
 const stats *sim_ledger_at(const sim_ledger *l, size_t i);
 void         sim_ledger_set_callback(sim_ledger *l, sim_frame_fn fn, void *ctx);
 

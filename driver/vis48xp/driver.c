@@ -654,7 +654,7 @@ vx_backend *drv_backend_create(const char *base, const char *ini_path, int width
     b->il.chip_of = chip_of;
     b->il.ctx = b->m->raster;
     drv_stream_on_done(b->st, on_draw_done, b);
-    b->ledger = sim_ledger_create(&drv_ledger_ops, b);
+    b->ledger = sim_ledger_create(&drv_ledger_ops, b, (size_t)b->m->run.frame_history);
     if (!b->ledger) {
         snprintf(err, errlen, "vis48xp: out of memory");
         goto fail;

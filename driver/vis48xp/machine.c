@@ -49,6 +49,10 @@ static const cfg_param driver_table[] = {
 static const cfg_param run_table[] = {
     { "image", CFG_BOOL, CFG_UNIT_NONE, ROFF(image), 1, 0, 1, NULL,
       "compute the bit-true image (false: timing only, work counted by the fast counter)" },
+    { "frame_history", CFG_U64, CFG_UNIT_NONE, ROFF(frame_history), 64, 0, 1u << 20, NULL,
+      "closed frames whose reports are kept for the counters (vxGetCounter), most recent first;"
+      " 0: every frame (memory grows about 50 KB a frame); a tool that keeps every report takes"
+      " each from the frame callback" },
 };
 
 const cfg_section drv_driver_section = {

@@ -57,7 +57,8 @@ typedef struct drv_driver_params {
 
 /* [run] */
 typedef struct drv_run_params {
-    bool image;                     /* compute the bit-true image */
+    bool     image;                 /* compute the bit-true image */
+    uint64_t frame_history;         /* closed frames' reports kept (0: all) */
 } drv_run_params;
 
 extern const cfg_section drv_host_section;     /* defined with the host model, cmdstream.c */

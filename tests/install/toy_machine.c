@@ -132,7 +132,7 @@ static vx_backend *toy_create(const vx_machine_desc *d, const char *ini, int w, 
         }
     }
     toy *t = calloc(1, sizeof *t);
-    if (!t || !(t->frames = sim_ledger_create(&toy_ledger, t))) {
+    if (!t || !(t->frames = sim_ledger_create(&toy_ledger, t, 16))) {
         free(t);
         snprintf(err, errlen, "toy: out of memory");
         return NULL;
