@@ -199,6 +199,9 @@ void vxRotated(VXdouble angle_deg, VXdouble x, VXdouble y, VXdouble z);
 void vxScaled(VXdouble x, VXdouble y, VXdouble z);
 void vxOrtho(VXdouble l, VXdouble r, VXdouble b, VXdouble t, VXdouble n, VXdouble f);
 void vxFrustum(VXdouble l, VXdouble r, VXdouble b, VXdouble t, VXdouble n, VXdouble f);
+/* The viewport's corner lies in [-VX_VIEWPORT_ORIGIN_RANGE, VX_VIEWPORT_ORIGIN_RANGE]
+** on every machine (else VX_INVALID_VALUE); its size clamps to VX_MAX_VIEWPORT_DIMS. */
+#define VX_VIEWPORT_ORIGIN_RANGE    32768
 void vxViewport(VXint x, VXint y, VXsizei w, VXsizei h);
 void vxDepthRange(VXdouble n, VXdouble f);
 

@@ -216,8 +216,12 @@ void vxViewport(VXint x, VXint y, VXsizei w, VXsizei h)
         w = c->caps.max_viewport[0];
     if (h > c->caps.max_viewport[1])
         h = c->caps.max_viewport[1];
-    if ((int64_t)x + w > INT_MAX || (int64_t)y + h > INT_MAX) {
-        vx_error(c, VX_INVALID_VALUE, "vxViewport", "corner (%d,%d) + size overflows", x, y);
+    /* One rule for every machine: the board's geometry path addresses corners in
+    ** this range, so the API refuses what a machine could not draw. */
+    if (x < -VX_VIEWPORT_ORIGIN_RANGE || x > VX_VIEWPORT_ORIGIN_RANGE ||
+        y < -VX_VIEWPORT_ORIGIN_RANGE || y > VX_VIEWPORT_ORIGIN_RANGE) {
+        vx_error(c, VX_INVALID_VALUE, "vxViewport", "corner (%d,%d) outside [-%d, %d]", x, y,
+                 VX_VIEWPORT_ORIGIN_RANGE, VX_VIEWPORT_ORIGIN_RANGE);
         return;
     }
     c->s.viewport[0] = x;

@@ -249,6 +249,38 @@ static void test_register_and_missing_ops(void **st)
     assert_int_equal(g_destroyed, 1);
 }
 
+/* The viewport rule is the API's, the same on every machine: a corner outside
+** the range is refused, one at its edge draws everywhere. */
+static void test_viewport_rule_everywhere(void **st)
+{
+    (void)st;
+    static const char *const machines[] = { "reference", "vis48xp" };
+    for (int m = 0; m < 2; m++) {
+        VXcontext *c = vxCreateContext(machines[m], 64, 64, NULL);
+        assert_non_null(c);
+        vxMakeCurrent(c);
+        vxViewport(-100000, -100000, 4096, 4096);
+        assert_int_equal(vxGetError(), VX_INVALID_VALUE);
+        printf("  %-9s %s\n", machines[m], vxuErrorDetail());
+        VXint vp[4];
+        vxGetIntegerv(VX_VIEWPORT, vp);
+        assert_int_equal(vp[0], 0);                     /* unchanged */
+        vxViewport(-VX_VIEWPORT_ORIGIN_RANGE, -VX_VIEWPORT_ORIGIN_RANGE, 4096, 4096);
+        assert_int_equal(vxGetError(), VX_NO_ERROR);
+        VXfloat pos[9] = { -1, -1, 0, 1, -1, 0, 0, 1, 0 };
+        vxDrawTriangles(VX_TRIANGLES, 3, pos, NULL, NULL);
+        vxSwapBuffers();
+        vxFinish();
+        assert_int_equal(vxGetError(), VX_NO_ERROR);
+        vxViewport(VX_VIEWPORT_ORIGIN_RANGE, VX_VIEWPORT_ORIGIN_RANGE, 4096, 4096);
+        vxDrawTriangles(VX_TRIANGLES, 3, pos, NULL, NULL);
+        vxFinish();
+        assert_int_equal(vxGetError(), VX_NO_ERROR);
+        vxMakeCurrent(NULL);
+        vxDestroyContext(c);
+    }
+}
+
 /* A context remembers exactly what it was created with. */
 static void test_context_remembers(void **st)
 {
@@ -330,6 +362,7 @@ int main(void)
         cmocka_unit_test(test_gsc1x_matches_its_ini),
         cmocka_unit_test(test_register_and_missing_ops),
         cmocka_unit_test(test_context_remembers),
+        cmocka_unit_test(test_viewport_rule_everywhere),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
