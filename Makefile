@@ -50,7 +50,7 @@ LIBOBJ   := $(LIBSRC:%.c=$(B)/obj/%.o)
 TESTSRC  := $(wildcard tests/test_*.c tests/figures/test_*.c)
 TESTBIN  := $(patsubst %.c,$(B)/%,$(TESTSRC))
 # Suites that call the API from several threads at once: also run under TSan.
-TSANSRC  := tests/test_machines.c
+TSANSRC  := tests/test_machines.c tests/test_threads.c
 BENCHSRC := $(wildcard tests/bench/bench_*.c)
 BENCHBIN := $(patsubst %.c,$(B)/%,$(BENCHSRC))
 APPSRC   := $(wildcard traces/apps/*.c)

@@ -114,7 +114,7 @@ static void classify_slices(dp_ctx *x, dp_thread *t, dp_qbuf *q, int z0, int z1)
 static void finish_qbuf(dp_ctx *x, dp_qbuf *q)
 {
     uint64_t any = 0;
-    for (int i = 0; i < DP_MAX_THREADS; i++)
+    for (int i = 0; i < x->nalloc; i++)
         any |= x->thr[i].qany;
     q->zero = any == 0;
 }
@@ -139,7 +139,7 @@ void dp_classify_block(dp_ctx *x, int b, dp_qbuf *q, bool parallel)
     qbuf_geometry(x, b, q);
     dp_decode_neighbours(x, b);
     x->classified++;
-    for (int i = 0; i < DP_MAX_THREADS; i++)
+    for (int i = 0; i < x->nalloc; i++)
         x->thr[i].qany = 0;
     if (parallel) {
         x->phase_q = q;

@@ -142,7 +142,8 @@ VXenum dp_ctx_init(dp_ctx *x, const vx_state *s, const vx_block_list *bl, const 
     x->s = s;
     x->bl = bl;
     x->opt = *o;
-    x->nt = o->threads == 0 ? DP_MAX_THREADS : o->threads;
+    x->nt = o->threads == 0 ? DP_DEFAULT_THREADS : o->threads;
+    x->nalloc = x->nt;              /* nt may drop later (dp_pool_start); the buffers stay */
     x->nchips = o->interleave ? o->interleave->nchips : 1;
     if (!state_valid(s, err, errlen))
         return VX_INVALID_OPERATION;
@@ -176,7 +177,7 @@ VXenum dp_ctx_init(dp_ctx *x, const vx_state *s, const vx_block_list *bl, const 
         x->count_fast = x->count_fast && x->rs.d * x->sprec[c] * (1.0 + 0x1p-9) + 0x1p-30 < (double)x->g.B;
     }
     int nb = x->g.count;
-    for (int t = 0; t < DP_MAX_THREADS; t++) {
+    for (int t = 0; t < x->nalloc; t++) {
         x->thr[t].tid = t;
         x->thr[t].bsamples = calloc((size_t)nb, sizeof *x->thr[t].bsamples);
         x->thr[t].bfrags = calloc((size_t)nb * (size_t)x->nchips, sizeof *x->thr[t].bfrags);
@@ -208,7 +209,7 @@ bool dp_collect_work(dp_ctx *x, dp_work *w, char *err, size_t errlen)
         w->voxels += bw->voxels;
         for (int c = 0; c < x->nchips; c++) {
             uint64_t f = 0;
-            for (int t = 0; t < DP_MAX_THREADS; t++)
+            for (int t = 0; t < x->nalloc; t++)
                 f += x->thr[t].bfrags[(size_t)b * (size_t)x->nchips + (size_t)c];
             if (f > UINT32_MAX) {
                 return sim_errf(err, errlen, "volchip: block %d sends %llu fragments to rasterizer "
@@ -219,11 +220,11 @@ bool dp_collect_work(dp_ctx *x, dp_work *w, char *err, size_t errlen)
             bw->frags_per_chip[c] = (uint32_t)f;
             w->fragments += f;
         }
-        for (int t = 0; t < DP_MAX_THREADS; t++)
+        for (int t = 0; t < x->nalloc; t++)
             bw->samples += x->thr[t].bsamples[b];
         w->samples += bw->samples;
     }
-    for (int t = 0; t < DP_MAX_THREADS; t++) {
+    for (int t = 0; t < x->nalloc; t++) {
         w->rays += x->thr[t].rays_hit;
         w->terminated_rays += x->thr[t].terminated;
         w->ortho_rays += x->thr[t].ortho_rays;

@@ -18,7 +18,8 @@
 #include "api/vx_blocks.h"
 #include "api/vx_rays.h"
 
-#define DP_MAX_THREADS   2
+#define DP_MAX_THREADS   DP_THREADS_MAX
+#define DP_DEFAULT_THREADS 2     /* dp_options.threads = 0 */
 #define DP_SPEC_BITS     12         /* specular table: 2^12 intervals of N.H */
 #define DP_SPEC_FRAC     8          /* interpolation fraction bits inside an interval */
 #define DP_TILE          512        /* image tiles of at most 512x512 pixels */
@@ -128,11 +129,19 @@ typedef struct dp_segctx {
 typedef void (*dp_row_fn)(dp_ctx *x, const dp_rowctx *rc);
 typedef void (*dp_segment_fn)(const dp_segctx *sc, long ka, long kb);
 
-/* One worker thread: phases are published by bumping gen; each side spins briefly
-** (phases are short and frequent) and then sleeps on a condition variable, so a
-** waiting thread never takes the CPU from a working one on a loaded machine. */
+/* The worker threads (tids 1 .. nt-1): phases are published by bumping gen; each
+** side spins briefly (phases are short and frequent) and then sleeps on a condition
+** variable, so a waiting thread never takes the CPU from a working one on a loaded
+** machine. done counts the workers that finished the current phase. */
+typedef struct dp_worker {
+    struct dp_pool *p;
+    int             tid;
+} dp_worker;
+
 typedef struct dp_pool {
-    pthread_t       th;
+    pthread_t       th[DP_MAX_THREADS - 1];
+    dp_worker       wk[DP_MAX_THREADS - 1];
+    int             nworkers;       /* started */
     bool            started;
     atomic_uint     gen, done;
     atomic_bool     quit;
@@ -151,7 +160,8 @@ struct dp_ctx {
     dp_options           opt;
     raster_fb           *fb;            /* NULL: counting only */
     bool                 render;
-    int                  nt;            /* threads */
+    int                  nt;            /* threads running the phases */
+    int                  nalloc;        /* threads with their own buffers (>= nt) */
     int                  nchips;
     /* geometry of sampling */
     int                  n[3];

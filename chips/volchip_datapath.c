@@ -138,7 +138,7 @@ static bool block_buffers(dp_ctx *x, int tw, int th)
         if (!x->lru[i].q)
             return false;
     }
-    for (int t = 0; t < x->nt; t++) {
+    for (int t = 0; t < x->nalloc; t++) {
         x->thr[t].raw = malloc(rcap * sizeof *x->thr[t].raw);
         x->thr[t].idx = malloc(rcap);
         x->thr[t].mrow = malloc((size_t)B + 2);
@@ -248,7 +248,7 @@ VXenum dp_render_volume(raster_fb *fb, const vx_state *s, const vx_block_list *b
         e = VX_INVALID_VALUE;
     if (work && e == VX_NO_ERROR) {
         uint64_t segments = 0;
-        for (int t = 0; t < DP_MAX_THREADS; t++)
+        for (int t = 0; t < x->nalloc; t++)
             segments += x->thr[t].segments;
         work->segment_spec = segments > 0 ? x->segment_spec : -1;
         work->classify_spec = x->classified > 0 ? x->classify_spec : -1;

@@ -51,9 +51,13 @@ typedef enum {
     DP_PATH_ACCUMULATION = 1    /* composited per ray beside the volume chip, one fragment per pixel */
 } dp_fragment_path;
 
+/* The most host threads a draw can use (dp_options.threads, run.threads). */
+#define DP_THREADS_MAX 16
+
 typedef struct dp_options {
     dp_fragment_path      path;
-    int                   threads;          /* host threads: 0 = default (2), else 1..2 */
+    int                   threads;          /* host threads: 0 = default (2), else 1..DP_THREADS_MAX;
+                                               results never depend on it */
     const rfb_interleave *interleave;       /* rasterizer chips for the counts; NULL = one chip */
     bool                  generic_fragments;/* test hook: no specialised fragment paths */
     bool                  reverse_order;    /* test hook: visit blocks against the view, so every

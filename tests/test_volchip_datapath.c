@@ -989,7 +989,7 @@ static void test_errors(void **st)
     assert_int_equal(dp_render_volume(fb, &s, &v.bl, &p, &o, NULL, err, sizeof err), VX_INVALID_VALUE);
     assert_non_null(strstr(err, "path"));
     o.path = DP_PATH_RASTERIZER;
-    o.threads = 5;
+    o.threads = DP_THREADS_MAX + 1;
     assert_int_equal(dp_count_work(&s, &v.bl, &o, &w, err, sizeof err), VX_INVALID_VALUE);
     assert_non_null(strstr(err, "threads"));
     rfb_interleave none = { 0, NULL, NULL };

@@ -18,6 +18,7 @@
 #include <stdlib.h>
 #include <string.h>
 #include <time.h>
+#include <unistd.h>
 
 #include "api/vx_blocks.h"
 #include "chips/raster_fb.h"
@@ -44,6 +45,7 @@ typedef struct drv_backend {
     dp_work          work;
     int              w, h;
     char             msg[512];
+    int              threads;           /* datapath host threads (run.threads resolved) */
     /* frames (sim/frames.h); each frame's info is a drv_frame_info */
     sim_ledger      *ledger;
     sim_time         window_t0;         /* the models' windows start here */
@@ -66,6 +68,16 @@ typedef struct drv_backend {
 } drv_backend;
 
 static const vx_backend_ops drv_ops;
+
+/* run.threads: 0 is the host's cores, at most DP_THREADS_MAX. */
+static int host_threads(uint64_t want)
+{
+    if (want == 0) {
+        long n = sysconf(_SC_NPROCESSORS_ONLN);
+        want = n < 1 ? 1 : (uint64_t)n;
+    }
+    return want > DP_THREADS_MAX ? DP_THREADS_MAX : (int)want;
+}
 
 static double wall_now(void)
 {
@@ -361,6 +373,7 @@ static VXenum drv_draw_volume(vx_backend *vb, const vx_state *s, const vx_block_
     /* Functional: the image (or the counts alone), in API order. */
     dp_options opt;
     memset(&opt, 0, sizeof opt);
+    opt.threads = b->threads;
     opt.path = m->vol_p.fragment_path == VOLCHIP_PATH_ACCUMULATION ? DP_PATH_ACCUMULATION
                                                                     : DP_PATH_RASTERIZER;
     opt.interleave = &b->il;
@@ -655,6 +668,7 @@ vx_backend *drv_backend_create(const char *base, const char *ini_path, int width
     b->il.ctx = b->m->raster;
     drv_stream_on_done(b->st, on_draw_done, b);
     b->ledger = sim_ledger_create(&drv_ledger_ops, b, (size_t)b->m->run.frame_history);
+    b->threads = host_threads(b->m->run.threads);
     if (!b->ledger) {
         snprintf(err, errlen, "vis48xp: out of memory");
         goto fail;

@@ -49,6 +49,9 @@ static const cfg_param driver_table[] = {
 static const cfg_param run_table[] = {
     { "image", CFG_BOOL, CFG_UNIT_NONE, ROFF(image), 1, 0, 1, NULL,
       "compute the bit-true image (false: timing only, work counted by the fast counter)" },
+    { "threads", CFG_U64, CFG_UNIT_NONE, ROFF(threads), 0, 0, DP_THREADS_MAX, NULL,
+      "host threads the datapath uses for the image and the counting (0: the host's cores, at"
+      " most 16); every image and figure is the same at any count, only the wall time changes" },
     { "frame_history", CFG_U64, CFG_UNIT_NONE, ROFF(frame_history), 64, 0, 1u << 20, NULL,
       "closed frames whose reports are kept for the counters (vxGetCounter), most recent first;"
       " 0: every frame (memory grows about 50 KB a frame); a tool that keeps every report takes"

@@ -59,6 +59,7 @@ typedef struct drv_driver_params {
 typedef struct drv_run_params {
     bool     image;                 /* compute the bit-true image */
     uint64_t frame_history;         /* closed frames' reports kept (0: all) */
+    uint64_t threads;               /* datapath host threads (0: the cores) */
 } drv_run_params;
 
 extern const cfg_section drv_host_section;     /* defined with the host model, cmdstream.c */
