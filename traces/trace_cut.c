@@ -7,6 +7,7 @@
 #include <inttypes.h>
 #include <stdio.h>
 #include <stdlib.h>
+#include <sys/stat.h>
 #include "sim/error.h"
 #include "traces/trace_format.h"
 
@@ -55,6 +56,22 @@ static bool carry_mark(trace_writer *w, int64_t begin, char *err, size_t errlen)
 bool trace_cut(trace_reader *in, uint64_t first, uint64_t last, const char *out_path,
                const trace_writer_opts *o, char *err, size_t errlen)
 {
+    /* The input is read while the output is written: one file cannot be both
+    ** (the same device and inode, whatever the names: ./t.vxt, a hard or
+    ** symbolic link). A new output cannot be the input. */
+    struct stat si, so;
+    if (out_path && stat(trace_reader_name(in), &si) == 0 && stat(out_path, &so) == 0 &&
+        si.st_dev == so.st_dev && si.st_ino == so.st_ino) {
+        sim_errf(err, errlen, "cut: the output %s is the input trace %s", out_path, trace_reader_name(in));
+        return false;
+    }
+    /* Written whole or not at all: a failed cut leaves an existing file as it was. */
+    trace_writer_opts wo;
+    if (o)
+        wo = *o;
+    else
+        trace_writer_opts_default(&wo);
+    wo.atomic = true;
     const trace_info *info = trace_reader_info(in);
     uint64_t nf = info->frames;
     if (nf == 0) {
@@ -73,7 +90,7 @@ bool trace_cut(trace_reader *in, uint64_t first, uint64_t last, const char *out_
     trace_reader_frame(in, last, &lf);
     uint64_t start = ff.first_record;
     uint64_t end = last == nf - 1 ? info->records : lf.last_record + 1;
-    trace_writer *w = trace_writer_create(out_path, o, err, errlen);
+    trace_writer *w = trace_writer_create(out_path, &wo, err, errlen);
     if (!w)
         return false;
     uint64_t *ids = NULL;
@@ -128,8 +145,7 @@ bool trace_cut(trace_reader *in, uint64_t first, uint64_t last, const char *out_
     }
     free(ids);
     if (!ok) {
-        trace_writer_abandon(w);
-        remove(out_path);
+        trace_writer_abandon(w);    /* removes its temporary; out_path was never touched */
         return false;
     }
     return trace_writer_close(w, err, errlen);

@@ -118,10 +118,16 @@ typedef struct trace_writer_opts {
     const char *producer;       /* who wrote it, at most 63 chars; NULL: "vxsim" */
     size_t      flush_bytes;    /* buffered calls/blobs that force a chunk before the
                                    frame ends; 0: 4 MiB */
+    bool        atomic;         /* the trace replaces path only at a successful close
+                                   (vxtrace cut); false (a capture): at its first complete
+                                   frame, so a crash later leaves it readable at path */
 } trace_writer_opts;
 
 void          trace_writer_opts_default(trace_writer_opts *o);
-/* Creates (truncates) path and writes the magic and HEAD. NULL with err. */
+/* Writes the magic and HEAD into a temporary file beside path, which is renamed
+** over path at the first complete frame, or with opts.atomic at a successful
+** close: until then an existing file at path is untouched. A path that exists and
+** is not a regular file (/dev/full) is written directly. NULL with err. */
 trace_writer *trace_writer_create(const char *path, const trace_writer_opts *o,
                                   char *err, size_t errlen);
 /* Adds application memory; identical bytes get the same id (stored once).
@@ -148,7 +154,8 @@ const char   *trace_writer_error(const trace_writer *w);    /* "" while healthy 
 /* Writes what is buffered, the index and the trailer; frees w in every case.
 ** False with err if anything failed (then or before). */
 bool          trace_writer_close(trace_writer *w, char *err, size_t errlen);
-/* Frees w without finishing the file (it is then a cut-short trace). */
+/* Frees w without finishing the file: removes the temporary when the trace has not
+** replaced path yet, else leaves path a cut-short trace. */
 void          trace_writer_abandon(trace_writer *w);
 
 /* ---- reading ---- */

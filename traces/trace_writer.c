@@ -5,13 +5,25 @@
 ** flushed so a crash loses nothing before the last frame; at close the INDX
 ** chunk and the trailer. The first failure sticks: every later call returns
 ** false and trace_writer_error says why.
+**
+** The bytes go to a temporary file beside the target, renamed over it at the
+** first complete frame (or, atomic, at close), so an existing file is never
+** truncated by a writer that then fails: a capture that dies before its first
+** frame, or a cut that fails, leaves the old file and removes its temporary.
 */
+/* realpath (a symlinked target is replaced where it points) is XSI, not base POSIX. */
+#define _XOPEN_SOURCE 700
 #include <errno.h>
+#include <fcntl.h>
 #include <inttypes.h>
+#include <limits.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
+#include <time.h>
+#include <unistd.h>
 #include <zstd.h>
 #include "sim/error.h"
 #include "traces/trace_private.h"
@@ -23,6 +35,9 @@ typedef struct blob_slot {
 struct trace_writer {
     FILE       *f;
     char        name[256];
+    char        target[4096];       /* what the trace replaces (a symlink resolved) */
+    char        tmp[4096];          /* the temporary until it replaces target; "" after */
+    bool        atomic;
     uint64_t    off;                /* bytes written */
     int         level;
     size_t      flush_bytes;
@@ -161,6 +176,79 @@ static bool w_flush_calls(trace_writer *w)
     return ok;
 }
 
+/* Opens w->f: the path itself when it exists and is not a regular file (a device
+** has nothing to rename over), else a new temporary beside it, created with
+** O_EXCL (never someone else's file) and the mode the target has or will get. */
+static bool w_open(trace_writer *w, const char *path)
+{
+    struct stat st;
+    bool exists = stat(path, &st) == 0;
+    if (exists && !S_ISREG(st.st_mode)) {
+        w->f = fopen(path, "wb");
+        return w->f != NULL;
+    }
+    struct stat lst;
+    char real[PATH_MAX];
+    snprintf(w->target, sizeof w->target, "%s", path);
+    if (lstat(path, &lst) == 0 && S_ISLNK(lst.st_mode) && realpath(path, real))
+        snprintf(w->target, sizeof w->target, "%s", real);
+    const char *slash = strrchr(w->target, '/');
+    int dlen = slash ? (int)(slash - w->target) : 1;
+    const char *dir = slash ? w->target : ".", *base = slash ? slash + 1 : w->target;
+    if (slash == w->target)
+        dlen = 0;               /* in / */
+    static unsigned counter;
+    struct timespec ts;
+    clock_gettime(CLOCK_REALTIME, &ts);
+    uint64_t x = (uint64_t)ts.tv_nsec ^ ((uint64_t)getpid() << 32);
+    for (int attempt = 0; attempt < 100; attempt++) {
+        uint64_t v = x + (uint64_t)(++counter) * 0x9E3779B97F4A7C15u;
+        int n = snprintf(w->tmp, sizeof w->tmp, "%.*s/.%s.%06" PRIx64, dlen, dir, base,
+                         v & 0xffffff);
+        if (n < 0 || (size_t)n >= sizeof w->tmp) {
+            errno = ENAMETOOLONG;
+            break;
+        }
+        int fd = open(w->tmp, O_WRONLY | O_CREAT | O_EXCL, 0666);
+        if (fd < 0 && errno == EEXIST)
+            continue;
+        if (fd < 0)
+            break;
+        if (exists)
+            (void)fchmod(fd, st.st_mode & 07777);
+        w->f = fdopen(fd, "wb");
+        if (w->f)
+            return true;
+        close(fd);
+        unlink(w->tmp);
+        break;
+    }
+    w->tmp[0] = '\0';
+    return false;
+}
+
+/* The temporary, synced, takes the target's name; from now on the trace is at path. */
+static bool w_publish(trace_writer *w)
+{
+    if (!w->tmp[0] || w->failed)
+        return !w->failed;
+    if (fflush(w->f) != 0 || fsync(fileno(w->f)) != 0)
+        return w_fail(w, "flush failed at offset %" PRIu64 ": %s", w->off, strerror(errno));
+    if (rename(w->tmp, w->target) != 0)
+        return w_fail(w, "cannot replace %s with %s: %s", w->target, w->tmp, strerror(errno));
+    w->tmp[0] = '\0';
+    return true;
+}
+
+/* A writer that failed or was abandoned before replacing its target removes
+** its temporary, and only that. */
+static void w_drop_tmp(trace_writer *w)
+{
+    if (w->tmp[0])
+        unlink(w->tmp);
+    w->tmp[0] = '\0';
+}
+
 trace_writer *trace_writer_create(const char *path, const trace_writer_opts *o,
                                   char *err, size_t errlen)
 {
@@ -191,12 +279,20 @@ trace_writer *trace_writer_create(const char *path, const trace_writer_opts *o,
     w->blobs_first = 1;
     w->nslots = 1024;
     w->slots = calloc(w->nslots, sizeof *w->slots);
+    w->atomic = o->atomic;
     w->cctx = ZSTD_createCCtx();
-    w->f = fopen(path, "wb");
-    if (!w->slots || !w->cctx || !w->f) {
-        sim_errf(err, errlen, "%s: cannot create: %s", path, w->f ? "out of memory" : strerror(errno));
+    if (w->slots && w->cctx && !w_open(w, path)) {
+        sim_errf(err, errlen, "%s: cannot create: %s", path, strerror(errno));
+        ZSTD_freeCCtx(w->cctx);
+        free(w->slots);
+        free(w);
+        return NULL;
+    }
+    if (!w->slots || !w->cctx) {
+        sim_errf(err, errlen, "%s: cannot create: out of memory", path);
         if (w->f)
             fclose(w->f);
+        w_drop_tmp(w);
         ZSTD_freeCCtx(w->cctx);
         free(w->slots);
         free(w);
@@ -334,6 +430,9 @@ bool trace_writer_frame(trace_writer *w, uint64_t context, uint64_t image_blob,
     w->frames++;
     if (fflush(w->f) != 0)
         return w_fail(w, "flush failed at offset %" PRIu64 ": %s", w->off, strerror(errno));
+    /* A capture is readable at its path from its first complete frame on. */
+    if (!w->atomic && w->tmp[0])
+        return w_publish(w);
     return true;
 }
 
@@ -392,6 +491,7 @@ void trace_writer_abandon(trace_writer *w)
         return;
     if (w->f)
         fclose(w->f);
+    w_drop_tmp(w);
     w_free(w);
 }
 
@@ -424,9 +524,14 @@ bool trace_writer_close(trace_writer *w, char *err, size_t errlen)
             w_write(w, t, sizeof t);
         }
     }
+    if (!w->failed && w->tmp[0] && (fflush(w->f) != 0 || fsync(fileno(w->f)) != 0))
+        w_fail(w, "flush failed at offset %" PRIu64 ": %s", w->off, strerror(errno));
     if (fclose(w->f) != 0)
         w_fail(w, "close failed: %s", strerror(errno));
     w->f = NULL;
+    if (!w->failed && w->tmp[0] && rename(w->tmp, w->target) != 0)
+        w_fail(w, "cannot replace %s with %s: %s", w->target, w->tmp, strerror(errno));
+    w_drop_tmp(w);              /* failed before replacing the target: the old file stays */
     bool ok = !w->failed;
     if (!ok)
         sim_errf(err, errlen, "%s", w->err);

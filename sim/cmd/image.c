@@ -5,6 +5,7 @@
 #include <stdlib.h>
 #include <string.h>
 #include "sim/cmd/image.h"
+#include "sim/cmd/outfile.h"
 
 static bool ends_with(const char *s, const char *suf)
 {
@@ -14,12 +15,25 @@ static bool ends_with(const char *s, const char *suf)
 
 bool vxs_image_write(const char *path, int w, int h, const uint8_t *rgba, char *err, size_t errlen)
 {
-    if (w <= 0 || h <= 0 || w > 65536 || h > 65536) {
-        snprintf(err, errlen, "%s: bad image size %dx%d", path, w, h);
-        return false;
-    }
     if (!ends_with(path, ".png")) {
         snprintf(err, errlen, "%s: unsupported image format (only .png is supported)", path);
+        return false;
+    }
+    vxs_outfile o;
+    if (!vxs_outfile_open(&o, path, err, errlen))
+        return false;
+    if (!vxs_image_write_stdio(o.f, path, w, h, rgba, err, errlen)) {
+        vxs_outfile_abort(&o);      /* the old image, if any, stays */
+        return false;
+    }
+    return vxs_outfile_commit(&o, err, errlen);
+}
+
+bool vxs_image_write_stdio(FILE *f, const char *path, int w, int h, const uint8_t *rgba, char *err,
+                           size_t errlen)
+{
+    if (w <= 0 || h <= 0 || w > 65536 || h > 65536) {
+        snprintf(err, errlen, "%s: bad image size %dx%d", path, w, h);
         return false;
     }
     /* The display shows the colour planes; destination alpha is a compositing
@@ -43,7 +57,7 @@ bool vxs_image_write(const char *path, int w, int h, const uint8_t *rgba, char *
     img.format = PNG_FORMAT_RGB;
     /* Negative row stride: the buffer's first row is the image's bottom row. */
     png_int_32 stride = -(png_int_32)(w * 3);
-    bool ok = png_image_write_to_file(&img, path, 0, rgb, stride, NULL) != 0;
+    bool ok = png_image_write_to_stdio(&img, f, 0, rgb, stride, NULL) != 0;
     if (!ok) snprintf(err, errlen, "%s: %s", path, img.message);
     png_image_free(&img);
     free(rgb);
