@@ -2,6 +2,7 @@
 ** sim/cmd/vxsim.c -- the vxsim command: run a built-in scene or replay a captured
 ** trace on a simulated machine, and report every frame (human table, JSON, CSV,
 ** PNG). `vxsim config --dump` prints the effective machine description.
+** Exit status: sim/cmd/exitcodes.h (0 done, 1 failed, 2 usage, 3 a file).
 */
 #include <cjson/cJSON.h>
 #include <errno.h>
@@ -12,7 +13,9 @@
 
 #include "api/vx_machine.h"
 #include "api/voxelator.h"
+#include "sim/cmd/exitcodes.h"
 #include "sim/cmd/image.h"
+#include "sim/cmd/outfile.h"
 #include "sim/cmd/scenes.h"
 #include "sim/stats.h"
 #include "traces/replay.h"
@@ -25,7 +28,7 @@ typedef struct opts {
     char        machine_buf[4200];  /* --machine NAME with --config FILE: "NAME:FILE" */
     const char *sets[MAX_SETS + 2];
     int         nsets;
-    int         frames, scale, frame_a, frame_b;
+    int         frames, scale, frame_a, frame_b, have_frames;
     int         quiet, dump, compare, full;
 } opts;
 
@@ -49,26 +52,54 @@ static void usage(FILE *f)
 "                      names the machine when --machine is not given\n"
 "  --set SEC.KEY=VAL   override one parameter (repeatable), e.g. --set volchip.chipsets=2\n"
 "  --timing-only       skip the bit-true image (same as --set run.image=false)\n"
-"options (run, replay):\n"
-"  --scene NAME        built-in scene (run; default head; see `vxsim scenes`)\n"
-"  --frames N | A-B    number of frames (run), or the frame range to replay (replay)\n"
+"options (run only):\n"
+"  --scene NAME        built-in scene (default head; see `vxsim scenes`)\n"
 "  --scale N           divide the scene's volume dimensions by N (quick looks)\n"
+"  --compare           also render on the float64 reference and print the image error\n"
+"options (run, replay):\n"
+"  --frames N | A-B    number of frames (run), or the frames to replay (replay: A-B, A- or A)\n"
 "  --image FILE.png    write the last frame's image\n"
 "  --stats FILE        write JSON: the last frame's report, every frame, the configuration\n"
 "  --csv FILE          write CSV: one row per frame and figure\n"
-"  --compare           also render on the float64 reference and print the image error\n"
 "  --full              print every figure of each frame (default: the summary and the chips)\n"
 "  --quiet             print only the last frame's report\n"
 "\n"
+"exit status: 0 done, 1 the run failed, 2 a usage error, 3 a file could not be read or written.\n"
 "docs/vxsim.md describes the report; docs/stats.md every figure.\n", vx_machine_default()->name);
 }
 
-static int fail(const char *fmt, const char *a, const char *b)
+static int say(int rc, const char *fmt, const char *a, const char *b)
 {
     fprintf(stderr, "vxsim: ");
     fprintf(stderr, fmt, a, b);
     fputc('\n', stderr);
-    return 2;
+    return rc;
+}
+
+/* A usage error: the command line, the machine or its configuration. */
+static int fail(const char *fmt, const char *a, const char *b) { return say(VXS_EXIT_USAGE, fmt, a, b); }
+/* A file that cannot be read or written. */
+static int fail_file(const char *fmt, const char *a, const char *b) { return say(VXS_EXIT_FILE, fmt, a, b); }
+
+/* Which commands take an option: one that a command would ignore is refused. */
+enum { C_RUN = 1, C_REPLAY = 2, C_CONFIG = 4 };
+typedef struct opt_info { const char *name; int valued, cmds; } opt_info;
+static const opt_info options[] = {
+    {"--quiet", 0, C_RUN | C_REPLAY},        {"--full", 0, C_RUN | C_REPLAY},
+    {"--compare", 0, C_RUN},                 {"--dump", 0, C_CONFIG},
+    {"--timing-only", 0, C_RUN | C_REPLAY | C_CONFIG},
+    {"--scene", 1, C_RUN},                   {"--scale", 1, C_RUN},
+    {"--config", 1, C_RUN | C_REPLAY | C_CONFIG}, {"--machine", 1, C_RUN | C_REPLAY | C_CONFIG},
+    {"--set", 1, C_RUN | C_REPLAY | C_CONFIG},
+    {"--image", 1, C_RUN | C_REPLAY},        {"--stats", 1, C_RUN | C_REPLAY},
+    {"--csv", 1, C_RUN | C_REPLAY},          {"--frames", 1, C_RUN | C_REPLAY},
+    {NULL, 0, 0},
+};
+
+static int command_bit(const char *cmd)
+{
+    return strcmp(cmd, "run") == 0 ? C_RUN : strcmp(cmd, "replay") == 0 ? C_REPLAY
+         : strcmp(cmd, "config") == 0 ? C_CONFIG : 0;
 }
 
 static int parse_int(const char *s, int lo, int hi, int *out)
@@ -81,6 +112,33 @@ static int parse_int(const char *s, int lo, int hi, int *out)
     return 1;
 }
 
+/* No output may name an input (it would be replaced while read) or another
+** output (one would silently replace the other): the same device and inode,
+** or for a file not yet there the same directory and name. */
+static int check_outputs(const opts *o)
+{
+    const char *const flag[3] = {"--stats", "--csv", "--image"};
+    const char *const outs[3] = {o->stats_path, o->csv_path, o->image};
+    const char *const ins[2] = {o->trace, o->config};
+    const char *const inflag[2] = {"the trace", "the --config file"};
+    for (int k = 0; k < 3; k++) {
+        if (!outs[k]) continue;
+        for (int m = 0; m < 2; m++)
+            if (ins[m] && vxs_same_file(outs[k], ins[m])) {
+                fprintf(stderr, "vxsim: %s %s is %s %s: refusing to write over an input\n", flag[k], outs[k],
+                        inflag[m], ins[m]);
+                return VXS_EXIT_USAGE;
+            }
+        for (int m = 0; m < k; m++)
+            if (outs[m] && vxs_same_file(outs[k], outs[m])) {
+                fprintf(stderr, "vxsim: %s %s and %s %s name one file: give each output its own\n", flag[m],
+                        outs[m], flag[k], outs[k]);
+                return VXS_EXIT_USAGE;
+            }
+    }
+    return 0;
+}
+
 static int parse_args(int argc, char **argv, opts *o)
 {
     memset(o, 0, sizeof *o);
@@ -91,6 +149,9 @@ static int parse_args(int argc, char **argv, opts *o)
     o->frame_b = -1;
     if (argc < 2) return fail("no command given (try `vxsim help`)", "", "");
     o->cmd = argv[1];
+    int cmd = command_bit(o->cmd);
+    if (!cmd && strcmp(o->cmd, "machines") != 0 && strcmp(o->cmd, "scenes") != 0)
+        return fail("unknown command \"%s\" (try `vxsim help`)", o->cmd, "");
     int i = 2;
     if (strcmp(o->cmd, "replay") == 0) {
         if (argc < 3 || argv[2][0] == '-') return fail("replay needs a trace file", "", "");
@@ -102,6 +163,15 @@ static int parse_args(int argc, char **argv, opts *o)
         const char *v = i + 1 < argc ? argv[i + 1] : NULL;
         int takes = 1;
         if (strcmp(a, "--help") == 0 || strcmp(a, "-h") == 0) { usage(stdout); exit(0); }
+        const opt_info *oi = options;
+        while (oi->name && strcmp(oi->name, a) != 0) oi++;
+        if (!oi->name) return fail("unknown option %s (try `vxsim help`)", a, "");
+        if (!(oi->cmds & cmd)) {
+            if (strcmp(a, "--scale") == 0 || strcmp(a, "--scene") == 0)
+                return fail("%s is for `vxsim run`: a trace replays the volumes it recorded", a, "");
+            return fail("%s is not an option of `vxsim %s` (try `vxsim help`)", a, o->cmd);
+        }
+        if (strcmp(a, "--quiet") == 0) { o->quiet = 1; takes = 0; }
         else if (strcmp(a, "--quiet") == 0) { o->quiet = 1; takes = 0; }
         else if (strcmp(a, "--dump") == 0) { o->dump = 1; takes = 0; }
         else if (strcmp(a, "--compare") == 0) { o->compare = 1; takes = 0; }
@@ -112,11 +182,6 @@ static int parse_args(int argc, char **argv, opts *o)
             takes = 0;
         }
         if (!takes) continue;
-        static const char *const valued[] = {"--scene", "--config", "--machine", "--image", "--stats", "--csv",
-                                             "--set", "--scale", "--frames", NULL};
-        int known = 0;
-        for (int k = 0; valued[k]; k++) known |= strcmp(a, valued[k]) == 0;
-        if (!known) return fail("unknown option %s (try `vxsim help`)", a, "");
         if (!v) return fail("option %s needs a value", a, "");
         if (strcmp(a, "--scene") == 0) o->scene = v;
         else if (strcmp(a, "--config") == 0) o->config = v;
@@ -136,20 +201,23 @@ static int parse_args(int argc, char **argv, opts *o)
             if (!parse_int(v, 1, 16, &o->scale)) return fail("--scale %s: expected an integer 1..16", v, "");
         } else if (strcmp(a, "--frames") == 0) {
             const char *dash = strchr(v, '-');
+            o->have_frames = 1;
             if (dash && strcmp(o->cmd, "replay") == 0) {
+                /* A-B, or A- to the last frame, as vxtrace takes them. */
                 char buf[32];
                 size_t n = (size_t)(dash - v);
-                if (n == 0 || n >= sizeof buf) return fail("--frames %s: expected A-B", v, "");
+                if (n == 0 || n >= sizeof buf) return fail("--frames %s: expected A-B, A- or A", v, "");
                 memcpy(buf, v, n); buf[n] = 0;
-                if (!parse_int(buf, 0, 1 << 30, &o->frame_a) || !parse_int(dash + 1, 0, 1 << 30, &o->frame_b)
-                    || o->frame_b < o->frame_a)
-                    return fail("--frames %s: expected A-B with 0 <= A <= B", v, "");
+                o->frame_b = -1;
+                if (!parse_int(buf, 0, 1 << 30, &o->frame_a) ||
+                    (dash[1] && (!parse_int(dash + 1, 0, 1 << 30, &o->frame_b) || o->frame_b < o->frame_a)))
+                    return fail("--frames %s: expected A-B with 0 <= A <= B, A- or A", v, "");
             } else if (strcmp(o->cmd, "replay") == 0) {
-                if (!parse_int(v, 0, 1 << 30, &o->frame_a)) return fail("--frames %s: expected N or A-B", v, "");
+                if (!parse_int(v, 0, 1 << 30, &o->frame_a)) return fail("--frames %s: expected A-B, A- or A", v, "");
                 o->frame_b = o->frame_a;
             } else if (!parse_int(v, 1, 100000, &o->frames))
                 return fail("--frames %s: expected an integer 1..100000", v, "");
-        } else return fail("unknown option %s (try `vxsim help`)", a, "");
+        }
         i++;
     }
     o->sets[o->nsets] = NULL;
@@ -159,7 +227,7 @@ static int parse_args(int argc, char **argv, opts *o)
         int n = snprintf(o->machine_buf, sizeof o->machine_buf, "%s:%s", o->machine, o->config);
         if (n < 0 || (size_t)n >= sizeof o->machine_buf) return fail("--config %s: path too long", o->config, "");
     }
-    return 0;
+    return check_outputs(o);
 }
 
 static double wall_now(void)
@@ -175,7 +243,8 @@ typedef struct run_out {
     const opts *o;
     cJSON      *frames;         /* array of per-frame reports */
     cJSON      *last;           /* last frame's report (in frames, not owned) */
-    FILE       *csv, *json;     /* opened before the run, so a bad path fails first */
+    FILE       *csv, *json;     /* csvf.f, jsonf.f, or NULL */
+    vxs_outfile csvf, jsonf, imagef;   /* opened before the run, so a bad path fails first */
     int         nframes;
     double      sim_s, wall_s, voxels;
 } run_out;
@@ -185,15 +254,18 @@ static int out_open(run_out *r, const opts *o)
     memset(r, 0, sizeof *r);
     r->o = o;
     r->frames = cJSON_CreateArray();
+    char err[4200];
     if (o->csv_path) {
-        r->csv = fopen(o->csv_path, "w");
-        if (!r->csv) return fail("cannot write %s: %s", o->csv_path, strerror(errno));
+        if (!vxs_outfile_open(&r->csvf, o->csv_path, err, sizeof err)) return fail_file("--csv: %s", err, "");
+        r->csv = r->csvf.f;
         fprintf(r->csv, "frame,name,value,unit\n");
     }
     if (o->stats_path) {
-        r->json = fopen(o->stats_path, "w");
-        if (!r->json) return fail("cannot write %s: %s", o->stats_path, strerror(errno));
+        if (!vxs_outfile_open(&r->jsonf, o->stats_path, err, sizeof err)) return fail_file("--stats: %s", err, "");
+        r->json = r->jsonf.f;
     }
+    if (o->image && !vxs_outfile_open(&r->imagef, o->image, err, sizeof err))
+        return fail_file("--image: %s", err, "");
     return 0;
 }
 
@@ -350,19 +422,29 @@ static int out_close(run_out *r, double wall_s)
         char *text = cJSON_Print(root);
         FILE *f = r->json;
         r->json = NULL;
+        char err[4200];
         if (!f || !text || fputs(text, f) < 0 || fputc('\n', f) < 0) {
-            fprintf(stderr, "vxsim: cannot write %s: %s\n", r->o->stats_path, strerror(errno));
-            rc = 1;
+            fprintf(stderr, "vxsim: --stats: cannot write %s: %s\n", r->o->stats_path,
+                    text ? strerror(errno) : "out of memory");
+            vxs_outfile_abort(&r->jsonf);       /* an old file stays as it was */
+            rc = VXS_EXIT_FILE;
+        } else if (!vxs_outfile_commit(&r->jsonf, err, sizeof err)) {
+            fprintf(stderr, "vxsim: --stats: %s\n", err);
+            rc = VXS_EXIT_FILE;
         }
-        if (f && fclose(f) != 0) rc = 1;
         free(text);
         cJSON_Delete(root);
     }
-    if (r->csv && fclose(r->csv) != 0) {
-        fprintf(stderr, "vxsim: error writing %s\n", r->o->csv_path);
-        rc = 1;
+    if (r->csv) {
+        char err[4200];
+        r->csv = NULL;
+        if (!vxs_outfile_commit(&r->csvf, err, sizeof err)) {
+            fprintf(stderr, "vxsim: --csv: %s\n", err);
+            rc = VXS_EXIT_FILE;
+        }
     }
-    if (r->json) fclose(r->json);
+    vxs_outfile_abort(&r->jsonf);
+    vxs_outfile_abort(&r->imagef);              /* not written: the run failed first */
     cJSON_Delete(r->frames);
     r->last = NULL;
     stats_destroy(last_stats);
@@ -372,23 +454,35 @@ static int out_close(run_out *r, double wall_s)
 /* Release the outputs of a run that never started. */
 static void out_discard(run_out *r)
 {
-    if (r->csv) fclose(r->csv);
-    if (r->json) fclose(r->json);
+    vxs_outfile_abort(&r->csvf);                /* the temporaries only, never the targets */
+    vxs_outfile_abort(&r->jsonf);
+    vxs_outfile_abort(&r->imagef);
     cJSON_Delete(r->frames);
     memset(r, 0, sizeof *r);
 }
 
-static int write_image(const char *path, int w, int h)
+/* The current context's image into the --image file opened before the run. */
+static int write_image(run_out *r, int w, int h)
 {
+    const char *path = r->o->image;
     uint8_t *px = malloc((size_t)w * h * 4);
-    if (!px) return fail("out of memory for the image", "", "");
+    if (!px) { vxs_outfile_abort(&r->imagef); return say(VXS_EXIT_FAILED, "out of memory for the image", "", ""); }
     vxReadPixels(0, 0, w, h, VX_RGBA, VX_UNSIGNED_BYTE, px);
-    char err[512];
-    int ok = vxs_image_write(path, w, h, px, err, sizeof err);
+    char err[4200];
+    int ok = vxs_image_write_stdio(r->imagef.f, path, w, h, px, err, sizeof err);
     free(px);
-    if (!ok) return fail("%s", err, "");
+    if (!ok) { vxs_outfile_abort(&r->imagef); return fail_file("--image: %s", err, ""); }
+    if (!vxs_outfile_commit(&r->imagef, err, sizeof err)) return fail_file("--image: %s", err, "");
     printf("image: %s (%dx%d)\n", path, w, h);
     return 0;
+}
+
+/* A size for people: exact bytes, KiB, or MiB once one decimal says enough. */
+static void human_size(char *buf, size_t n, size_t bytes)
+{
+    if (bytes < 1024) snprintf(buf, n, "%zu B", bytes);
+    else if (bytes < 1048576 / 10) snprintf(buf, n, "%.1f KiB", bytes / 1024.0);
+    else snprintf(buf, n, "%.1f MiB", bytes / 1048576.0);
 }
 
 /* The machine string: --machine and --config combined, else either, else the
@@ -428,16 +522,19 @@ static int cmd_run(const opts *o)
     if (!info) return fail("unknown scene \"%s\" (see `vxsim scenes`)", o->scene, "");
     int nframes = o->frames > 0 ? o->frames : info->frames;
     run_out r;
-    if (out_open(&r, o)) { out_discard(&r); return 2; }
+    int orc = out_open(&r, o);
+    if (orc) { out_discard(&r); return orc; }
     VXcontext *ctx = vxCreateContext(machine_of(o), info->width, info->height, o->sets);
     if (!ctx) { out_discard(&r); return fail("%s", vxCreateError(), ""); }
     vxMakeCurrent(ctx);
     VXcontext *ref = NULL;
     char err[512];
     vxs_scene *sc = vxs_scene_create(o->scene, o->scale, err, sizeof err);
-    if (!sc) { vxDestroyContext(ctx); out_discard(&r); return fail("%s", err, ""); }
-    printf("vxsim: scene %s (%s), %d frame%s, machine %s, %.1f MiB of blocks\n", info->name, info->doc,
-           nframes, nframes == 1 ? "" : "s", machine_of(o), vxs_scene_bytes(sc) / 1048576.0);
+    if (!sc) { vxDestroyContext(ctx); out_discard(&r); return say(VXS_EXIT_FAILED, "%s", err, ""); }
+    char size[32];
+    human_size(size, sizeof size, vxs_scene_bytes(sc));
+    printf("vxsim: scene %s (%s), %d frame%s, machine %s, %s of blocks\n", info->name, info->doc,
+           nframes, nframes == 1 ? "" : "s", machine_of(o), size);
     int rc = need_image(o);
     if (!rc) rc = watch_frames(&r, machine_of(o));
     if (rc) { vxs_scene_destroy(sc); vxDestroyContext(ctx); out_discard(&r); return rc; }
@@ -483,7 +580,7 @@ static int cmd_run(const opts *o)
         }
         free(a); free(b);
     }
-    if (rc == 0 && o->image) rc = write_image(o->image, info->width, info->height);
+    if (rc == 0 && o->image) rc = write_image(&r, info->width, info->height);
     int rc2 = out_close(&r, wall);
     vxs_scene_destroy(sc);
     vxDestroyContext(ctx);
@@ -498,6 +595,7 @@ typedef struct replay_ctx {
     VXcontext  *last_ctx;
     int         w, h;
     int         bad;            /* a context cannot give what the options ask */
+    int         no_context;     /* a machine could not be built */
 } replay_ctx;
 
 static VXcontext *replay_create(void *arg, const char *machine, int w, int h, const char *const *settings)
@@ -528,7 +626,7 @@ static VXcontext *replay_create(void *arg, const char *machine, int w, int h, co
             return NULL;
         }
         rc->last_ctx = c; rc->w = w; rc->h = h;
-    }
+    } else rc->no_context = 1;
     return c;
 }
 
@@ -543,7 +641,21 @@ static int cmd_replay(const opts *o)
 {
     char err[512];
     trace_replay *tr = trace_replay_open(o->trace, err, sizeof err);
-    if (!tr) return fail("%s", err, "");
+    if (!tr) return fail_file("%s", err, "");
+    /* The range against the trace before anything runs: a frame it lacks is a usage error. */
+    int nf = trace_replay_frames(tr);
+    if (o->have_frames && (o->frame_a >= nf || o->frame_b >= nf)) {
+        char range[64];
+        if (o->frame_b < 0) snprintf(range, sizeof range, "%d-", o->frame_a);
+        else if (o->frame_a == o->frame_b) snprintf(range, sizeof range, "%d", o->frame_a);
+        else snprintf(range, sizeof range, "%d-%d", o->frame_a, o->frame_b);
+        char has[64];
+        if (nf > 0) snprintf(has, sizeof has, "has frames 0-%d", nf - 1);
+        else snprintf(has, sizeof has, "has no complete frame");
+        fprintf(stderr, "vxsim: --frames %s: %s %s\n", range, o->trace, has);
+        trace_replay_close(tr);
+        return VXS_EXIT_USAGE;
+    }
     replay_ctx rc;
     memset(&rc, 0, sizeof rc);
     rc.o = o;
@@ -553,8 +665,9 @@ static int cmd_replay(const opts *o)
     double t0 = wall_now();
     trace_replay_callbacks cb = {replay_create, replay_frame, &rc};
     int ok = trace_replay_run(tr, o->frame_a, o->frame_b, &cb, err, sizeof err);
-    if (!ok) { fprintf(stderr, "vxsim: %s\n", err); r = 1; }
-    if (rc.bad) r = 2;
+    /* The options asked what a context cannot give, or its machine cannot be built
+    ** (usage); else the replay stopped at a record it could not replay (the trace). */
+    if (!ok) { fprintf(stderr, "vxsim: %s\n", err); r = rc.bad || rc.no_context ? VXS_EXIT_USAGE : VXS_EXIT_FILE; }
     if (rc.last_ctx) {
         vxMakeCurrent(rc.last_ctx);
         vxFinish();                 /* closes every swapped frame */
@@ -564,7 +677,7 @@ static int cmd_replay(const opts *o)
         }
     }
     double wall = wall_now() - t0;
-    if (r == 0 && o->image && rc.last_ctx) r = write_image(o->image, rc.w, rc.h);
+    if (r == 0 && o->image && rc.last_ctx) r = write_image(&rc.out, rc.w, rc.h);
     if (!rc.last_ctx) vxMakeCurrent(NULL);
     int r2 = out_close(&rc.out, wall);
     trace_replay_close(tr);     /* destroys the contexts it created */
@@ -627,6 +740,5 @@ int main(int argc, char **argv)
     if (strcmp(o.cmd, "replay") == 0) return cmd_replay(&o);
     if (strcmp(o.cmd, "config") == 0) return cmd_config(&o);
     if (strcmp(o.cmd, "scenes") == 0) return cmd_scenes();
-    if (strcmp(o.cmd, "machines") == 0) return cmd_machines();
-    return fail("unknown command \"%s\" (try `vxsim help`)", o.cmd, "");
+    return cmd_machines();          /* parse_args knows no other command */
 }

@@ -5,17 +5,21 @@
 **   vxtrace info TRACE                       calls, frames, blobs and sizes
 **   vxtrace dump TRACE [--frames A-B]        the calls as readable text
 **   vxtrace cut TRACE --frames A-B -o OUT    a frame range that replays by itself
-**   vxtrace verify TRACE [--frames A-B]      replay on the reference renderer and
-**                                            compare with the stored images
+**   vxtrace verify TRACE [--frames A-B]      replay on the machine it was captured
+**                                            on and compare with the stored images
 **   vxtrace image TRACE N OUT.png            write frame N's stored image
 **
-** Exit status: 0 success, 1 a failed check or a bad trace, 2 a usage error.
+** Exit status: sim/cmd/exitcodes.h, the same table as vxsim's: 0 done, 1 a check
+** failed, 2 a usage error, 3 a trace that cannot be read or is corrupt, or an
+** output that cannot be written.
 */
 #include <inttypes.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include "sim/cmd/exitcodes.h"
 #include "sim/cmd/image.h"
+#include "sim/cmd/outfile.h"
 #include "traces/replay.h"
 #include "traces/trace_format.h"
 
@@ -27,12 +31,14 @@ static int usage(FILE *f, int rc)
 "  dump TRACE [--frames A-B]       the recorded calls as text\n"
 "  cut TRACE --frames A-B -o OUT [--level N]\n"
 "                                  frames A..B as a new trace that replays by itself\n"
-"  verify TRACE [--frames A-B]     replay on the reference renderer; compare the\n"
+"  verify TRACE [--frames A-B]     replay on the machine each context was captured on\n"
+"                                  (its machine string and settings); compare the\n"
 "                                  images stored at capture (VX_TRACE_IMAGES=1) and\n"
-"                                  every recorded result\n"
+"                                  every recorded result, bit for bit\n"
 "  image TRACE N OUT.png           write frame N's stored image\n"
 "Frames are numbered from 0; A-B is inclusive, A- runs to the end, A is one frame.\n"
-"docs/vxtrace.md has the details.\n");
+"Exit status: 0 done, 1 a check failed, 2 a usage error, 3 a file could not be\n"
+"read (or is corrupt) or written. docs/vxtrace.md has the details.\n");
     return rc;
 }
 
@@ -77,6 +83,26 @@ static trace_reader *open_trace(const char *path)
     return r;
 }
 
+/* frames first..last (last -1: to the end) against a trace of nf frames; false,
+** with a message naming both, when the trace lacks one (a usage error). */
+static bool frames_in(const char *path, long first, long last, uint64_t nf)
+{
+    if ((uint64_t)first < nf && (last < 0 || (uint64_t)last < nf))
+        return true;
+    char range[64];
+    if (last < 0)
+        snprintf(range, sizeof range, "%ld-", first);
+    else if (first == last)
+        snprintf(range, sizeof range, "%ld", first);
+    else
+        snprintf(range, sizeof range, "%ld-%ld", first, last);
+    if (nf)
+        fprintf(stderr, "vxtrace: --frames %s: %s has frames 0-%" PRIu64 "\n", range, path, nf - 1);
+    else
+        fprintf(stderr, "vxtrace: --frames %s: %s has no complete frame\n", range, path);
+    return false;
+}
+
 /* ---- info ---- */
 
 static void human(char *buf, size_t n, uint64_t bytes)
@@ -101,7 +127,7 @@ static int cmd_info(const char *path)
 {
     trace_reader *r = open_trace(path);
     if (!r)
-        return 1;
+        return VXS_EXIT_FILE;
     const trace_info *in = trace_reader_info(r);
     trace_check st;
     bool ok = trace_reader_check(r, &st);
@@ -117,6 +143,15 @@ static int cmd_info(const char *path)
         printf("integrity   every chunk CRC, blob hash and record checked\n");
     else
         printf("integrity   FAILED: %s\n", trace_reader_error(r));
+    if (!ok) {
+        /* The check stopped at the damage, so its counts cover only the records
+        ** before it: print what the index and header say, and no totals. */
+        printf("records     %" PRIu64 " (as indexed; not counted: the check failed)\n", in->records);
+        printf("frames      %" PRIu64 " (%" PRIu64 " with a stored image)\n", in->frames, in->images);
+        printf("blobs       %" PRIu64 " (as indexed)\n", in->blobs);
+        trace_reader_close(r);
+        return VXS_EXIT_FILE;
+    }
     printf("records     %" PRIu64 ": %" PRIu64 " API calls, %" PRIu64 " recorder records\n",
            in->records, st.calls, in->records - st.calls);
     printf("frames      %" PRIu64 " (%" PRIu64 " with a stored image)\n", in->frames, in->images);
@@ -148,7 +183,7 @@ static int cmd_info(const char *path)
         if (st.rec_count[k])
             printf("  %-18s %8" PRIu64 "\n", trace_op_name(TRACE_REC_FIRST + k), st.rec_count[k]);
     trace_reader_close(r);
-    return ok ? 0 : 1;
+    return VXS_EXIT_OK;
 }
 
 /* ---- dump ---- */
@@ -437,17 +472,15 @@ static int cmd_dump(const char *path, long first, long last)
 {
     trace_reader *r = open_trace(path);
     if (!r)
-        return 1;
+        return VXS_EXIT_FILE;
     const trace_info *in = trace_reader_info(r);
     uint64_t start = 0, end = in->records;
     if (first > 0 || last >= 0) {
         trace_frame f;
         uint64_t l = last < 0 ? in->frames - 1 : (uint64_t)last;
-        if (in->frames == 0 || (uint64_t)first >= in->frames || l >= in->frames) {
-            fprintf(stderr, "vxtrace: %s: frames %ld-%ld outside 0-%" PRId64 "\n", path, first, last,
-                    (int64_t)in->frames - 1);
+        if (!frames_in(path, first, last, in->frames)) {
             trace_reader_close(r);
-            return 1;
+            return VXS_EXIT_USAGE;
         }
         trace_reader_frame(r, (uint64_t)first, &f);
         start = f.first_record;
@@ -467,7 +500,7 @@ static int cmd_dump(const char *path, long first, long last)
     if (!trace_reader_seek(r, start)) {
         fprintf(stderr, "vxtrace: %s\n", trace_reader_error(r));
         trace_reader_close(r);
-        return 1;
+        return VXS_EXIT_FILE;
     }
     if (have && f.first_record == start)
         printf("# frame %" PRIu64 "\n", fk);
@@ -476,7 +509,7 @@ static int cmd_dump(const char *path, long first, long last)
         int got = trace_reader_next(r, &c);
         if (got != 1) {
             fprintf(stderr, "vxtrace: %s\n", got < 0 ? trace_reader_error(r) : "unexpected end of records");
-            rc = 1;
+            rc = VXS_EXIT_FILE;
             break;
         }
         print_call(r, &c);
@@ -499,9 +532,19 @@ static int cmd_dump(const char *path, long first, long last)
 
 static int cmd_cut(const char *path, long first, long last, const char *out, int level)
 {
+    /* The output replaces its file only when the cut is whole (the writer's
+    ** temporary), and never the trace being read. */
+    if (vxs_same_file(out, path)) {
+        fprintf(stderr, "vxtrace: cut: the output %s is the input trace %s: give another -o\n", out, path);
+        return VXS_EXIT_USAGE;
+    }
     trace_reader *r = open_trace(path);
     if (!r)
-        return 1;
+        return VXS_EXIT_FILE;
+    if (!frames_in(path, first, last, trace_reader_info(r)->frames)) {
+        trace_reader_close(r);
+        return VXS_EXIT_USAGE;
+    }
     trace_writer_opts o;
     trace_writer_opts_default(&o);
     o.level = level;
@@ -520,7 +563,7 @@ static int cmd_cut(const char *path, long first, long last, const char *out, int
         }
     }
     trace_reader_close(r);
-    return ok ? 0 : 1;
+    return ok ? VXS_EXIT_OK : VXS_EXIT_FILE;   /* the range was checked: reading or writing failed */
 }
 
 /* ---- verify ---- */
@@ -528,20 +571,42 @@ static int cmd_cut(const char *path, long first, long last, const char *out, int
 typedef struct verify_state {
     trace_replay *tr;
     int           frames, compared, identical, missing;
-    bool          failed;
+    int           contexts;
+    bool          failed, machines_differ, no_context;
+    char          machine[256];     /* the first context's recorded machine */
 } verify_state;
 
+/* The machine each context was captured on, exactly: its machine string and
+** settings as recorded. The same machine renders the same image bit for bit
+** (the board's datapath is deterministic), so the stored images are compared
+** exactly; the reference would differ from a board capture within the
+** datapath's documented bound, which is not what verify checks. A context that
+** recorded no machine was made for the reference, at the capture's block edge. */
 static VXcontext *verify_create(void *arg, const char *machine, int w, int h, const char *const *settings)
 {
     verify_state *v = arg;
-    (void)machine;
-    (void)settings;
-    /* The reference, with the block edge the blocks were cut for. */
-    int b = trace_replay_capture_block(v->tr);
-    char set[40];
-    const char *sets[2] = { set, NULL };
-    snprintf(set, sizeof set, "reference.block=%d", b);
-    return vxCreateContext("reference", w, h, b >= 1 && b <= 128 ? sets : NULL);
+    VXcontext *c;
+    const char *name = machine && *machine ? machine : "reference";
+    if (machine && *machine) {
+        c = vxCreateContext(machine, w, h, settings);
+    } else {
+        int b = trace_replay_capture_block(v->tr);
+        char set[40];
+        const char *sets[2] = { set, NULL };
+        snprintf(set, sizeof set, "reference.block=%d", b);
+        c = vxCreateContext("reference", w, h, b >= 1 && b <= 128 ? sets : NULL);
+    }
+    if (!c) {
+        fprintf(stderr, "vxtrace: verify: the recorded machine \"%s\" cannot be built here: %s\n", name,
+                vxCreateError());
+        v->no_context = true;
+        return NULL;
+    }
+    if (v->contexts++ == 0)
+        snprintf(v->machine, sizeof v->machine, "%s", name);
+    else if (strcmp(v->machine, name) != 0)
+        v->machines_differ = true;
+    return c;
 }
 
 static void verify_frame(void *arg, VXcontext *ctx, int frame)
@@ -590,17 +655,21 @@ static int cmd_verify(const char *path, long first, long last)
 {
     trace_reader *r = open_trace(path);
     if (!r)
-        return 1;
+        return VXS_EXIT_FILE;
     if (!trace_reader_check(r, NULL)) {
         fprintf(stderr, "vxtrace: %s\n", trace_reader_error(r));
         trace_reader_close(r);
-        return 1;
+        return VXS_EXIT_FILE;
+    }
+    if ((first > 0 || last >= 0) && !frames_in(path, first, last, trace_reader_info(r)->frames)) {
+        trace_reader_close(r);
+        return VXS_EXIT_USAGE;
     }
     char err[700];
     trace_replay *tr = trace_replay_open_reader(r, err, sizeof err);
     if (!tr) {
         fprintf(stderr, "vxtrace: %s\n", err);
-        return 1;
+        return VXS_EXIT_FILE;
     }
     verify_state v;
     memset(&v, 0, sizeof v);
@@ -610,7 +679,12 @@ static int cmd_verify(const char *path, long first, long last)
     const trace_replay_report *rep = trace_replay_last_report(tr);
     if (!ok)
         fprintf(stderr, "vxtrace: replay failed: %s\n", err);
-    printf("replayed %" PRIu64 " records, %d frames on the reference renderer", rep->records, v.frames);
+    if (v.machines_differ)
+        printf("replayed %" PRIu64 " records, %d frames on the machines they were captured on", rep->records,
+               v.frames);
+    else
+        printf("replayed %" PRIu64 " records, %d frames on the recorded machine %s", rep->records, v.frames,
+               v.contexts ? v.machine : "(no context)");
     if (rep->carried)
         printf(" (%" PRIu64 " carried over without drawing)", rep->carried);
     printf("\n");
@@ -627,7 +701,11 @@ static int cmd_verify(const char *path, long first, long last)
     bool pass = ok && !v.failed && rep->mismatches == 0;
     printf("%s\n", pass ? "verify: PASS" : "verify: FAIL");
     trace_replay_close(tr);
-    return pass ? 0 : 1;
+    /* A replay that stopped on a record is a corrupt trace; on an unbuildable
+    ** machine, or with differences, the check failed. */
+    if (!ok && !v.no_context)
+        return VXS_EXIT_FILE;
+    return pass ? VXS_EXIT_OK : VXS_EXIT_FAILED;
 }
 
 /* ---- image ---- */
@@ -636,24 +714,37 @@ static int cmd_image(const char *path, const char *frame, const char *out)
 {
     char *end;
     long n = strtol(frame, &end, 10);
-    if (end == frame || *end || n < 0)
-        return usage(stderr, 2);
+    if (end == frame || *end || n < 0) {
+        fprintf(stderr, "vxtrace: image: frame \"%s\": expected a frame number\n", frame);
+        return usage(stderr, VXS_EXIT_USAGE);
+    }
+    if (vxs_same_file(out, path)) {
+        fprintf(stderr, "vxtrace: image: the output %s is the input trace %s\n", out, path);
+        return VXS_EXIT_USAGE;
+    }
     trace_reader *r = open_trace(path);
     if (!r)
-        return 1;
-    char err[700];
+        return VXS_EXIT_FILE;
+    if (!frames_in(path, n, n, trace_reader_info(r)->frames)) {
+        trace_reader_close(r);
+        return VXS_EXIT_USAGE;
+    }
+    char err[4200];
     trace_replay *tr = trace_replay_open_reader(r, err, sizeof err);
-    if (!tr)
-        return 1;
+    if (!tr) {
+        fprintf(stderr, "vxtrace: %s\n", err);
+        return VXS_EXIT_FILE;
+    }
     int w, h;
     const uint8_t *rgba;
     int rc = 0;
     if (!trace_replay_frame_image(tr, (int)n, &w, &h, &rgba)) {
-        fprintf(stderr, "vxtrace: %s: frame %ld has no stored image\n", path, n);
-        rc = 1;
+        fprintf(stderr, "vxtrace: %s: frame %ld has no stored image (capture with VX_TRACE_IMAGES=1)\n",
+                path, n);
+        rc = VXS_EXIT_FAILED;
     } else if (!vxs_image_write(out, w, h, rgba, err, sizeof err)) {
         fprintf(stderr, "vxtrace: %s\n", err);
-        rc = 1;
+        rc = VXS_EXIT_FILE;
     }
     trace_replay_close(tr);
     return rc;
@@ -662,22 +753,36 @@ static int cmd_image(const char *path, const char *frame, const char *out)
 int main(int argc, char **argv)
 {
     if (argc < 2)
-        return usage(stderr, 2);
+        return usage(stderr, VXS_EXIT_USAGE);
     const char *cmd = argv[1];
     if (strcmp(cmd, "help") == 0 || strcmp(cmd, "--help") == 0 || strcmp(cmd, "-h") == 0)
-        return usage(stdout, 0);
-    if (argc < 3)
-        return usage(stderr, 2);
+        return usage(stdout, VXS_EXIT_OK);
+    static const char *const cmds[] = { "info", "dump", "cut", "verify", "image", NULL };
+    int known = 0;
+    for (int k = 0; cmds[k]; k++)
+        known |= strcmp(cmd, cmds[k]) == 0;
+    if (!known) {
+        fprintf(stderr, "vxtrace: unknown command %s\n", cmd);
+        return usage(stderr, VXS_EXIT_USAGE);
+    }
+    if (argc < 3) {
+        fprintf(stderr, "vxtrace: %s needs a trace file\n", cmd);
+        return usage(stderr, VXS_EXIT_USAGE);
+    }
     const char *path = argv[2], *out = NULL;
     long first = 0, last = -1, level = 3;
-    bool have_frames = false;
-    if (strcmp(cmd, "image") == 0)
-        return argc == 5 ? cmd_image(path, argv[3], argv[4]) : usage(stderr, 2);
+    bool have_frames = false, have_level = false;
+    if (strcmp(cmd, "image") == 0) {
+        if (argc == 5)
+            return cmd_image(path, argv[3], argv[4]);
+        fprintf(stderr, "vxtrace: image needs TRACE N OUT.png\n");
+        return usage(stderr, VXS_EXIT_USAGE);
+    }
     for (int k = 3; k < argc; k++) {
         if (strcmp(argv[k], "--frames") == 0 && k + 1 < argc) {
             if (!parse_frames(argv[++k], &first, &last)) {
                 fprintf(stderr, "vxtrace: --frames %s: expected A-B, A- or A (A <= B)\n", argv[k]);
-                return 2;
+                return VXS_EXIT_USAGE;
             }
             have_frames = true;
         } else if (strcmp(argv[k], "-o") == 0 && k + 1 < argc) {
@@ -685,14 +790,25 @@ int main(int argc, char **argv)
         } else if (strcmp(argv[k], "--level") == 0 && k + 1 < argc) {
             char *end;
             level = strtol(argv[++k], &end, 10);
-            if (*end || level < 0 || level > 19) {
+            have_level = true;
+            if (end == argv[k] || *end || level < 0 || level > 19) {
                 fprintf(stderr, "vxtrace: --level %s: expected 0..19\n", argv[k]);
-                return 2;
+                return VXS_EXIT_USAGE;
             }
         } else {
-            fprintf(stderr, "vxtrace: unknown option %s\n", argv[k]);
-            return usage(stderr, 2);
+            fprintf(stderr, "vxtrace: %s %s: unknown option, or one without its value\n", cmd, argv[k]);
+            return usage(stderr, VXS_EXIT_USAGE);
         }
+    }
+    /* Options a command would ignore are refused, as vxsim does. */
+    bool is_cut = strcmp(cmd, "cut") == 0;
+    if ((out || have_level) && !is_cut) {
+        fprintf(stderr, "vxtrace: %s: %s is for cut\n", cmd, out ? "-o" : "--level");
+        return VXS_EXIT_USAGE;
+    }
+    if (have_frames && strcmp(cmd, "info") == 0) {
+        fprintf(stderr, "vxtrace: info: --frames is for dump, cut and verify (info covers the whole trace)\n");
+        return VXS_EXIT_USAGE;
     }
     if (strcmp(cmd, "info") == 0)
         return cmd_info(path);
@@ -703,10 +819,9 @@ int main(int argc, char **argv)
     if (strcmp(cmd, "cut") == 0) {
         if (!have_frames || !out) {
             fprintf(stderr, "vxtrace: cut needs --frames A-B and -o OUT\n");
-            return 2;
+            return VXS_EXIT_USAGE;
         }
         return cmd_cut(path, first, last, out, (int)level);
     }
-    fprintf(stderr, "vxtrace: unknown command %s\n", cmd);
-    return usage(stderr, 2);
+    return usage(stderr, VXS_EXIT_USAGE);  /* not reached: the command was checked */
 }
