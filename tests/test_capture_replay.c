@@ -806,8 +806,129 @@ static void test_vxtrace_command(void **state)
     assert_int_equal(run_cmd("dump traces/partial_skip.vxt --frames 5-3", out), 2);
     assert_int_equal(run_cmd("frobnicate traces/partial_skip.vxt", out), 2);
     snprintf(args, sizeof args, "info '%s'", tmp_path("missing.vxt"));
-    assert_int_equal(run_cmd(args, out), 1);
+    assert_int_equal(run_cmd(args, out), 3);            /* a file (docs/vxtrace.md, "Exit status") */
     assert_true(file_has(out, "cannot open"));
+}
+
+/* A trace captured on the board verifies: replayed on the machine it names
+** (vis48xp, its settings), its stored images agree bit for bit. On the reference
+** they do not (the board's fixed-point datapath is within its 2-LSB bound, not
+** identical), which made verify fail every board trace. */
+static void test_verify_board_trace(void **state)
+{
+    (void)state;
+    const char *path = tmp_path("board.vxt"), *out = tmp_path("verify.txt");
+    const app_desc *a = &apps[0];       /* ct_viewer: shaded, so the datapath rounds */
+    setenv("VX_TRACE_IMAGES", "1", 1);
+    assert_int_equal(vxBeginCapture(path), VX_NO_ERROR);
+    unsetenv("VX_TRACE_IMAGES");
+    const char *const sets[] = { "run.image=true", "volchip.chipsets=2", NULL };
+    VXcontext *ctx = vxCreateContext("vis48xp", a->w, a->h, sets);
+    assert_non_null(ctx);
+    vxMakeCurrent(ctx);
+    ctv_app app;
+    assert_int_equal(ctv_setup(&app), VX_NO_ERROR);
+    for (int f = 0; f < 2; f++)
+        assert_int_equal(ctv_frame(&app, f, a->frames, NULL), VX_NO_ERROR);
+    vxFinish();
+    ctv_free(&app);
+    vxDestroyContext(ctx);
+    assert_int_equal(vxEndCapture(), VX_NO_ERROR);
+    char args[1200];
+    snprintf(args, sizeof args, "verify '%s'", path);
+    assert_int_equal(run_cmd(args, out), 0);
+    assert_true(file_has(out, "on the recorded machine vis48xp"));
+    assert_true(file_has(out, "2 of 2 stored images identical"));
+    assert_true(file_has(out, "verify: PASS"));
+    /* The reference does differ from these images: verify checks something. */
+    trace_replay *tr = open_replay(path);
+    run_log l;
+    trace_replay_report rep;
+    replay_log(tr, NULL, NULL, 0, -1, &l, &rep);
+    int w, h;
+    const uint8_t *img;
+    assert_true(trace_replay_frame_image(tr, 1, &w, &h, &img));
+    assert_true(memcmp(img, l.img[1], (size_t)w * (size_t)h * 4) != 0);
+    log_free(&l);
+    trace_replay_close(tr);
+}
+
+/* vxtrace cut never writes over its input, whatever names it: the same path,
+** ./path, a hard link, a symbolic link; the input is left byte for byte. */
+static void test_cut_refuses_its_input(void **state)
+{
+    (void)state;
+    char t[300], out[300], hard[300], sym[300], dotted[300];    /* tmp_path's buffers rotate */
+    snprintf(t, sizeof t, "%s", tmp_path("in.vxt"));
+    snprintf(out, sizeof out, "%s", tmp_path("cut.txt"));
+    snprintf(hard, sizeof hard, "%s", tmp_path("hard.vxt"));
+    snprintf(sym, sizeof sym, "%s", tmp_path("sym.vxt"));
+    snprintf(dotted, sizeof dotted, "%s/./in.vxt", tmp_dir);
+    char args[1200], cmd[2000];
+    snprintf(cmd, sizeof cmd, "cp traces/ct_viewer.vxt '%s' && ln -f '%s' '%s' && ln -sf '%s' '%s'", t, t, hard,
+             t, sym);
+    assert_int_equal(system(cmd), 0);
+    const char *outs[] = { t, dotted, hard, sym };
+    for (size_t k = 0; k < 4; k++) {
+        snprintf(args, sizeof args, "cut '%s' --frames 0-1 -o '%s'", t, outs[k]);
+        assert_int_equal(run_cmd(args, out), 2);
+        assert_true(file_has(out, "is the input trace"));
+        snprintf(cmd, sizeof cmd, "cmp -s traces/ct_viewer.vxt '%s'", t);
+        if (system(cmd) != 0)
+            fail_msg("cut -o %s changed its input", outs[k]);
+    }
+    /* ./NAME from the trace's own directory, as a user types it. */
+    char here[300], exe[900];
+    assert_non_null(getcwd(here, sizeof here));
+    snprintf(exe, sizeof exe, "%s%s%s/vxtrace", build_dir[0] == '/' ? "" : here, build_dir[0] == '/' ? "" : "/",
+             build_dir);
+    snprintf(cmd, sizeof cmd, "cd '%s' && '%s' cut in.vxt --frames 0-1 -o ./in.vxt >/dev/null 2>&1; "
+             "test $? -eq 2 && cmp -s in.vxt '%s/traces/ct_viewer.vxt'", tmp_dir, exe, here);
+    assert_int_equal(system(cmd), 0);
+    /* The library refuses too: the same device and inode. */
+    char err[600];
+    trace_reader *r = trace_reader_open(t, NULL, err, sizeof err);
+    assert_non_null(r);
+    assert_false(trace_cut(r, 0, 1, hard, NULL, err, sizeof err));
+    assert_non_null(strstr(err, "is the input trace"));
+    trace_reader_close(r);
+    /* A cut that fails while reading (a damaged chunk past the first frame) leaves
+    ** an existing output as it was and no temporary beside it: it used to remove
+    ** the output path. */
+    FILE *f = fopen(t, "rb");
+    assert_non_null(f);
+    static uint8_t buf[1 << 20];
+    size_t n = fread(buf, 1, sizeof buf, f);
+    fclose(f);
+    char bad[300], old[300];
+    snprintf(bad, sizeof bad, "%s", tmp_path("bad.vxt"));
+    snprintf(old, sizeof old, "%s", tmp_path("old.vxt"));
+    bool failed = false;
+    for (size_t at = n / 2; !failed && at < n - 100; at += 61) {
+        buf[at] ^= 0x10;
+        f = fopen(bad, "wb");
+        assert_int_equal(fwrite(buf, 1, n, f), n);
+        fclose(f);
+        buf[at] ^= 0x10;
+        f = fopen(old, "w");
+        fputs("old", f);
+        fclose(f);
+        r = trace_reader_open(bad, NULL, err, sizeof err);
+        if (!r)
+            continue;
+        failed = !trace_cut(r, 0, UINT64_MAX, old, NULL, err, sizeof err);
+        trace_reader_close(r);
+    }
+    assert_true(failed);
+    printf("a cut that failed: %s\n", err);
+    f = fopen(old, "r");
+    assert_non_null(f);
+    char got[8] = "";
+    assert_non_null(fgets(got, sizeof got, f));
+    fclose(f);
+    assert_string_equal(got, "old");
+    snprintf(cmd, sizeof cmd, "ls -a '%s' | grep -q '^\\.old\\.vxt\\.'", tmp_dir);
+    assert_int_not_equal(system(cmd), 0);           /* no temporary left behind */
 }
 
 static int suite_setup(void **state)
@@ -865,6 +986,8 @@ int main(int argc, char **argv)
         cmocka_unit_test(test_reblock),
         cmocka_unit_test(test_threads),
         cmocka_unit_test(test_vxtrace_command),
+        cmocka_unit_test(test_verify_board_trace),
+        cmocka_unit_test(test_cut_refuses_its_input),
     };
     if (getenv("TEST_FILTER"))          /* e.g. TEST_FILTER=test_threads: one test, for timing */
         cmocka_set_test_filter(getenv("TEST_FILTER"));
