@@ -504,13 +504,15 @@ void vxref_volume_voxel(vxref_volume *v, int i, int j, int k, vxref_voxel *out)
 {
     const vx_state *s = &v->s;
     memset(out, 0, sizeof *out);
-    v->evals++;
     out->raw = vx_reader_intensity(v->rd, i, j, k);
     out->index = s->has_index ? vx_reader_index(v->rd, i, j, k) : 0;
     out->skipped = vx_reader_skipped(v->rd, i, j, k);
 
     /* 1. visibility */
     out->visible = true;
+    if (out->skipped)
+        return;             /* Q is (0,0,0,0) whatever the rest: a skipped block costs nothing */
+    v->evals++;             /* voxels classified (skipped ones are not) */
     if (s->visibility_test && s->mask) {
         uint64_t bit = (uint64_t)i + (uint64_t)s->nx * ((uint64_t)j + (uint64_t)s->ny * (uint64_t)k);
         out->visible = ((s->mask[bit >> 3] >> (bit & 7)) & 1) != 0;

@@ -79,7 +79,8 @@ void          vxref_volume_voxel(vxref_volume *v, int i, int j, int k, vxref_vox
 void          vxref_volume_q(vxref_volume *v, int i, int j, int k, double q[4]);
 /* Step 6: the interpolated associated RGBA at object-space point p. */
 void          vxref_volume_sample(vxref_volume *v, const double p[3], double q[4]);
-/* How many times Q was computed (cache misses), for tests of the cache bound. */
+/* How many voxels Q was computed for (cache misses; voxels of VX_SKIP blocks cost
+** nothing and are not counted), for tests of the cache bound and of skipping. */
 uint64_t      vxref_volume_evaluations(const vxref_volume *v);
 
 /* Step 3's pieces. */

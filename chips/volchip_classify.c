@@ -4,6 +4,7 @@
 ** (chips/volchip_row.c), slices handed out to both threads.
 */
 #include <stdatomic.h>
+#include <string.h>
 #include "chips/volchip_ctx.h"
 #include "chips/volchip_fixed.h"
 #include "api/vx_blocks.h"
@@ -133,10 +134,34 @@ static void phase_classify(dp_ctx *x, int tid)
     }
 }
 
-/* Q of block b into q (all threads). */
+/* Does q's box (the block and its high halo) lie in VX_SKIP blocks only? Then every
+** Q in it is (0,0,0,0) by definition (pipeline.md step 5), whatever the voxels. */
+static bool box_skipped(const dp_ctx *x, const dp_qbuf *q)
+{
+    int B = x->g.B, b0[3], b1[3];
+    for (int c = 0; c < 3; c++) {
+        b0[c] = q->lo[c] / B;
+        b1[c] = (q->lo[c] + q->qd[c] - 1) / B;
+    }
+    int nb[3] = { x->g.nbx, x->g.nby, x->g.nbz };
+    for (int k = b0[2]; k <= b1[2] && k < nb[2]; k++)
+        for (int j = b0[1]; j <= b1[1] && j < nb[1]; j++)
+            for (int i = b0[0]; i <= b1[0] && i < nb[0]; i++)
+                if (x->bl->action[i + nb[0] * (j + nb[1] * k)] != VX_SKIP)
+                    return false;
+    return true;
+}
+
+/* Q of block b into q (all threads). A box of skipped blocks costs nothing per
+** voxel: it is zero without decoding or classifying anything. */
 void dp_classify_block(dp_ctx *x, int b, dp_qbuf *q, bool parallel)
 {
     qbuf_geometry(x, b, q);
+    if (box_skipped(x, q)) {
+        memset(q->q, 0, q->sz * (size_t)q->qd[2] * sizeof *q->q);
+        q->zero = true;
+        return;
+    }
     dp_decode_neighbours(x, b);
     x->classified++;
     for (int i = 0; i < x->nalloc; i++)
