@@ -128,7 +128,7 @@ bench: deps
 # The harness needs only the trace reader: its files, the opcode tables, sim_errf.
 fuzz: build-fuzz/fuzz_reader
 TRACE_READER_SRC := traces/trace_codec.c traces/trace_checksum.c traces/trace_opcodes.c \
-                    traces/trace_index.c traces/trace_reader.c traces/trace_check.c sim/error.c
+                    traces/trace_index.c traces/trace_reader.c traces/trace_check.c sim/error.c sim/alloc.c
 build-fuzz/fuzz_reader: traces/fuzz_reader.c $(TRACE_READER_SRC) traces/trace_format.h \
                         traces/trace_private.h api/vx_opcodes.h
 	@sh tools/deps.sh fuzz

@@ -14,6 +14,7 @@
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
+#include "sim/alloc.h"
 #include "chips/volchip_ctx.h"
 #include "sim/error.h"
 
@@ -437,8 +438,8 @@ static void ortho_init(dp_ctx *x)
     if (!x->count_fast || !rs->ok || m[3] != 0.0 || m[7] != 0.0 || m[11] != 0.0 ||
         !(fabs(m[15] - 1.0) < 0x1p-40) || (x->g.B & (x->g.B - 1)) != 0)
         return;
-    dp_ortho *o = calloc(1, sizeof *o);
-    double *n0 = malloc(sizeof *n0 * (size_t)(rect[2] - rect[0]));
+    dp_ortho *o = sim_calloc(1, sizeof *o);
+    double *n0 = sim_malloc(sizeof *n0 * (size_t)(rect[2] - rect[0]));
     if (!o || !n0) {
         free(o);
         free(n0);
@@ -733,7 +734,7 @@ VXenum dp_count_begin(const vx_state *s, const vx_block_list *bl, const dp_optio
     const dp_options *o = opt ? opt : &dp_default_options;
     if (!dp_options_valid(o, err, errlen))
         return VX_INVALID_VALUE;
-    dp_count_job *j = calloc(1, sizeof *j);
+    dp_count_job *j = sim_calloc(1, sizeof *j);
     dp_ctx *x = dp_ctx_alloc();
     if (!j || !x) {
         free(j);

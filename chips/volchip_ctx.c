@@ -7,6 +7,7 @@
 #include <stdint.h>
 #include <stdlib.h>
 #include <string.h>
+#include "sim/alloc.h"
 #include "chips/volchip_ctx.h"
 #include "sim/error.h"
 
@@ -57,8 +58,8 @@ bool dp_work_reset(dp_work *w, int nblocks, int nchips)
 {
     if (w->nblocks != nblocks || w->nchips != nchips || !w->blocks) {
         dp_work_free(w);
-        w->blocks = calloc((size_t)(nblocks > 0 ? nblocks : 1), sizeof *w->blocks);
-        w->frag_storage = calloc((size_t)(nblocks > 0 ? nblocks : 1) * (size_t)nchips,
+        w->blocks = sim_calloc((size_t)(nblocks > 0 ? nblocks : 1), sizeof *w->blocks);
+        w->frag_storage = sim_calloc((size_t)(nblocks > 0 ? nblocks : 1) * (size_t)nchips,
                                  sizeof *w->frag_storage);
         if (!w->blocks || !w->frag_storage) {
             dp_work_free(w);
@@ -85,7 +86,7 @@ bool dp_work_reset(dp_work *w, int nblocks, int nchips)
 dp_ctx *dp_ctx_alloc(void)
 {
     size_t a = _Alignof(dp_ctx), n = (sizeof(dp_ctx) + a - 1) / a * a;
-    dp_ctx *x = aligned_alloc(a, n);
+    dp_ctx *x = sim_aligned_alloc(a, n);
     if (x)
         memset(x, 0, n);
     return x;
@@ -179,15 +180,15 @@ VXenum dp_ctx_init(dp_ctx *x, const vx_state *s, const vx_block_list *bl, const 
     int nb = x->g.count;
     for (int t = 0; t < x->nalloc; t++) {
         x->thr[t].tid = t;
-        x->thr[t].bsamples = calloc((size_t)nb, sizeof *x->thr[t].bsamples);
-        x->thr[t].bfrags = calloc((size_t)nb * (size_t)x->nchips, sizeof *x->thr[t].bfrags);
+        x->thr[t].bsamples = sim_calloc((size_t)nb, sizeof *x->thr[t].bsamples);
+        x->thr[t].bfrags = sim_calloc((size_t)nb * (size_t)x->nchips, sizeof *x->thr[t].bfrags);
         if (!x->thr[t].bsamples || !x->thr[t].bfrags)
             goto oom;
     }
-    x->order = malloc((size_t)nb * sizeof *x->order);
-    x->opos = malloc((size_t)nb * sizeof *x->opos);
-    x->qhead = malloc((size_t)nb * sizeof *x->qhead);
-    x->qtail = malloc((size_t)nb * sizeof *x->qtail);
+    x->order = sim_malloc((size_t)nb * sizeof *x->order);
+    x->opos = sim_malloc((size_t)nb * sizeof *x->opos);
+    x->qhead = sim_malloc((size_t)nb * sizeof *x->qhead);
+    x->qtail = sim_malloc((size_t)nb * sizeof *x->qtail);
     if (!x->order || !x->opos || !x->qhead || !x->qtail)
         goto oom;
     return VX_NO_ERROR;

@@ -30,6 +30,7 @@
 ** on scheduling.
 */
 #include <stdlib.h>
+#include "sim/alloc.h"
 #include "chips/volchip_ctx.h"
 #include "chips/volchip_fixed.h"
 #include "sim/error.h"
@@ -92,7 +93,7 @@ static VXenum setup_fragments(dp_ctx *x, const dp_options *o, int tw, int th, ch
             sa.color_mask[c] = true;
         x->acc = rfb_create(tw, th, x->fb->color_bits, x->fb->z_bits, x->fb->subpixel_bits,
                            NULL, 0);
-        x->zfirst = malloc((size_t)tw * (size_t)th * sizeof *x->zfirst);
+        x->zfirst = sim_malloc((size_t)tw * (size_t)th * sizeof *x->zfirst);
         if (!x->acc || !x->zfirst) {
             sim_errf(err, errlen, "volchip: out of memory for the accumulation buffer");
             return VX_OUT_OF_MEMORY;
@@ -126,7 +127,7 @@ static bool block_buffers(dp_ctx *x, int tw, int th)
     int B = x->g.B;
     size_t qcap = (size_t)(B + 1) * (B + 1) * (B + 1);
     size_t rcap = (size_t)(B + 3) * (B + 3) * (B + 3);
-    x->cur.q = malloc(qcap * sizeof *x->cur.q);
+    x->cur.q = sim_malloc(qcap * sizeof *x->cur.q);
     if (!x->cur.q || !dp_tile_arrays(x, tw, th))
         return false;
     x->nlru = (int)(DP_LRU_BYTES / (qcap * sizeof(uint64_t)));
@@ -134,19 +135,19 @@ static bool block_buffers(dp_ctx *x, int tw, int th)
     if (x->nlru > DP_LRU_MAX) x->nlru = DP_LRU_MAX;
     for (int i = 0; i < x->nlru; i++) {
         x->lru[i].b = -1;
-        x->lru[i].q = malloc(qcap * sizeof *x->lru[i].q);
+        x->lru[i].q = sim_malloc(qcap * sizeof *x->lru[i].q);
         if (!x->lru[i].q)
             return false;
     }
     for (int t = 0; t < x->nalloc; t++) {
-        x->thr[t].raw = malloc(rcap * sizeof *x->thr[t].raw);
-        x->thr[t].idx = malloc(rcap);
-        x->thr[t].mrow = malloc((size_t)B + 2);
-        x->thr[t].lit_i = malloc(((size_t)B + 2) * sizeof(int));
-        x->thr[t].lit_g = malloc(((size_t)B + 2) * 3 * sizeof(double));
-        x->thr[t].lit_gm = malloc(((size_t)B + 2) * sizeof(double));
-        x->thr[t].lit_e = malloc(((size_t)B + 2) * sizeof(uint64_t));
-        x->thr[t].lit_n = malloc(((size_t)B + 2) * 3 * sizeof(int64_t));
+        x->thr[t].raw = sim_malloc(rcap * sizeof *x->thr[t].raw);
+        x->thr[t].idx = sim_malloc(rcap);
+        x->thr[t].mrow = sim_malloc((size_t)B + 2);
+        x->thr[t].lit_i = sim_malloc(((size_t)B + 2) * sizeof(int));
+        x->thr[t].lit_g = sim_malloc(((size_t)B + 2) * 3 * sizeof(double));
+        x->thr[t].lit_gm = sim_malloc(((size_t)B + 2) * sizeof(double));
+        x->thr[t].lit_e = sim_malloc(((size_t)B + 2) * sizeof(uint64_t));
+        x->thr[t].lit_n = sim_malloc(((size_t)B + 2) * 3 * sizeof(int64_t));
         if (!x->thr[t].raw || !x->thr[t].idx || !x->thr[t].mrow || !x->thr[t].lit_i ||
             !x->thr[t].lit_g || !x->thr[t].lit_gm || !x->thr[t].lit_e || !x->thr[t].lit_n)
             return false;
@@ -236,7 +237,7 @@ VXenum dp_render_volume(raster_fb *fb, const vx_state *s, const vx_block_list *b
             goto done;
         if (!block_buffers(x, tw, th))
             goto oom;
-        int32_t *defer = malloc((size_t)tw * (size_t)th * sizeof *defer);
+        int32_t *defer = sim_malloc((size_t)tw * (size_t)th * sizeof *defer);
         if (!defer)
             goto oom;
         draw_tiles(x, rect, defer);

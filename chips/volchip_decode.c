@@ -9,6 +9,7 @@
 #ifdef __SSE2__
 #include <emmintrin.h>
 #endif
+#include "sim/alloc.h"
 #include "chips/volchip_ctx.h"
 #include "api/vx_blocks.h"
 #include "sim/error.h"
@@ -164,7 +165,7 @@ VXenum dp_prepare_decode(dp_ctx *x, char *err, size_t errlen)
     x->block_raw_max = maxraw;
     if (ncomp == 0)
         return VX_NO_ERROR;
-    uint8_t *tmp = malloc(maxraw ? maxraw : 1);
+    uint8_t *tmp = sim_malloc(maxraw ? maxraw : 1);
     if (!tmp)
         goto oom;
     for (int b = 0; b < x->g.count; b++) {
@@ -193,15 +194,15 @@ VXenum dp_prepare_decode(dp_ctx *x, char *err, size_t errlen)
     if (cap < 27) cap = 27;
     if (cap > ncomp) cap = ncomp;
     x->ndec = cap;
-    x->dec = calloc((size_t)cap, sizeof *x->dec);
-    x->decslot = malloc((size_t)x->g.count * sizeof *x->decslot);
+    x->dec = sim_calloc((size_t)cap, sizeof *x->dec);
+    x->decslot = sim_malloc((size_t)x->g.count * sizeof *x->decslot);
     if (!x->dec || !x->decslot)
         goto oom;
     for (int b = 0; b < x->g.count; b++)
         x->decslot[b] = -1;
     for (int i = 0; i < cap; i++) {
         x->dec[i].b = -1;
-        x->dec[i].buf = malloc(maxraw);
+        x->dec[i].buf = sim_malloc(maxraw);
         if (!x->dec[i].buf)
             goto oom;
     }

@@ -5,6 +5,7 @@
 */
 #include <math.h>
 #include <stdlib.h>
+#include "sim/alloc.h"
 #include "chips/volchip_ctx.h"
 #include "api/vx_math.h"
 
@@ -48,10 +49,10 @@ bool dp_compute_order(dp_ctx *x)
     int *seq[3] = { NULL, NULL, NULL };
     dp_key *keys = NULL;
     int maxnb = nb[0] > nb[1] ? (nb[0] > nb[2] ? nb[0] : nb[2]) : (nb[1] > nb[2] ? nb[1] : nb[2]);
-    keys = malloc((size_t)maxnb * sizeof *keys);
+    keys = sim_malloc((size_t)maxnb * sizeof *keys);
     bool ok = keys != NULL;
     for (int c = 0; c < 3 && ok; c++) {
-        seq[c] = malloc((size_t)nb[c] * sizeof(int));
+        seq[c] = sim_malloc((size_t)nb[c] * sizeof(int));
         if (!seq[c]) {
             ok = false;
             break;

@@ -7,6 +7,7 @@
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
+#include "sim/alloc.h"
 #include "chips/volchip_ctx.h"
 #include "chips/volchip_fixed.h"
 #include "api/vx_math.h"
@@ -22,7 +23,7 @@ bool dp_build_tables(dp_ctx *x, char *err, size_t errlen)
     x->vmask = s->bits == 12 ? 0x0fff : 0xffff;
     x->maxval = ldexp(1.0, x->vb) - 1.0;
     size_t nv = (size_t)1 << x->vb;
-    x->ftab = malloc(nv * sizeof *x->ftab);
+    x->ftab = sim_malloc(nv * sizeof *x->ftab);
     if (!x->ftab)
         goto oom;
     for (size_t v = 0; v < nv; v++)
@@ -63,7 +64,7 @@ bool dp_build_tables(dp_ctx *x, char *err, size_t errlen)
     x->inv_SC2 = 1.0 / ((double)x->SC * (double)x->SC);
     x->same_bits = p->lut_bits == p->color_bits;
     x->inv_SC = 1.0 / (double)x->SC;
-    x->lutq = malloc((size_t)s->lut_size * sizeof *x->lutq);
+    x->lutq = sim_malloc((size_t)s->lut_size * sizeof *x->lutq);
     if (!x->lutq)
         goto oom;
     double SCd = (double)x->SC;
@@ -85,8 +86,8 @@ bool dp_build_tables(dp_ctx *x, char *err, size_t errlen)
     /* intensity values whose every reachable entry is transparent (fields disjoint);
     ** otherwise a one-entry table that never skips */
     x->int_zero_mask = 0;
-    x->int_zero = calloc(1, 1);
-    x->zero_row = calloc((size_t)x->g.B + 2, 1);
+    x->int_zero = sim_calloc(1, 1);
+    x->zero_row = sim_calloc((size_t)x->g.B + 2, 1);
     if (!x->int_zero || !x->zero_row)
         goto oom;
     if (fi->width <= 20) {
@@ -96,7 +97,7 @@ bool dp_build_tables(dp_ctx *x, char *err, size_t errlen)
         if (!(mi & mg) && !(mi & mx) && !(mg & mx)) {
             uint32_t nz = fi->width > 0 ? 1u << fi->width : 1u;
             free(x->int_zero);
-            x->int_zero = malloc(nz);
+            x->int_zero = sim_malloc(nz);
             if (!x->int_zero)
                 goto oom;
             x->int_zero_mask = nz - 1;
@@ -119,7 +120,7 @@ bool dp_build_tables(dp_ctx *x, char *err, size_t errlen)
         if (!vx_mat_normal_matrix(x->nm, s->modelview))
             memset(x->nm, 0, sizeof x->nm);
         size_t ns = ((size_t)1 << DP_SPEC_BITS) + 2;
-        x->spec = malloc(ns * sizeof *x->spec);
+        x->spec = sim_malloc(ns * sizeof *x->spec);
         if (!x->spec)
             goto oom;
         for (size_t i = 0; i <= ((size_t)1 << DP_SPEC_BITS); i++) {

@@ -6,6 +6,7 @@
 #include <stdatomic.h>
 #include <stdlib.h>
 #include <string.h>
+#include "sim/alloc.h"
 #include "chips/volchip_ctx.h"
 #include "api/vx_blocks.h"
 #include "api/vx_rays.h"
@@ -202,14 +203,14 @@ void dp_render_tile(dp_ctx *x, int32_t *defer)
 bool dp_tile_arrays(dp_ctx *x, int maxw, int maxh)
 {
     size_t np = (size_t)maxw * (size_t)maxh;
-    x->rays = malloc(np * sizeof *x->rays);
-    x->walk = malloc(np * sizeof *x->walk);
-    x->flags = malloc(np);
-    x->qnext = malloc(np * sizeof *x->qnext);
-    x->rlist = malloc(np * sizeof *x->rlist);
-    x->rnext = malloc(np * sizeof *x->rnext);
+    x->rays = sim_malloc(np * sizeof *x->rays);
+    x->walk = sim_malloc(np * sizeof *x->walk);
+    x->flags = sim_malloc(np);
+    x->qnext = sim_malloc(np * sizeof *x->qnext);
+    x->rlist = sim_malloc(np * sizeof *x->rlist);
+    x->rnext = sim_malloc(np * sizeof *x->rnext);
     if (x->opt.interleave)
-        x->chipmap = malloc(np * sizeof *x->chipmap);
+        x->chipmap = sim_malloc(np * sizeof *x->chipmap);
     return x->rays && x->walk && x->flags && x->qnext && x->rlist && x->rnext &&
            (!x->opt.interleave || x->chipmap);
 }

@@ -37,7 +37,7 @@ static const rule rules[] = {
     /* The float64 oracle depends on nothing but the API's types. */
     { "api/reference",        "api/reference.h api/vx_backend.h " API_TYPES },
     { "api/ref_backend.c",    "api/reference.h api/vx_backend.h " API_TYPES },
-    { "traces/",              "traces/ api/ sim/error.h" },
+    { "traces/",              "traces/ api/ sim/error.h sim/alloc.h" },
     { "traces/apps/",         "traces/apps/ api/voxelator.h" },
 };
 

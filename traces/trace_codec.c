@@ -8,6 +8,7 @@
 #include <inttypes.h>
 #include <stdlib.h>
 #include <string.h>
+#include "sim/alloc.h"
 #include "sim/error.h"
 #include "traces/trace_private.h"
 
@@ -58,7 +59,7 @@ bool trace_buf_reserve(trace_buf *b, size_t extra)
     size_t cap = b->cap ? b->cap : 256;
     while (cap < need)
         cap = cap > SIZE_MAX / 2 ? need : cap * 2;
-    uint8_t *q = realloc(b->p, cap);
+    uint8_t *q = sim_realloc(b->p, cap);
     if (!q) {
         b->oom = true;
         return false;
@@ -199,7 +200,7 @@ bool trace_record_decode(const uint8_t *p, uint64_t n, uint64_t *at, uint64_t bl
         return sim_errf(why, whylen, "%" PRIu64 " blobs cannot fit in the %" PRIu64 " bytes left",
                         v, n - pos);
     if (v > *idcap) {
-        uint64_t *q = realloc(*ids, (size_t)v * sizeof *q);
+        uint64_t *q = sim_realloc(*ids, (size_t)v * sizeof *q);
         if (!q)
             return sim_errf(why, whylen, "out of memory for %" PRIu64 " blob ids", v);
         *ids = q;

@@ -8,6 +8,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <sys/stat.h>
+#include "sim/alloc.h"
 #include "sim/error.h"
 #include "traces/trace_format.h"
 
@@ -15,7 +16,7 @@ static bool copy_record(trace_reader *in, trace_writer *w, const trace_call *c, 
                         size_t *cap, char *err, size_t errlen)
 {
     if (c->nblobs > *cap) {
-        uint64_t *p = realloc(*ids, c->nblobs * sizeof *p);
+        uint64_t *p = sim_realloc(*ids, c->nblobs * sizeof *p);
         if (!p) {
             sim_errf(err, errlen, "cut: out of memory");
             return false;

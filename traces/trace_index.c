@@ -13,6 +13,7 @@
 #include <string.h>
 #include <sys/stat.h>
 #include <unistd.h>
+#include "sim/alloc.h"
 #include "sim/error.h"
 #include "traces/trace_private.h"
 
@@ -28,7 +29,7 @@ static bool add_chunk(trace_reader *r, const trace_rd_chunk *c)
 {
     if (r->nch == r->capch) {
         size_t n = r->capch ? r->capch * 2 : 64;
-        trace_rd_chunk *p = realloc(r->ch, n * sizeof *p);
+        trace_rd_chunk *p = sim_realloc(r->ch, n * sizeof *p);
         if (!p)
             return trace_rd_fail(r, c->offset, "out of memory for the chunk list");
         r->ch = p;
@@ -42,7 +43,7 @@ static bool add_frame(trace_reader *r, uint64_t off, const trace_frame *f)
 {
     if (r->nframes == r->capframes) {
         uint64_t n = r->capframes ? r->capframes * 2 : 64;
-        trace_frame *p = realloc(r->frames, (size_t)n * sizeof *p);
+        trace_frame *p = sim_realloc(r->frames, (size_t)n * sizeof *p);
         if (!p)
             return trace_rd_fail(r, off, "out of memory for the frame list");
         r->frames = p;
@@ -414,8 +415,8 @@ static bool scan(trace_reader *r, uint64_t off)
 
 static bool build_lists(trace_reader *r)
 {
-    r->calls = malloc((r->nch ? r->nch : 1) * sizeof *r->calls);
-    r->blobc = malloc((r->nch ? r->nch : 1) * sizeof *r->blobc);
+    r->calls = sim_malloc((r->nch ? r->nch : 1) * sizeof *r->calls);
+    r->blobc = sim_malloc((r->nch ? r->nch : 1) * sizeof *r->blobc);
     if (!r->calls || !r->blobc)
         return trace_rd_fail(r, 0, "out of memory for the chunk lists");
     for (size_t k = 0; k < r->nch; k++) {
@@ -478,7 +479,7 @@ static trace_reader *r_open(trace_reader *r, const trace_reader_opts *o, char *e
 
 trace_reader *trace_reader_open(const char *path, const trace_reader_opts *o, char *err, size_t errlen)
 {
-    trace_reader *r = calloc(1, sizeof *r);
+    trace_reader *r = sim_calloc(1, sizeof *r);
     if (!r) {
         sim_errf(err, errlen, "trace: out of memory");
         return NULL;
@@ -501,7 +502,7 @@ trace_reader *trace_reader_open(const char *path, const trace_reader_opts *o, ch
 trace_reader *trace_reader_open_mem(const void *data, size_t size, const char *name,
                                     const trace_reader_opts *o, char *err, size_t errlen)
 {
-    trace_reader *r = calloc(1, sizeof *r);
+    trace_reader *r = sim_calloc(1, sizeof *r);
     if (!r) {
         sim_errf(err, errlen, "trace: out of memory");
         return NULL;

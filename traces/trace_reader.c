@@ -13,6 +13,7 @@
 #include <string.h>
 #include <unistd.h>
 #include <zstd.h>
+#include "sim/alloc.h"
 #include "traces/trace_private.h"
 
 bool trace_rd_fail(trace_reader *r, uint64_t off, const char *fmt, ...)
@@ -55,7 +56,7 @@ const uint8_t *trace_rd_payload(trace_reader *r, uint64_t off, uint64_t len)
         return NULL;
     }
     if (len > r->paycap) {
-        uint8_t *p = realloc(r->pay, (size_t)len ? (size_t)len : 1);
+        uint8_t *p = sim_realloc(r->pay, (size_t)len ? (size_t)len : 1);
         if (!p) {
             trace_rd_fail(r, off, "out of memory for a payload of %" PRIu64 " bytes", len);
             return NULL;
@@ -116,7 +117,7 @@ bool trace_rd_body(trace_reader *r, uint64_t off, const trace_chunk_hdr *h, cons
     if (charge && raw > r->o.max_memory - (r->memory < r->o.max_memory ? r->memory : r->o.max_memory))
         return trace_rd_fail(r, off, "%s chunk: holding %" PRIu64 " more bytes would exceed the %" PRIu64
                              "-byte memory limit", what, raw, r->o.max_memory);
-    uint8_t *dst = malloc(raw ? (size_t)raw : 1);
+    uint8_t *dst = sim_malloc(raw ? (size_t)raw : 1);
     if (!dst)
         return trace_rd_fail(r, off, "%s chunk: out of memory for %" PRIu64 " bytes", what, raw);
     if (h->flags & TRACE_CHUNK_ZSTD) {
@@ -213,7 +214,7 @@ bool trace_rd_load_blobs(trace_reader *r, trace_rd_chunk *c)
     uint8_t *body;
     if (!trace_rd_load_body(r, c, true, &body))
         return false;
-    uint64_t *off = malloc((size_t)c->count * sizeof *off);
+    uint64_t *off = sim_malloc((size_t)c->count * sizeof *off);
     if (!off) {
         free(body);
         r->memory -= c->raw;

@@ -25,6 +25,7 @@
 #include <time.h>
 #include <unistd.h>
 #include <zstd.h>
+#include "sim/alloc.h"
 #include "sim/error.h"
 #include "traces/trace_private.h"
 
@@ -268,7 +269,7 @@ trace_writer *trace_writer_create(const char *path, const trace_writer_opts *o,
     size_t plen = strlen(producer);
     if (plen > MAX_PRODUCER)
         plen = MAX_PRODUCER;
-    trace_writer *w = calloc(1, sizeof *w);
+    trace_writer *w = sim_calloc(1, sizeof *w);
     if (!w) {
         sim_errf(err, errlen, "trace: out of memory");
         return NULL;
@@ -278,7 +279,7 @@ trace_writer *trace_writer_create(const char *path, const trace_writer_opts *o,
     w->flush_bytes = o->flush_bytes ? o->flush_bytes : (4u << 20);
     w->blobs_first = 1;
     w->nslots = 1024;
-    w->slots = calloc(w->nslots, sizeof *w->slots);
+    w->slots = sim_calloc(w->nslots, sizeof *w->slots);
     w->atomic = o->atomic;
     w->cctx = ZSTD_createCCtx();
     if (w->slots && w->cctx && !w_open(w, path)) {
@@ -316,7 +317,7 @@ trace_writer *trace_writer_create(const char *path, const trace_writer_opts *o,
 static bool w_slot_grow(trace_writer *w)
 {
     size_t n = w->nslots * 2;
-    blob_slot *s = calloc(n, sizeof *s);
+    blob_slot *s = sim_calloc(n, sizeof *s);
     if (!s)
         return false;
     for (size_t k = 0; k < w->nslots; k++) {
