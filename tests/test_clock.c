@@ -8,9 +8,11 @@
 #include <setjmp.h>
 #include <cmocka.h>
 
+#include <math.h>
 #include <stdio.h>
 
 #include "sim/clock.h"
+#include "sim/convert.h"
 
 /* Built field by field, these take the general 128-bit path; test_reduced_form
 ** checks that sim_clock_init's 64-bit form gives the same answers. */
@@ -212,6 +214,44 @@ static void test_reduced_form(void **state)
            " (expected: all)\n", (unsigned long long)checked);
 }
 
+/* The checked conversions of doubles (sim/convert.h): in range they truncate as a
+** cast does; outside it they saturate and say so, never undefined behaviour. */
+static void test_checked_conversions(void **state)
+{
+    (void)state;
+    bool o = false;
+    assert_int_equal(sim_u64_from_double(0, &o), 0);
+    assert_int_equal(sim_u64_from_double(2.9, &o), 2);
+    assert_int_equal(sim_u64_from_double(18446744073709549568.0, &o), 18446744073709549568ull);
+    assert_int_equal(sim_time_from_seconds(1e-6, &o), 1000000);
+    assert_int_equal(sim_time_from_seconds(0.3e-9, &o), 300);  /* the product rounds to 300.0 */
+    assert_int_equal(sim_time_add(5, 7, &o), 12);
+    assert_false(o);
+    /* 2e21 ps (2 voxels at 1e-9 voxels/s): once cast to 0, a free scan */
+    assert_int_equal(sim_time_from_seconds(2 / 1e-9, &o), SIM_TIME_MAX);
+    assert_true(o);
+    o = false;
+    assert_int_equal(sim_u64_from_double(18446744073709551616.0, &o), UINT64_MAX);
+    assert_true(o);
+    o = false;
+    assert_int_equal(sim_u64_from_double(INFINITY, &o), UINT64_MAX);
+    assert_true(o);
+    o = false;
+    assert_int_equal(sim_u64_from_double(-1e-300, &o), 0);
+    assert_true(o);
+    o = false;
+    assert_int_equal(sim_u64_from_double(NAN, &o), 0);
+    assert_true(o);
+    o = false;
+    assert_int_equal(sim_time_add(SIM_TIME_MAX - 1, 2, &o), SIM_TIME_MAX);
+    assert_true(o);
+    /* the flag collects a chain and is never cleared; NULL is allowed */
+    assert_int_equal(sim_time_add(1, 2, &o), 3);
+    assert_true(o);
+    assert_int_equal(sim_time_from_seconds(1e300, NULL), SIM_TIME_MAX);
+    assert_int_equal(sim_time_add(SIM_TIME_MAX, 1, NULL), SIM_TIME_MAX);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -219,6 +259,7 @@ int main(void)
         cmocka_unit_test(test_round_trips),
         cmocka_unit_test(test_edges_and_charging),
         cmocka_unit_test(test_saturation),
+        cmocka_unit_test(test_checked_conversions),
         cmocka_unit_test(test_degenerate_clocks),
         cmocka_unit_test(test_reduced_form),
     };
