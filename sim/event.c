@@ -106,6 +106,7 @@ struct sim_kernel {
     uint64_t   events_run;
     int        in_handler, stop, broken;
     char       err[192];
+    char       overflow[192];           /* the first overflow of simulated time, kept */
 };
 
 
@@ -123,6 +124,18 @@ void sim_set_error(sim_kernel *k, const char *fmt, ...)
 const char *sim_error(const sim_kernel *k)
 {
     return k ? k->err : "sim: no kernel";
+}
+
+/* The first overflow only: later ones follow from it. */
+static void ev_note_overflow(sim_kernel *k, const char *msg)
+{
+    if (!k->overflow[0])
+        snprintf(k->overflow, sizeof k->overflow, "%s", msg);
+}
+
+const char *sim_overflow(const sim_kernel *k)
+{
+    return k ? k->overflow : "";
 }
 
 /* Every growth goes through here, so tests can make one fail. */
@@ -666,6 +679,7 @@ sim_event_id sim_schedule(sim_kernel *k, sim_time delay, int priority,
     if (delay > SIM_TIME_MAX - k->now) {
         sim_set_error(k, "sim_schedule: delay %llu ps from now (%llu ps) overflows simulated time",
                       (unsigned long long)delay, (unsigned long long)k->now);
+        ev_note_overflow(k, k->err);
         return 0;
     }
     return ev_schedule(k, k->now + delay, priority, fn, ctx, arg);
@@ -731,6 +745,17 @@ sim_time sim_next_time(const sim_kernel *k)
     return k->top->time;
 }
 
+/* An event ran at the last representable instant: that is where every
+** saturated time (a clock, a link, sim_time_from_seconds) ends up, so the run's
+** times past it are meaningless. */
+static void ev_note_ran_at_max(sim_kernel *k)
+{
+    char msg[192];
+    snprintf(msg, sizeof msg, "an event ran at %llu ps, the end of simulated time (2^64 ps, about"
+             " 213 days): a time saturated there", (unsigned long long)SIM_TIME_MAX);
+    ev_note_overflow(k, msg);
+}
+
 /* Pop and run the front top, which ev_settle keeps live. */
 static inline void ev_run_one(sim_kernel *k)
 {
@@ -765,6 +790,8 @@ uint64_t sim_run(sim_kernel *k, sim_time until)
         if (k->stop) break;
     }
     k->stop = 0;
+    if (ran && k->now == SIM_TIME_MAX)
+        ev_note_ran_at_max(k);
     return ran;
 }
 
@@ -777,6 +804,8 @@ bool sim_step(sim_kernel *k)
     }
     if (!k->top) return false;
     ev_run_one(k);
+    if (k->now == SIM_TIME_MAX)
+        ev_note_ran_at_max(k);
     return true;
 }
 

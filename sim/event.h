@@ -56,6 +56,11 @@ void         sim_stop(sim_kernel *k);
 ** time 5 ps is before now (10 ps)"; "" if nothing has failed. Modules built on
 ** the kernel (links) report their errors here too, via sim_set_error. */
 const char  *sim_error(const sim_kernel *k);
+/* The first overflow of simulated time: a delay that overflowed (refused, as
+** sim_error says), or an event that ran at SIM_TIME_MAX, where saturated times
+** end up; "" if none. Unlike sim_error it is kept for the kernel's life, so a model
+** that stalls because an event could not be scheduled can say why. */
+const char  *sim_overflow(const sim_kernel *k);
 void         sim_set_error(sim_kernel *k, const char *fmt, ...)
                  __attribute__((format(printf, 2, 3)));
 /* Tests only: tune the queue so rare paths run often. pour_max: buckets of at

@@ -155,6 +155,44 @@ static void test_extreme_times(void **state)
     sim_destroy(k);
 }
 
+/* The first overflow of simulated time is kept (sim_error is overwritten by the
+** next failure), so a model that stalls because an event could not be scheduled
+** can report the cause: a refused delay, or an event run at SIM_TIME_MAX, where
+** saturated times end up. */
+static void test_overflow_is_kept(void **state)
+{
+    (void)state;
+    sim_kernel *k = sim_create();
+    trace t = { .n = 0 };
+    assert_string_equal(sim_overflow(k), "");
+    sim_schedule_at(k, 1000, 0, record, &t, 0);
+    assert_int_equal(sim_run(k, SIM_TIME_MAX), 1);
+    assert_string_equal(sim_overflow(k), "");             /* an ordinary run: none */
+    assert_int_equal(sim_schedule(k, SIM_TIME_MAX - 999, 0, record, &t, 1), 0);
+    assert_non_null(strstr(sim_overflow(k), "delay 18446744073709550616 ps from now (1000 ps)"));
+    /* a later, different failure replaces sim_error but not the overflow */
+    assert_int_equal(sim_schedule_at(k, 5, 0, record, &t, 2), 0);
+    assert_non_null(strstr(sim_error(k), "before now"));
+    assert_non_null(strstr(sim_overflow(k), "overflows simulated time"));
+    sim_destroy(k);
+
+    /* Scheduling at SIM_TIME_MAX is allowed; running there is the overflow. */
+    k = sim_create();
+    assert_true(sim_schedule_at(k, SIM_TIME_MAX, 0, record, &t, 3) != 0);
+    assert_string_equal(sim_overflow(k), "");
+    assert_true(sim_step(k));
+    assert_non_null(strstr(sim_overflow(k), "end of simulated time"));
+    sim_destroy(k);
+    k = sim_create();
+    sim_schedule_at(k, SIM_TIME_MAX, 0, record, &t, 3);
+    assert_int_equal(sim_run(k, SIM_TIME_MAX - 1), 0);
+    assert_string_equal(sim_overflow(k), "");
+    assert_int_equal(sim_run(k, SIM_TIME_MAX), 1);
+    assert_non_null(strstr(sim_overflow(k), "18446744073709551615 ps, the end of simulated time"));
+    sim_destroy(k);
+    assert_string_equal(sim_overflow(NULL), "");
+}
+
 /* No per-cycle ticking: a far-future event costs one event, not 10^15. */
 static void test_idle_time_is_free(void **state)
 {
@@ -758,6 +796,7 @@ int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_time_order),
+        cmocka_unit_test(test_overflow_is_kept),
         cmocka_unit_test(test_ties_priority_then_insertion),
         cmocka_unit_test(test_schedule_at_now_from_handler),
         cmocka_unit_test(test_many_same_time),
