@@ -706,8 +706,52 @@ size_t drv_stream_in_flight(const drv_stream *s)
     return s->nflight;
 }
 
+/* "section.key = value, ..." for every key not at its default, into buf (cut
+** with "..." when it does not fit): the settings a run's overflow came from. */
+static void changed_settings(const cfg *c, char *buf, size_t n)    /* n > 4 */
+{
+    size_t ns, len = 0;
+    const cfg_section *const *secs = drv_machine_sections(&ns);
+    buf[0] = '\0';
+    for (size_t i = 0; i < ns; i++)
+        for (size_t k = 0; k < secs[i]->nparams; k++) {
+            const cfg_param *p = &secs[i]->params[k];
+            const char *o = cfg_origin(c, secs[i]->name, p->key);
+            if (!o || strcmp(o, "default") == 0)
+                continue;
+            char v[48];
+            if (p->type == CFG_U64)
+                snprintf(v, sizeof v, "%llu", (unsigned long long)cfg_u64(c, secs[i]->name, p->key));
+            else if (p->type == CFG_F64)
+                snprintf(v, sizeof v, "%g", cfg_f64(c, secs[i]->name, p->key));
+            else if (p->type == CFG_BOOL)
+                snprintf(v, sizeof v, "%s", cfg_bool(c, secs[i]->name, p->key) ? "true" : "false");
+            else
+                snprintf(v, sizeof v, "choice %d", cfg_enum(c, secs[i]->name, p->key));
+            int w = snprintf(buf + len, n - len, "%s%s.%s = %s", len ? ", " : "", secs[i]->name,
+                             p->key, v);
+            if (w < 0 || (size_t)w >= n - len) {     /* cut: the end says so */
+                memcpy(buf + n - 4, "...", 4);
+                return;
+            }
+            len += (size_t)w;
+        }
+    if (!len)
+        snprintf(buf, n, "none");
+}
+
 bool drv_stream_check_idle(const drv_stream *s, char *err, size_t errlen)
 {
+    const char *ovf = sim_overflow(s->k);
+    if (*ovf) {
+        /* The cause, not the stall it left: an event past 2^64 ps could not be
+        ** scheduled (or ran at the last instant), so the stream stopped. */
+        char set[200];
+        changed_settings(s->m->cfg, set, sizeof set);
+        return sim_errf(err, errlen, "driver: simulated time overflowed 2^64 ps (about 213 days)"
+                        " with %zu draw(s) unfinished; settings not at their defaults: %s; kernel:"
+                        " %s", s->nflight, set, ovf);
+    }
     if (!s->nflight)
         return true;
     const drv_draw *d = s->head;

@@ -104,8 +104,10 @@ void drv_stream_submit(drv_stream *s, texchip *t, drv_draw *d);
 void drv_stream_run_host(drv_stream *s);
 /* Draws submitted and not yet complete. */
 size_t drv_stream_in_flight(const drv_stream *s);
-/* After the kernel ran dry: true if every draw completed; else a message says
-** what was left (a bug in the models: they stopped half way). */
+/* After the kernel ran dry: true if every draw completed and simulated time
+** never overflowed. Else a message says why: the overflow (sim_overflow), with
+** the settings not at their defaults, or what was left (a bug in the models:
+** they stopped half way). */
 bool drv_stream_check_idle(const drv_stream *s, char *err, size_t errlen);
 
 /* Counters since the last reset. */

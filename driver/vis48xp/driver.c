@@ -27,6 +27,7 @@
 #include "driver/vis48xp/machine.h"
 #include "driver/vis48xp/report.h"
 #include "driver/vis48xp/traversal.h"
+#include "sim/convert.h"
 #include "sim/frames.h"
 
 /* A block's place in the volume, as vx_block_extent gives it. */
@@ -215,15 +216,18 @@ static void on_geom_done(sim_kernel *k, void *ctx, uint64_t frame)
 }
 
 /* After a call: pipelined, run until the host is free (the board may still be
-** busy); else until everything is done. */
+** busy); else until everything is done. Either way an overflow of simulated time
+** is an error from then on (drv_stream_check_idle says which settings). */
 static VXenum settle(drv_backend *b)
 {
     if (b->m->drv.pipeline) {
         drv_stream_run_host(b->st);
-        return VX_NO_ERROR;
+        if (!*sim_overflow(b->m->k))
+            return VX_NO_ERROR;
+    } else {
+        sim_run(b->m->k, SIM_TIME_MAX);
     }
-    sim_run(b->m->k, SIM_TIME_MAX);
-    char err[400];
+    char err[sizeof b->msg - 16];
     if (!drv_stream_check_idle(b->st, err, sizeof err)) {
         snprintf(b->msg, sizeof b->msg, "vis48xp: %s", err);
         return VX_INVALID_OPERATION;
@@ -403,7 +407,8 @@ static VXenum drv_draw_volume(vx_backend *vb, const vx_state *s, const vx_block_
             return VX_INVALID_OPERATION;
         }
         if (scanned && m->host.scan_voxels_per_s > 0)
-            scan_ps = (sim_time)((double)el->scanned_voxels / m->host.scan_voxels_per_s * 1e12);
+            scan_ps = sim_time_from_seconds((double)el->scanned_voxels / m->host.scan_voxels_per_s,
+                                            NULL);  /* saturated: the kernel reports the overflow */
     }
     /* The cache, sized for this format's blocks (a new size flushes it: drain first). */
     uint64_t per_voxel = (uint64_t)vx_format_voxel_bytes(s->format) + (s->has_index ? 1 : 0);
@@ -497,7 +502,8 @@ static VXenum drv_draw_volume(vx_backend *vb, const vx_state *s, const vx_block_
     }
     d->state_bytes = m->drv.state_bytes;
     d->host_scan_ps = scan_ps;
-    d->host_setup_ps = scan_ps + (sim_time)((double)m->host.draw_cycles * 1e12 / (double)m->host.clock_hz);
+    d->host_setup_ps = sim_time_add(scan_ps, sim_u64_from_double((double)m->host.draw_cycles * 1e12 /
+                                                                 (double)m->host.clock_hz, NULL), NULL);
     d->tag = fi->frame;
     fi->volume_draws++;
     fi->empty_scans += scanned;
@@ -573,7 +579,7 @@ static VXenum drv_finish(vx_backend *vb)
     flush_settle(b);
     sim_run(b->m->k, SIM_TIME_MAX);
     sim_ledger_try_close(b->ledger);
-    char err[400];
+    char err[sizeof b->msg - 16];
     if (!drv_stream_check_idle(b->st, err, sizeof err)) {
         snprintf(b->msg, sizeof b->msg, "vis48xp: %s", err);
         return VX_INVALID_OPERATION;
