@@ -69,24 +69,31 @@ void gsc_params_default(gsc_params *p)
     cfg_section_defaults(&gsc_section, p);
 }
 
+/* A transaction size that must be whole bus words: the message names both keys,
+** since either may be the one set wrong. */
+static bool gsc_whole_words(const gsc_params *p, const char *key, uint64_t bytes, char *err,
+                            size_t errlen)
+{
+    uint64_t word = p->width_bits / 8;
+    if (bytes % word == 0)
+        return true;
+    return sim_errf(err, errlen, "bus.%s = %llu is not a multiple of the bus word, bus.width = %llu"
+                    " bits (%llu B)", key, (unsigned long long)bytes,
+                    (unsigned long long)p->width_bits, (unsigned long long)word);
+}
+
 /* What the table's ranges cannot say: the transaction sizes are whole bus words,
 ** and pages and tenures whole bursts. */
 static bool gsc_relations(const void *params, char *err, size_t errlen)
 {
     const gsc_params *p = params;
-    uint64_t word = p->width_bits / 8;
     if (p->width_bits % 8)
         return sim_errf(err, errlen, "bus.width = %llu bits is not a whole number of bytes",
                         (unsigned long long)p->width_bits);
-    if (p->dma_burst_bytes % word)
-        return sim_errf(err, errlen, "bus.dma_burst_bytes = %llu is not a multiple of the %llu-byte word",
-                        (unsigned long long)p->dma_burst_bytes, (unsigned long long)word);
-    if (p->pio_write_bytes % word)
-        return sim_errf(err, errlen, "bus.pio_write_bytes = %llu is not a multiple of the %llu-byte word",
-                        (unsigned long long)p->pio_write_bytes, (unsigned long long)word);
-    if (p->pio_read_bytes % word)
-        return sim_errf(err, errlen, "bus.pio_read_bytes = %llu is not a multiple of the %llu-byte word",
-                        (unsigned long long)p->pio_read_bytes, (unsigned long long)word);
+    if (!gsc_whole_words(p, "dma_burst_bytes", p->dma_burst_bytes, err, errlen) ||
+        !gsc_whole_words(p, "pio_write_bytes", p->pio_write_bytes, err, errlen) ||
+        !gsc_whole_words(p, "pio_read_bytes", p->pio_read_bytes, err, errlen))
+        return false;
     if (p->page_bytes % p->dma_burst_bytes)
         return sim_errf(err, errlen, "bus.page_bytes = %llu is not a multiple of bus.dma_burst_bytes = %llu",
                         (unsigned long long)p->page_bytes, (unsigned long long)p->dma_burst_bytes);

@@ -228,6 +228,10 @@ static void test_param_errors(void **state)
     p = params_2x(); p.pio_write_bytes = 6;      expect_bad(p, "bus.pio_write_bytes");
     p = params_2x(); p.pio_read_bytes = 2;       expect_bad(p, "bus.pio_read_bytes");
     p = params_2x(); p.pio_tenure_bytes = 24;    expect_bad(p, "bus.pio_tenure_bytes");
+    /* A wider bus makes the default sizes odd: the message names the width too,
+    ** the key that was set. */
+    p = params_2x(); p.width_bits = 256;         expect_bad(p, "bus.width = 256 bits (32 B)");
+    p = params_2x(); p.width_bits = 256;         expect_bad(p, "bus.pio_write_bytes = 16");
     p = params_2x(); p.arb_policy = 2;           expect_bad(p, "bus.arb_policy");
     p = params_2x(); p.arb_policy = -1;          expect_bad(p, "bus.arb_policy");
     p = params_2x(); p.arb_cycles = 1000;        expect_bad(p, "bus.arb_cycles");
