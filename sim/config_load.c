@@ -12,12 +12,15 @@
 #include <ini.h>
 #include <stdlib.h>
 #include <string.h>
+#include <strings.h>
 
 #include "sim/error.h"
 
 /* ----------------------------------------------------------- suggestions */
 
-/* Edit distance for "did you mean"; names are short (<= 49 chars). */
+/* Edit distance for "did you mean", with letters compared regardless of case
+** (names are lower case, so "[BUS]" and "CLOCK" find theirs); names are short
+** (<= 49 chars). */
 static size_t edit_distance(const char *a, const char *b)
 {
     size_t la = strlen(a), lb = strlen(b);
@@ -31,7 +34,7 @@ static size_t edit_distance(const char *a, const char *b)
         row[0] = i;
         for (size_t j = 1; j <= lb; j++) {
             size_t up = row[j];
-            size_t best = diag + (a[i - 1] != b[j - 1]);
+            size_t best = diag + (tolower((unsigned char)a[i - 1]) != tolower((unsigned char)b[j - 1]));
             if (up + 1 < best)
                 best = up + 1;
             if (row[j - 1] + 1 < best)
@@ -79,6 +82,12 @@ static const char *suggest_section(const cfg *c, const char *name)
     return best && close_enough(name, best, bd) ? best : NULL;
 }
 
+/* When a name differs from its suggestion only in case, the reason. */
+static const char *case_note(const char *name, const char *sug)
+{
+    return strcasecmp(name, sug) == 0 ? " names are lower case" : "";
+}
+
 /* "ORIGIN:LINE" or just "ORIGIN" when line is 0. */
 static void where_str(const char *origin, int line, char *buf, size_t buflen)
 {
@@ -93,7 +102,8 @@ static void unknown_key_err(const cfg_section *s, const char *where, const char 
 {
     const char *sug = suggest_key(s, key);
     if (sug) {
-        sim_errf(err, errlen, "%s: [%s] %s: unknown key (did you mean \"%s\"?)", where, s->name, key, sug);
+        sim_errf(err, errlen, "%s: [%s] %s: unknown key (did you mean \"%s\"?%s)", where, s->name, key, sug,
+                 case_note(key, sug));
     } else {
         char keys[512];
         size_t o = 0;
@@ -114,7 +124,8 @@ static void unknown_section_err(const cfg *c, const char *where, const char *nam
 {
     const char *sug = suggest_section(c, name);
     if (sug)
-        sim_errf(err, errlen, "%s: unknown section [%s] (did you mean [%s]?)", where, name, sug);
+        sim_errf(err, errlen, "%s: unknown section [%s] (did you mean [%s]?%s)", where, name, sug,
+                 case_note(name, sug));
     else
         sim_errf(err, errlen, "%s: unknown section [%s]", where, name);
 }
@@ -332,6 +343,20 @@ static bool load_text(cfg *c, const char *text, const char *origin, char *err, s
     if ((unsigned char)text[0] == 0xEF && (unsigned char)text[1] == 0xBB &&
         (unsigned char)text[2] == 0xBF)
         text += 3;
+    /* A CR not ending a CR LF pair: lines are LF-separated, so a file with
+    ** CR-only line ends would read as one long line and fail with a message
+    ** about something else. */
+    int line = 1;
+    for (const char *q = text; *q; q++) {
+        if (*q == '\n')
+            line++;
+        else if (*q == '\r' && q[1] != '\n') {
+            sim_errf(err, errlen, "%s:%d: carriage return (CR) without a line feed: line ends must be"
+                     " LF or CR LF (was the file saved with CR-only, classic Mac OS, line ends?)",
+                     origin, line);
+            return false;
+        }
+    }
     cfg *n = cfg_clone(c);
     int *seen = calloc(c->nvals ? c->nvals : 1, sizeof *seen);
     if (!n || !seen) {

@@ -411,6 +411,21 @@ static void test_load_errors(void **state)
 
     expect_load_error("[buss]\nclock_hz = 1\n", "t.ini:1: unknown section [buss] (did you mean [bus]?)");
     expect_load_error("[bus]\n[zzzzzzzz]\n", "t.ini:2: unknown section [zzzzzzzz]");
+    /* Names are lower case: a name in another case finds its match. */
+    expect_load_error("[BUS]\nclock_hz = 1\n",
+                      "t.ini:1: unknown section [BUS] (did you mean [bus]? names are lower case)");
+    expect_load_error("[bus]\nCLOCK_HZ = 1\n",
+                      "t.ini:2: [bus] CLOCK_HZ: unknown key (did you mean \"clock_hz\"? names are lower case)");
+    expect_load_error("[Bus]\nClok_Hz = 1\n",
+                      "t.ini:1: unknown section [Bus] (did you mean [bus]? names are lower case)");
+    expect_load_error("[bus]\nClok_Hz = 1\n", "t.ini:2: [bus] Clok_Hz: unknown key (did you mean \"clock_hz\"?)");
+    /* CR-only line ends (classic Mac OS) are named, not read as one long line. */
+    expect_load_error("[bus]\rclock_hz = 1\r",
+                      "t.ini:1: carriage return (CR) without a line feed: line ends must be LF or CR LF"
+                      " (was the file saved with CR-only, classic Mac OS, line ends?)");
+    expect_load_error("[bus]\r\nclock_hz = 1\r\nratio = 0.5\rcount = 1\r\n",
+                      "t.ini:3: carriage return (CR) without a line feed: line ends must be LF or CR LF"
+                      " (was the file saved with CR-only, classic Mac OS, line ends?)");
     expect_load_error("[bus]\nclok_hz = 1\n", "t.ini:2: [bus] clok_hz: unknown key (did you mean \"clock_hz\"?)");
     expect_load_error("[chip]\nfrobnicate = 1\n", "t.ini:2: [chip] frobnicate: unknown key (known keys: count, gain)");
     expect_load_error("[bus]\nclock_hz = 1\n[chip]\ncount=2\n[bus]\nclock_hz = 2\n",
@@ -559,6 +574,8 @@ static void test_set(void **state)
         { "=5", "--set: \"=5\": expected section.key=value (no '.' between section and key)" },
         { "bsu.clock_hz=5", "--set: unknown section [bsu] (did you mean [bus]?)" },
         { "bus.clock=5", "--set: [bus] clock: unknown key (did you mean \"clock_hz\"?)" },
+        { "BUS.clock_hz=5", "--set: unknown section [BUS] (did you mean [bus]? names are lower case)" },
+        { "bus.CLOCK_HZ=5", "--set: [bus] CLOCK_HZ: unknown key (did you mean \"clock_hz\"? names are lower case)" },
         { "bus.clock_hz=40 furlongs", "--set: [bus] clock_hz = \"40 furlongs\": unknown unit \"furlongs\" "
                                       "(expected Hz, kHz, MHz, GHz)" },
         { "chip.count=99", "--set: [chip] count = \"99\": 99 is out of range [1, 16]" },
