@@ -7,8 +7,9 @@
 #   tests/test_*.c, tests/figures/test_*.c   -> one cmocka suite each
 #   tests/bench/bench_*.c                    -> benchmarks (make bench)
 #   traces/apps/*.c                          -> sample applications
-# make SAN=1 builds into build-san/ with AddressSanitizer and UBSan; make tsan builds
-# the multi-threaded suites into build-tsan/ with ThreadSanitizer.
+# make SAN=1 builds into build-san/ with AddressSanitizer and UBSan (GCC), make
+# SAN=clang the same into build-clang-san/ with clang; make tsan builds the
+# multi-threaded suites into build-tsan/ with ThreadSanitizer.
 
 CC      ?= gcc
 PREFIX  ?= /usr/local
@@ -16,10 +17,22 @@ SAN     ?= 0
 WERROR  ?= 0
 FUZZ_SECONDS ?= 15
 
+# float-cast-overflow is not part of `undefined`: a double beyond an integer's
+# range converted to it (a scan rate of 1e-9 voxels/s) is caught only with it.
 ifeq ($(SAN),1)
   B       := build-san
-  OPT     := -O1 -g -fno-omit-frame-pointer -fsanitize=address,undefined -fno-sanitize-recover=all
-  LDSAN   := -fsanitize=address,undefined
+  OPT     := -O1 -g -fno-omit-frame-pointer -fsanitize=address,undefined,float-cast-overflow -fno-sanitize-recover=all
+  LDSAN   := -fsanitize=address,undefined,float-cast-overflow
+else ifeq ($(SAN),clang)
+  # The same under clang: its UBSan instruments code GCC's does not fully cover
+  # (it checks at its own optimisation points, and float-cast-overflow everywhere).
+  B       := build-clang-san
+  CC      := clang
+  # clang 14 warns of a volatile written and never read (a test's busy loop); shown,
+  # not fatal under WERROR=1.
+  OPT     := -O1 -g -fno-omit-frame-pointer -fsanitize=address,undefined,float-cast-overflow \
+             -fno-sanitize-recover=all -Wno-error=unused-but-set-variable
+  LDSAN   := -fsanitize=address,undefined,float-cast-overflow
 else ifeq ($(SAN),thread)
   B       := build-tsan
   OPT     := -O1 -g -fno-omit-frame-pointer -fsanitize=thread
@@ -98,15 +111,17 @@ run: deps
 	@$(MAKE) --no-print-directory all
 	./$(B)/vxsim run
 
-# `make test`: every suite, optimised and then under ASan+UBSan, and the suites
-# that run the API from several threads under ThreadSanitizer; one closing line.
+# `make test`: every suite, optimised, then under ASan+UBSan with GCC and again
+# with clang (whose UBSan checks more), and the suites that run the API from
+# several threads under ThreadSanitizer; one closing line.
 TSANBIN := $(patsubst %.c,build-tsan/%,$(TSANSRC))
 test: deps
 	@$(MAKE) --no-print-directory WERROR=$(WERROR) all $(TESTBIN)
 	@$(MAKE) --no-print-directory SAN=1 WERROR=$(WERROR) all tests-san-bins
+	@$(MAKE) --no-print-directory SAN=clang WERROR=$(WERROR) all tests-san-bins
 	@$(MAKE) --no-print-directory SAN=thread WERROR=$(WERROR) tsan-bins
 	@$(MAKE) --no-print-directory fuzz
-	@FUZZ_SECONDS=$(FUZZ_SECONDS) sh tools/runtests.sh build build-san build-tsan
+	@FUZZ_SECONDS=$(FUZZ_SECONDS) sh tools/runtests.sh build build-san build-clang-san build-tsan
 
 # `make tsan`: those suites alone, under ThreadSanitizer.
 tsan: deps
