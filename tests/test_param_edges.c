@@ -2,7 +2,8 @@
 ** tests/test_param_edges.c -- every key of every section of the vis48xp machine at
 ** the edges of its range (U64/F64: its minimum and its maximum; booleans: both;
 ** enums: every choice), each alone over the defaults, through the public API on a
-** tiny scene (a 32^3 volume, one frame, timing only). Each case must end in one of
+** tiny scene (a 32^3 volume, one frame, timing only and again with the bit-true
+** image). Each case must end in one of
 ** two ways: the context is refused with an error that names the key, or the frame
 ** completes, or fails with an error that says what went wrong. Never a sanitizer
 ** report (make SAN=1, make SAN=clang), never a hang (each case has a wall-clock
@@ -81,14 +82,16 @@ static double counter(const char *name)
     return c.d;
 }
 
-/* A context with `setting` (and timing only), one frame of the 32^3 volume. */
-static edge_result run_case(const char *setting)
+/* A context with `setting` (timing only, or also the bit-true image), one frame
+** of the 32^3 volume. */
+static edge_result run_case_in(const char *setting, bool image)
 {
     edge_result r;
     memset(&r, 0, sizeof r);
-    snprintf(g_case, sizeof g_case, "%s", setting);
+    snprintf(g_case, sizeof g_case, "%s (%s)", setting, image ? "image" : "timing only");
     alarm(CASE_SECONDS);
-    const char *set[] = { setting, "run.image=false", NULL };
+    /* the mode first, so that a run.image setting wins */
+    const char *set[] = { image ? "run.image=true" : "run.image=false", setting, NULL };
     VXcontext *c = vxCreateContext("vis48xp", W, W, set);
     if (!c) {
         snprintf(r.msg, sizeof r.msg, "%s", vxCreateError());
@@ -143,6 +146,11 @@ static edge_result run_case(const char *setting)
     return r;
 }
 
+static edge_result run_case(const char *setting)
+{
+    return run_case_in(setting, false);
+}
+
 /* A refusal names the key as section.key or as [section] key. */
 static bool names_key(const char *msg, const char *sec, const char *key)
 {
@@ -155,25 +163,27 @@ static bool names_key(const char *msg, const char *sec, const char *key)
 /* One setting: refused naming the key, or a frame that completes with a
 ** sensible time, or fails saying why. counts: refused, completed, failed, wrong
 ** (each wrong outcome is printed, and the sweep fails at its end). */
-static void check_case(const char *sec, const char *key, const char *value, int *counts)
+static void check_case_in(const char *sec, const char *key, const char *value, bool image,
+                          int *counts)
 {
     char setting[160];
     snprintf(setting, sizeof setting, "%s.%s=%s", sec, key, value);
-    edge_result r = run_case(setting);
+    edge_result r = run_case_in(setting, image);
     const char *wrong = NULL;
+    printf("  %s ", image ? "image " : "timing");
     if (!r.created) {
-        printf("  %-40s refused: %s\n", setting, r.msg);
+        printf("%-40s refused: %s\n", setting, r.msg);
         if (!names_key(r.msg, sec, key))
             wrong = "the refusal does not name the key";
         counts[0]++;
     } else if (r.ok) {
-        printf("  %-40s %.6g s simulated\n", setting, r.sim_s);
+        printf("%-40s %.6g s simulated\n", setting, r.sim_s);
         /* a frame that completed has a real, positive time that fits simulated time */
         if (!(isfinite(r.sim_s) && r.sim_s > 0 && r.sim_s < (double)SIM_TIME_MAX / 1e12))
             wrong = "the frame's time is not in (0, 2^64 ps)";
         counts[1]++;
     } else {
-        printf("  %-40s failed: %s\n", setting, r.msg);
+        printf("%-40s failed: %s\n", setting, r.msg);
         /* an error that says what: not an empty detail, not a stall for overflow */
         if (strlen(r.msg) < strlen("VX_INVALID_OPERATION: ") + 10)
             wrong = "the error says nothing";
@@ -182,9 +192,16 @@ static void check_case(const char *sec, const char *key, const char *value, int 
         counts[2]++;
     }
     if (wrong) {
-        printf("  WRONG: %s: %s\n", setting, wrong);
+        printf("  WRONG: %s (%s): %s\n", setting, image ? "image" : "timing only", wrong);
         counts[3]++;
     }
+}
+
+/* Both modes: the timing model from work counts, and the bit-true datapath. */
+static void check_case(const char *sec, const char *key, const char *value, int *counts)
+{
+    check_case_in(sec, key, value, false, counts);
+    check_case_in(sec, key, value, true, counts);
 }
 
 /* A range bound written so that the parser takes it back exactly. */
