@@ -13,6 +13,7 @@
 #include <string.h>
 
 #include "sim/error.h"
+#include "sim/convert.h"
 
 /* -------------------------------------------------------------- registry */
 
@@ -63,7 +64,7 @@ static bool check_table(const cfg_section *s, const cfg_section *const *all, siz
             !(p->def >= 0 && p->def < CFG_TWO64 && p->def == floor(p->def)))
             why = "default is not a non-negative integer";
         if (!why && (p->type == CFG_U64 || p->type == CFG_F64)) {
-            cfg_parsed v = { (uint64_t)(p->type == CFG_U64 ? p->def : 0), p->def, 0 };
+            cfg_parsed v = { sim_u64_from_double(p->type == CFG_U64 ? p->def : 0, NULL), p->def, 0 };
             if (!isfinite(p->def))
                 why = "default is not finite";
             else if (!cfg_check_range(p, &v, whybuf, sizeof whybuf))
@@ -99,7 +100,7 @@ static bool check_table(const cfg_section *s, const cfg_section *const *all, siz
 
 static void set_default(const cfg_param *p, cfg_value *v)
 {
-    v->u = p->type == CFG_U64 ? (uint64_t)p->def : 0;
+    v->u = p->type == CFG_U64 ? sim_u64_from_double(p->def, NULL) : 0;
     v->f = p->type == CFG_F64 ? p->def : 0;
     v->i = (p->type == CFG_BOOL || p->type == CFG_ENUM) ? (int)p->def : 0;
     v->origin = NULL;
@@ -293,7 +294,7 @@ void cfg_section_defaults(const cfg_section *sec, void *out)
     for (size_t i = 0; i < sec->nparams; i++) {
         const cfg_param *q = &sec->params[i];
         char *f = (char *)out + q->offset;
-        if (q->type == CFG_U64) { uint64_t v = (uint64_t)q->def; memcpy(f, &v, sizeof v); }
+        if (q->type == CFG_U64) { uint64_t v = sim_u64_from_double(q->def, NULL); memcpy(f, &v, sizeof v); }
         else if (q->type == CFG_F64) { double v = q->def; memcpy(f, &v, sizeof v); }
         else if (q->type == CFG_BOOL) { bool v = q->def != 0; memcpy(f, &v, sizeof v); }
         else { int v = (int)q->def; memcpy(f, &v, sizeof v); }

@@ -13,6 +13,7 @@
 #include <strings.h>
 
 #include "sim/error.h"
+#include "sim/convert.h"
 
 /* ---------------------------------------------------------------- helpers */
 
@@ -504,7 +505,7 @@ static bool u64_below(uint64_t v, double min)
         return false;
     if (min >= CFG_TWO64)
         return true;
-    return v < (uint64_t)ceil(min);
+    return v < sim_u64_from_double(ceil(min), NULL);
 }
 
 static bool u64_above(uint64_t v, double max)
@@ -513,7 +514,7 @@ static bool u64_above(uint64_t v, double max)
         return false;
     if (max < 0)
         return true;
-    return v > (uint64_t)floor(max);
+    return v > sim_u64_from_double(floor(max), NULL);
 }
 
 bool cfg_check_range(const cfg_param *p, const cfg_parsed *v, char *why, size_t whylen)

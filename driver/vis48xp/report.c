@@ -9,6 +9,8 @@
 #include <stdio.h>
 #include <string.h>
 
+#include "sim/convert.h"
+
 /* The maximum of the models' utilizations; equal fractions go to the lower rank. */
 const char *drv_report_bottleneck(const stats *s, const drv_machine *m, char *buf, size_t buflen,
                                   double *busy)
@@ -91,7 +93,7 @@ void drv_report_frame(stats *s, drv_machine *m, const drv_stream *st, const drv_
     for (size_t i = 0; i < n; i++)
         if (slot[i].model->report)
             slot[i].model->report(drv_machine_instance(m, &slot[i]), s, fi->t0, fi->end);
-    stats_set_u64(s, "summary.bus.bytes", (uint64_t)sim_model_stat(s, "bus.bytes"), "B", "bytes over the GSC bus");
+    stats_set_u64(s, "summary.bus.bytes", sim_u64_from_double(sim_model_stat(s, "bus.bytes"), NULL), "B", "bytes over the GSC bus");
     stats_set_f64(s, "summary.bus.utilization", sim_model_stat(s, "bus.utilization"), "fraction",
                   "fraction of the frame the bus was in a tenure");
     stats_set_f64(s, "summary.bus.saturated_fraction", sim_model_stat(s, "bus.saturated_fraction"), "fraction",
