@@ -5,6 +5,7 @@
 ** above 2^53 survive a dump and reload). Values are parsed in config_value.c,
 ** loaded in config_load.c, written out in config_dump.c.
 */
+#include "sim/alloc.h"
 #include "sim/config_impl.h"
 
 #include <math.h>
@@ -118,12 +119,12 @@ cfg *cfg_create(const cfg_section *const *sections, size_t nsections)
             return NULL;
         nvals += sections[k]->nparams;
     }
-    cfg *c = calloc(1, sizeof *c);
+    cfg *c = sim_calloc(1, sizeof *c);
     if (!c)
         return NULL;
-    c->sections = calloc(nsections ? nsections : 1, sizeof *c->sections);
-    c->first = calloc(nsections ? nsections : 1, sizeof *c->first);
-    c->vals = calloc(nvals ? nvals : 1, sizeof *c->vals);
+    c->sections = sim_calloc(nsections ? nsections : 1, sizeof *c->sections);
+    c->first = sim_calloc(nsections ? nsections : 1, sizeof *c->first);
+    c->vals = sim_calloc(nvals ? nvals : 1, sizeof *c->vals);
     if (!c->sections || !c->first || !c->vals) {
         cfg_destroy(c);
         return NULL;

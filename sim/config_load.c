@@ -5,6 +5,7 @@
 ** so that we know the line number of every key and so that inih's
 ** continuation-line and line-length quirks cannot bite.
 */
+#include "sim/alloc.h"
 #include "sim/config_impl.h"
 
 #include <ctype.h>
@@ -358,7 +359,7 @@ static bool load_text(cfg *c, const char *text, const char *origin, char *err, s
         }
     }
     cfg *n = cfg_clone(c);
-    int *seen = calloc(c->nvals ? c->nvals : 1, sizeof *seen);
+    int *seen = sim_calloc(c->nvals ? c->nvals : 1, sizeof *seen);
     if (!n || !seen) {
         cfg_destroy(n);
         free(seen);
@@ -406,7 +407,7 @@ bool cfg_load_file(cfg *c, const char *path, char *err, size_t errlen)
         return false;
     }
     /* Read at most CFG_FILE_MAX bytes plus one, to tell "too large" apart. */
-    char *buf = malloc(CFG_FILE_MAX + 2);
+    char *buf = sim_malloc(CFG_FILE_MAX + 2);
     if (!buf) {
         fclose(f);
         sim_errf(err, errlen, "%s: out of memory", path);

@@ -2,6 +2,7 @@
 ** sim/config_value.c -- one value of a machine description: choice names, units,
 ** the exact number parser and range check, and how a value is written back.
 */
+#include "sim/alloc.h"
 #include "sim/config_impl.h"
 
 #include <ctype.h>
@@ -20,7 +21,7 @@
 char *cfg_dup_str(const char *s)
 {
     size_t n = strlen(s) + 1;
-    char *d = malloc(n);
+    char *d = sim_malloc(n);
     if (d)
         memcpy(d, s, n);
     return d;

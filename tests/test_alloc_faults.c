@@ -20,6 +20,8 @@
 #include "api/voxelator.h"
 #include "sim/alloc.h"
 #include "traces/trace_format.h"
+#include "driver/vis48xp/machine.h"
+#include <cjson/cJSON.h>
 
 #define N 64
 #define W 48
@@ -257,6 +259,63 @@ static void test_trace_writer(void **st)
     unlink(path);
 }
 
+/* The configuration loader: building the machine's configuration from an INI file
+** and settings; a failure is an error and changes nothing already loaded. */
+static const char *k_ini = "[bus]\nclock = 80 MHz\n[volchip]\nchipsets = 2\n[texchip]\nram = 32 MiB\n";
+
+static void test_config_loader(void **st)
+{
+    (void)st;
+    char path[64], err[512];
+    snprintf(path, sizeof path, "/tmp/vx_alloc_faults_%d.ini", (int)getpid());
+    FILE *f = fopen(path, "w");
+    fputs(k_ini, f);
+    fclose(f);
+    const char *sets[] = { "host.clock=200MHz", "run.threads=1", NULL };
+    sim_alloc_fail_at(0);
+    cfg *good = drv_machine_config(NULL, path, sets, err, sizeof err);
+    assert_non_null(good);
+    uint64_t n = sim_alloc_count();
+    cJSON *gj = cfg_to_json(good);
+    char *want = cJSON_PrintUnformatted(gj);
+    int failed = 0;
+    for (uint64_t k = 1; k <= n; k++) {
+        sim_alloc_fail_at(k);
+        err[0] = '\0';
+        cfg *c = drv_machine_config(NULL, path, sets, err, sizeof err);
+        if (sim_alloc_failed()) {
+            failed++;
+            assert_null(c);
+            if (!strstr(err, "memory"))
+                printf("  allocation %llu: \"%s\"\n", (unsigned long long)k, err);
+            assert_non_null(strstr(err, "memory"));
+        }
+        sim_alloc_fail_at(0);
+        /* A load into an existing configuration that fails leaves it as it was. */
+        cfg *base = drv_machine_config(NULL, path, sets, err, sizeof err);
+        assert_non_null(base);
+        sim_alloc_fail_at(k > 2 ? 2 : k);
+        bool ok = cfg_load_string(base, "[bus]\nclock = 20 MHz\n", "extra", err, sizeof err);
+        sim_alloc_fail_at(0);
+        cJSON *bj = cfg_to_json(base);
+        char *got = cJSON_PrintUnformatted(bj);
+        if (!ok)
+            assert_string_equal(got, want);
+        free(got);
+        cJSON_Delete(bj);
+        cfg_destroy(base);
+        cfg_destroy(c);
+    }
+    printf("  config loader: %llu allocations, each failed once with an error (%d); a failed load"
+           " changed nothing\n", (unsigned long long)n, failed);
+    assert_true(n > 3);
+    assert_int_equal(failed, (int)n);
+    free(want);
+    cJSON_Delete(gj);
+    cfg_destroy(good);
+    unlink(path);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -264,6 +323,7 @@ int main(void)
         cmocka_unit_test(test_datapath_timing),
         cmocka_unit_test(test_trace_reader),
         cmocka_unit_test(test_trace_writer),
+        cmocka_unit_test(test_config_loader),
     };
     return cmocka_run_group_tests(tests, setup, teardown);
 }

@@ -166,7 +166,7 @@ cfg *drv_machine_config(const char *base, const char *ini_path, const char *cons
     const cfg_section *const *secs = drv_machine_sections(&n);
     cfg *c = cfg_create(secs, n);
     if (!c) {
-        sim_errf(err, errlen, "machine: cannot build the configuration registry");
+        sim_errf(err, errlen, "machine: cannot build the configuration registry (out of memory, or a malformed parameter table, named on stderr)");
         return NULL;
     }
     if (base && !cfg_load_string(c, base, "built-in", err, errlen)) {
