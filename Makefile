@@ -28,10 +28,8 @@ else ifeq ($(SAN),clang)
   # (it checks at its own optimisation points, and float-cast-overflow everywhere).
   B       := build-clang-san
   CC      := clang
-  # clang 14 warns of a volatile written and never read (a test's busy loop); shown,
-  # not fatal under WERROR=1.
   OPT     := -O1 -g -fno-omit-frame-pointer -fsanitize=address,undefined,float-cast-overflow \
-             -fno-sanitize-recover=all -Wno-error=unused-but-set-variable
+             -fno-sanitize-recover=all
   LDSAN   := -fsanitize=address,undefined,float-cast-overflow
 else ifeq ($(SAN),thread)
   B       := build-tsan
@@ -168,4 +166,4 @@ install: all
 	sed -e 's|@PREFIX@|$(PREFIX)|' tools/vxsim.pc.in > $(DESTDIR)$(PREFIX)/lib/pkgconfig/vxsim.pc
 
 clean:
-	rm -rf build build-san build-tsan build-fuzz
+	rm -rf build build-san build-tsan build-clang-san build-fuzz

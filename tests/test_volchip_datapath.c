@@ -616,6 +616,7 @@ static void test_count_begin_end(void **st)
         volatile double busy = 0;           /* the caller's own work meanwhile */
         for (int i = 0; i < 200000; i++)
             busy += i * 0.5;
+        assert_true(busy > 0);
         assert_int_equal(dp_count_end(j, &wj, NULL, 0), VX_NO_ERROR);
         assert_true(work_same(&w, &wj));
         assert_true(w.rays > 0);
