@@ -15,6 +15,19 @@
 #include <malloc.h>
 
 #include "api/voxelator.h"
+
+/* AddressSanitizer keeps freed memory in quarantine (256 MB), so RSS says nothing
+** there: sanitizer builds run fewer frames and check only what the ring keeps. */
+#if defined(__SANITIZE_ADDRESS__)
+#define VX_ASAN 1
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer)
+#define VX_ASAN 1
+#endif
+#endif
+#ifndef VX_ASAN
+#define VX_ASAN 0
+#endif
 #include "sim/frames.h"
 
 typedef struct owner { int opened, reported, resets; } owner;
@@ -143,7 +156,7 @@ static void test_long_run_memory(void **st)
     vxMatrixMode(VX_MODELVIEW);
     vxTranslated(-16, -16, -16);
     vxViewport(0, 0, 16, 16);
-    const int n = 100000;
+    const int n = VX_ASAN ? 20000 : 100000;
     long at1k = 0, at50k = 0, peak = 0;
     for (int f = 0; f < n; f++) {
         /* A volume every 100th frame, a clear in the others: every frame reports
@@ -171,8 +184,8 @@ static void test_long_run_memory(void **st)
     vxFinish();
     assert_int_equal(vxGetError(), VX_NO_ERROR);
     long end = rss_kb();
-    printf("  RSS after 1,000 frames %ld KiB, after 50,000 %ld KiB, largest over 100,000 frames %ld KiB,"
-           " at the end %ld KiB\n", at1k, at50k, peak, end);
+    printf("  RSS after 1,000 frames %ld KiB, at half way %ld KiB, largest over %d frames %ld KiB,"
+           " at the end %ld KiB%s\n", at1k, at50k, n, peak, end, VX_ASAN ? " (sanitizer build: not checked)" : "");
     assert_int_equal(vxGetFrameCount(), n);
     VXcounter k;
     assert_true(vxGetCounterByName(n - 1, "summary.frame", &k));
@@ -184,8 +197,10 @@ static void test_long_run_memory(void **st)
     /* Kept frames cost about 50 KB each, so keeping all would be 5 GB here; 64 of
     ** them are a few MiB. The allocator settles within the first half: the second
     ** half must not grow, and the whole run stays under a fixed bound. */
-    assert_true(end - at50k < 4 * 1024);
-    assert_true(peak < 64 * 1024);
+    if (!VX_ASAN) {
+        assert_true(end - at50k < 4 * 1024);
+        assert_true(peak < 64 * 1024);
+    }
     vxuFreeBlocks(&b);
     vxMakeCurrent(NULL);
     vxDestroyContext(c);
