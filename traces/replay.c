@@ -8,7 +8,9 @@
 ** trusted: every argument is checked against its C type, and every piece of
 ** memory handed to the API is checked to hold at least what the API will read
 ** from it on the replay's context, so a corrupt trace gives an error, never a
-** read out of bounds.
+** read out of bounds. A hostile one is held within the limits of
+** trace_replay_opts: work is estimated before each call, memory charged before
+** it is taken, the wall time looked at between records.
 */
 #include <float.h>
 #include <inttypes.h>
@@ -17,6 +19,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <time.h>
 #include "api/vx_backend.h"
 #include "api/vx_blocks.h"
 #include "traces/replay.h"
@@ -30,6 +33,10 @@ typedef struct rp_ctx {
 
 struct trace_replay {
     trace_reader        *r;
+    trace_replay_opts    o;
+    uint64_t             mem_ctx;       /* contexts' drawables and LUTs (rp_charge) */
+    uint64_t             mem_rb;        /* the re-blocked volume held */
+    struct timespec      t0;            /* when the run began (max_seconds) */
     rp_ctx              *cx;
     size_t               ncx, capcx;
     int                  creating_block;
@@ -83,6 +90,102 @@ static bool rp_fail(trace_replay *tr, const char *fmt, ...)
     vsnprintf(tr->err + k, sizeof tr->err - (size_t)k, fmt, ap);
     va_end(ap);
     return false;
+}
+
+/* ---- limits ---- */
+
+static uint64_t sat_add(uint64_t a, uint64_t b) { return a > UINT64_MAX - b ? UINT64_MAX : a + b; }
+
+/* Everything counted against max_memory that is held now. */
+static uint64_t rp_memory(const trace_replay *tr)
+{
+    uint64_t m = sat_add(tr->mem_ctx, tr->mem_rb);
+    m = sat_add(m, tr->outcap);
+    m = sat_add(m, tr->viscap);
+    m = sat_add(m, (uint64_t)tr->ptrcap * sizeof *tr->ptrs);
+    return sat_add(m, (uint64_t)tr->rb_keycap * sizeof *tr->rb_key);
+}
+
+/* Before taking `more` bytes for `what`: false (and the run fails) if that
+** would go over max_memory. */
+static bool rp_charge(trace_replay *tr, uint64_t more, const char *what)
+{
+    uint64_t have = rp_memory(tr), max = tr->o.max_memory;
+    if (max && (more > max || have > max - more))
+        return rp_fail(tr, "%s needs %" PRIu64 " bytes with %" PRIu64 " already held: over the replay's "
+                       "memory limit (max_memory = %" PRIu64 " bytes)", what, more, have, max);
+    uint64_t now = sat_add(have, more);
+    if (now > tr->rep.memory_peak)
+        tr->rep.memory_peak = now;
+    return true;
+}
+
+/* Before a call that may do `units` of work: false if the run's total would
+** go over max_work. */
+static bool rp_work(trace_replay *tr, uint64_t units)
+{
+    uint64_t done = tr->rep.work, max = tr->o.max_work;
+    if (max && (units > max || done > max - units))
+        return rp_fail(tr, "the call may do %" PRIu64 " units of work with %" PRIu64 " done: over the "
+                       "replay's work limit (max_work = %" PRIu64 ")", units, done, max);
+    tr->rep.work = sat_add(done, units);
+    return true;
+}
+
+static double rp_elapsed(const trace_replay *tr)
+{
+    struct timespec t;
+    clock_gettime(CLOCK_MONOTONIC, &t);
+    return (double)(t.tv_sec - tr->t0.tv_sec) + 1e-9 * (double)(t.tv_nsec - tr->t0.tv_nsec);
+}
+
+static bool rp_in_time(trace_replay *tr)
+{
+    if (!(tr->o.max_seconds > 0))
+        return true;
+    double t = rp_elapsed(tr);
+    if (t > tr->o.max_seconds)
+        return rp_fail(tr, "the replay has run %.3g s: over its time limit (max_seconds = %g)", t,
+                       tr->o.max_seconds);
+    return true;
+}
+
+static uint64_t to_units(double v) { return !(v >= 0) ? 0 : v >= 1.8e19 ? UINT64_MAX : (uint64_t)v; }
+
+/* An upper bound of the work a call asks of the machine on context state s
+** (docs/trace-format.md, "Replay limits"). 0 for what costs next to nothing. */
+static uint64_t rp_cost(const trace_call *c, const vx_state *s)
+{
+    if (!s)
+        return 0;
+    double pix = (double)s->width * (double)s->height;
+    const int64_t *i = c->i;
+    switch ((vx_opcode)c->op) {
+    case VX_OP_DRAW_VOLUME: {
+        if (s->nx <= 0 || s->ny <= 0 || s->nz <= 0)
+            return 0;
+        /* The API's own bound on the samples of a ray (vxDrawVolume). */
+        double dx = (s->nx - 1) * s->spacing[0], dy = (s->ny - 1) * s->spacing[1],
+               dz = (s->nz - 1) * s->spacing[2];
+        double per_ray = sqrt(dx * dx + dy * dy + dz * dz) / s->sample_distance + 1;
+        if (per_ray > VX_MAX_SAMPLES_PER_RAY)
+            return 0;                           /* the API refuses the draw */
+        if (!(per_ray >= 1))
+            per_ray = VX_MAX_SAMPLES_PER_RAY;   /* NaN: assume the worst */
+        return to_units(pix * per_ray + (double)s->nx * s->ny * s->nz + (double)s->lut_size);
+    }
+    case VX_OP_CLEAR:
+        return to_units(pix);
+    case VX_OP_READ_PIXELS:
+        return i[2] > 0 && i[3] > 0 ? to_units(fmin((double)i[2] * (double)i[3], pix)) : 0;
+    case VX_OP_DRAW_TRIANGLES:
+        return i[1] > 0 ? to_units((double)(i[1] / 3 + 1) * pix + (double)i[1]) : 0;
+    case VX_OP_LOOKUP_TABLE:
+    case VX_OP_GET_LOOKUP_TABLE:
+        return i[0] > 0 ? (uint64_t)i[0] : 0;
+    default:
+        return 0;
+    }
 }
 
 /* A recorded result compared with the replay's (not counted before the first
@@ -158,6 +261,7 @@ static void cx_destroy_all(trace_replay *tr)
         if (tr->cx[k].ctx)
             vxDestroyContext(tr->cx[k].ctx);
     tr->ncx = 0;
+    tr->mem_ctx = 0;
 }
 
 /* ---- arguments ---- */
@@ -228,6 +332,8 @@ static bool scratch(trace_replay *tr, uint8_t **buf, size_t *cap, size_t n)
 {
     if (n <= *cap)
         return true;
+    if (!rp_charge(tr, n - *cap, "a replay buffer"))
+        return false;
     uint8_t *p = realloc(*buf, n);
     if (!p)
         return rp_fail(tr, "out of memory for %zu bytes", n);
@@ -286,6 +392,11 @@ static bool rp_create(trace_replay *tr, const trace_call *c, const trace_replay_
         free(set);
         return rp_fail(tr, "context %" PRIu64 " is created twice", id);
     }
+    uint64_t fb = (uint64_t)w * (uint64_t)h * TRACE_REPLAY_PIXEL_BYTES;
+    if (!rp_charge(tr, fb, "the drawable of a context")) {
+        free(set);
+        return false;
+    }
     tr->creating_block = e->cap_block;
     VXcontext *ctx = cb && cb->create ? cb->create(cb->arg, machine, w, h, set)
                                       : vxCreateContext(machine, w, h, set);
@@ -295,6 +406,12 @@ static bool rp_create(trace_replay *tr, const trace_call *c, const trace_replay_
         return rp_fail(tr, "the replay could not create context %" PRIu64 " (%dx%d, machine %s): %s",
                        id, w, h, machine ? machine : "NULL", vxCreateError());
     e->ctx = ctx;
+    tr->mem_ctx = sat_add(tr->mem_ctx, fb);
+    const vx_state *s = vx_context_state(ctx);
+    uint64_t lut = s && s->lut_size > 0 ? (uint64_t)s->lut_size * 4 * sizeof(float) : 0;
+    if (!rp_charge(tr, lut, "the lookup table of a context"))
+        return false;
+    tr->mem_ctx = sat_add(tr->mem_ctx, lut);
     if (vxGetCurrentContext() != ctx)
         vxMakeCurrent(ctx);
     return true;
@@ -502,6 +619,8 @@ static const VXUblocks *rp_reblock(trace_replay *tr, const trace_call *c, const 
         return NULL;
     size_t keyn = 8 + 3 * (size_t)nb;
     if (keyn > tr->rb_keycap) {
+        if (!rp_charge(tr, (keyn - tr->rb_keycap) * sizeof *tr->rb_key, "the re-blocking key"))
+            return NULL;
         int64_t *k = realloc(tr->rb_key, keyn * sizeof *k);
         if (!k)
             return NULL;
@@ -538,6 +657,13 @@ static const VXUblocks *rp_reblock(trace_replay *tr, const trace_call *c, const 
     if (tr->rb_have)
         vxuFreeBlocks(&tr->rb);
     tr->rb_have = false;
+    tr->mem_rb = 0;
+    /* The converted volume holds every voxel (skipped blocks too), and once more
+    ** compressed when the draw was. */
+    double vox = (double)s->nx * (double)s->ny * (double)s->nz;
+    double need = vox * (double)vx_format_raw_bytes(s->format, 1) * (comp ? 2.05 : 1.0);
+    if (!rp_charge(tr, to_units(need), "re-blocking the volume"))
+        return NULL;
     VXUblocks in;
     memset(&in, 0, sizeof in);
     in.nx = s->nx;
@@ -576,6 +702,7 @@ static const VXUblocks *rp_reblock(trace_replay *tr, const trace_call *c, const 
     }
     tr->rb_keyn = keyn;
     tr->rb_have = true;
+    tr->mem_rb = to_units(need);
     return &tr->rb;
 }
 
@@ -608,6 +735,8 @@ static bool rp_draw_volume(trace_replay *tr, const trace_call *c, VXcontext *ctx
     const VXenum *act = ad;
     const VXsizei *sz = hs ? sd : NULL;
     if ((size_t)nb > tr->ptrcap) {
+        if (!rp_charge(tr, ((uint64_t)nb - tr->ptrcap) * sizeof *tr->ptrs, "the block pointers"))
+            return false;
         const void **p = realloc(tr->ptrs, (size_t)nb * sizeof *p);
         if (!p)
             return rp_fail(tr, "out of memory for %d block pointers", nb);
@@ -686,6 +815,8 @@ static bool rp_exec(trace_replay *tr, const trace_call *c, const trace_replay_ca
         tr->rep.unknown_context++;
     if (vxGetCurrentContext() != ctx)
         vxMakeCurrent(ctx);
+    if (!rp_work(tr, rp_cost(c, vx_context_state(ctx))))
+        return false;
     const int64_t *i = c->i;
     const double *d = c->d;
     float f[4] = { 0, 0, 0, 0 };
@@ -817,7 +948,21 @@ static bool rp_exec(trace_replay *tr, const trace_call *c, const trace_replay_ca
 
 /* ---- the public interface ---- */
 
+void trace_replay_opts_default(trace_replay_opts *o)
+{
+    o->max_work = TRACE_REPLAY_MAX_WORK;
+    o->max_memory = TRACE_REPLAY_MAX_MEMORY;
+    o->max_trace_memory = TRACE_REPLAY_MAX_TRACE_MEMORY;
+    o->max_seconds = TRACE_REPLAY_MAX_SECONDS;
+}
+
 trace_replay *trace_replay_open_reader(trace_reader *r, char *err, size_t errlen)
+{
+    return trace_replay_open_reader_opts(r, NULL, err, errlen);
+}
+
+trace_replay *trace_replay_open_reader_opts(trace_reader *r, const trace_replay_opts *o,
+                                            char *err, size_t errlen)
 {
     if (!r) {
         snprintf(err, errlen, "trace: no reader");
@@ -830,18 +975,40 @@ trace_replay *trace_replay_open_reader(trace_reader *r, char *err, size_t errlen
         return NULL;
     }
     tr->r = r;
+    if (o)
+        tr->o = *o;
+    else
+        trace_replay_opts_default(&tr->o);
     return tr;
 }
 
 trace_replay *trace_replay_open(const char *path, char *err, size_t errlen)
 {
-    trace_reader *r = trace_reader_open(path, NULL, err, errlen);
+    return trace_replay_open_opts(path, NULL, err, errlen);
+}
+
+trace_replay *trace_replay_open_opts(const char *path, const trace_replay_opts *o,
+                                     char *err, size_t errlen)
+{
+    trace_replay_opts def;
+    if (!o) {
+        trace_replay_opts_default(&def);
+        o = &def;
+    }
+    trace_reader_opts ro;
+    trace_reader_opts_default(&ro);
+    if (o->max_trace_memory) {
+        ro.max_memory = o->max_trace_memory;
+        if (ro.max_body > ro.max_memory)
+            ro.max_body = ro.max_memory;
+    }
+    trace_reader *r = trace_reader_open(path, &ro, err, errlen);
     if (!r)
         return NULL;
     const trace_info *in = trace_reader_info(r);
     if (in->warning[0])
         fprintf(stderr, "trace: %s: %s\n", path, in->warning);
-    return trace_replay_open_reader(r, err, errlen);
+    return trace_replay_open_reader_opts(r, o, err, errlen);
 }
 
 void trace_replay_close(trace_replay *tr)
@@ -904,7 +1071,9 @@ int trace_replay_run(trace_replay *tr, int first, int last, const trace_replay_c
     }
     cx_destroy_all(tr);
     memset(&tr->rep, 0, sizeof tr->rep);
+    tr->rep.memory_peak = rp_memory(tr);
     tr->carry = false;
+    clock_gettime(CLOCK_MONOTONIC, &tr->t0);
     VXcontext *saved = vxGetCurrentContext();
     uint64_t fk = 0;
     trace_frame nextf = { 0, 0, 0, 0, 0, 0 };
@@ -925,7 +1094,8 @@ int trace_replay_run(trace_replay *tr, int first, int last, const trace_replay_c
             break;
         }
         tr->before = n < start;
-        if (!rp_exec(tr, &c, cb))
+        tr->c = &c;
+        if (!rp_in_time(tr) || !rp_exec(tr, &c, cb))
             break;
         bool boundary = have_next && nextf.last_record == n;
         if (boundary != (c.op == VX_OP_SWAP_BUFFERS)) {
@@ -946,6 +1116,7 @@ int trace_replay_run(trace_replay *tr, int first, int last, const trace_replay_c
     }
     tr->c = NULL;
     tr->before = false;
+    tr->rep.memory = rp_memory(tr);
     if (vxGetCurrentContext() != saved)
         vxMakeCurrent(saved);
     if (tr->failed) {

@@ -59,14 +59,56 @@ typedef struct trace_replay_report {
     uint64_t error_mismatches;  /* of which vxGetError */
     uint64_t reblocked;         /* vxDrawVolume calls re-blocked for another block edge */
     uint64_t unknown_context;   /* calls on a context the trace never created */
+    uint64_t work;              /* work counted against max_work */
+    uint64_t memory;            /* bytes counted against max_memory at the end (peak: memory_peak) */
+    uint64_t memory_peak;
     char     first_mismatch[400];
 } trace_replay_report;
 
+/* Resource limits, so that an untrusted trace cannot exhaust the machine
+** (docs/trace-format.md, "Replay limits"). Exceeding one stops the run with an
+** error naming the limit (by its field name), the record and its offset. */
+typedef struct trace_replay_opts {
+    /* Work the recorded calls may ask for, in all, over one trace_replay_run:
+    ** a volume draw counts drawable pixels x samples per ray (the API's bound,
+    ** VX_MAX_SAMPLES_PER_RAY) plus the volume's voxels and LUT entries; a clear
+    ** or a read-back its pixels; triangles their count x drawable pixels. An
+    ** upper bound, checked before each call. 0: no limit. */
+    uint64_t max_work;
+    /* Bytes the replay makes or asks for: each context's drawable (counted at
+    ** TRACE_REPLAY_PIXEL_BYTES a pixel) and LUT, re-blocked volumes, buffers
+    ** for read-backs and masks. A machine's own model state is not counted.
+    ** 0: no limit. */
+    uint64_t max_memory;
+    /* Decoded trace bytes held at once (the reader's max_memory; bodies are at
+    ** most this and 1 GiB). Used by trace_replay_open_opts only: a reader handed
+    ** to trace_replay_open_reader_opts keeps its own. 0: the reader's default. */
+    uint64_t max_trace_memory;
+    /* Wall time of one trace_replay_run, in seconds, checked between records
+    ** (a single call is bounded by max_work). 0: no limit. */
+    double   max_seconds;
+} trace_replay_opts;
+
+#define TRACE_REPLAY_MAX_WORK         (UINT64_C(1) << 40)     /* ~1.1e12 */
+#define TRACE_REPLAY_MAX_MEMORY       (UINT64_C(8) << 30)     /* 8 GiB */
+#define TRACE_REPLAY_MAX_TRACE_MEMORY (UINT64_C(8) << 30)     /* 8 GiB, the reader's default */
+#define TRACE_REPLAY_MAX_SECONDS      3600.0
+#define TRACE_REPLAY_PIXEL_BYTES      48    /* RGBA and depth as doubles, and slack */
+
+/* The defaults above. */
+void          trace_replay_opts_default(trace_replay_opts *o);
+
 /* Opens a trace (a cut-short one too: trace_replay_info(tr)->warning says where
-** it ends, and the warning is printed on stderr). NULL with err. */
+** it ends, and the warning is printed on stderr), with the default limits.
+** NULL with err. */
 trace_replay *trace_replay_open(const char *path, char *err, size_t errlen);
+/* The same with limits o (NULL: the defaults). */
+trace_replay *trace_replay_open_opts(const char *path, const trace_replay_opts *o,
+                                     char *err, size_t errlen);
 /* The same over an open reader, which the replay takes over (closed with it). */
 trace_replay *trace_replay_open_reader(trace_reader *r, char *err, size_t errlen);
+trace_replay *trace_replay_open_reader_opts(trace_reader *r, const trace_replay_opts *o,
+                                            char *err, size_t errlen);
 void          trace_replay_close(trace_replay *tr);
 
 const trace_info *trace_replay_info(const trace_replay *tr);
