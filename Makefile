@@ -14,7 +14,8 @@ CC      ?= gcc
 PREFIX  ?= /usr/local
 SAN     ?= 0
 WERROR  ?= 0
-FUZZ_SECONDS ?= 15
+# Seconds each fuzz harness runs in `make test` (four harnesses: about 16 s in all).
+FUZZ_SECONDS ?= 4
 
 ifeq ($(SAN),1)
   B       := build-san
@@ -59,7 +60,7 @@ APPBIN   := $(patsubst traces/apps/%.c,$(B)/apps/%,$(APPSRC))
 # step from a .c list every header, which is cheap and always right.
 HDRS     := $(shell find sim bus chips driver api traces tests -name '*.h')
 
-.PHONY: all deps run test test-one tsan tsan-bins bench install clean fuzz
+.PHONY: all deps run test test-one tsan tsan-bins bench install clean fuzz fuzz-long
 all: $(B)/libvxsim.a $(B)/libvxsim.so $(B)/vxsim $(B)/vxtrace $(APPBIN)
 
 deps:
@@ -124,17 +125,40 @@ bench: deps
 	@$(MAKE) --no-print-directory all $(BENCHBIN)
 	@for b in $(BENCHBIN); do echo "== $$b"; ./$$b || exit 1; done
 
-# libFuzzer harness for the trace reader (clang only).
-# The harness needs only the trace reader: its files, the opcode tables, sim_errf.
-fuzz: build-fuzz/fuzz_reader
-TRACE_READER_SRC := traces/trace_codec.c traces/trace_checksum.c traces/trace_opcodes.c \
-                    traces/trace_index.c traces/trace_reader.c traces/trace_check.c sim/error.c
-build-fuzz/fuzz_reader: traces/fuzz_reader.c $(TRACE_READER_SRC) traces/trace_format.h \
-                        traces/trace_private.h api/vx_opcodes.h
+# ---- fuzzing (clang and libFuzzer; docs/fuzzing.md) ----
+# One harness per reader of untrusted bytes: traces/fuzz_*.c and tests/fuzz/fuzz_*.c
+# (outside LIBSRC), each with its committed corpus tests/fuzz/NAME/ (tools/fuzz.sh).
+# They link the whole library, built again into build-fuzz/ with coverage and
+# ASan+UBSan. `make fuzz` builds them; `make test` runs each for FUZZ_SECONDS;
+# `make fuzz-long FUZZ_SECONDS=N` runs each for N seconds (default 600) on a corpus
+# kept in build-fuzz/corpus/ and merges what adds coverage into the committed one.
+FZ        := build-fuzz
+FZCFLAGS  := -std=c11 -D_POSIX_C_SOURCE=200809L -Wall -Wextra -g -O1 -I. \
+             -fsanitize=address,undefined -fno-sanitize-recover=all \
+             $(shell pkg-config --cflags $(PKGS) 2>/dev/null)
+FUZZSRC   := $(sort $(wildcard traces/fuzz_*.c tests/fuzz/fuzz_*.c))
+FUZZBIN   := $(addprefix $(FZ)/,$(basename $(notdir $(FUZZSRC))))
+FZLIBOBJ  := $(LIBSRC:%.c=$(FZ)/obj/%.o)
+vpath fuzz_%.c traces tests/fuzz
+fuzz:
 	@sh tools/deps.sh fuzz
-	@mkdir -p build-fuzz
-	clang -std=c11 -D_POSIX_C_SOURCE=200809L -g -O1 -I. -fsanitize=fuzzer,address,undefined \
-	  traces/fuzz_reader.c $(TRACE_READER_SRC) -o $@ -lzstd -lm
+	@$(MAKE) --no-print-directory $(FUZZBIN)
+
+$(FZ)/obj/%.o: %.c
+	@mkdir -p $(dir $@)
+	clang $(FZCFLAGS) -fsanitize=fuzzer-no-link -MMD -MP -c $< -o $@
+
+-include $(shell find $(FZ)/obj -name '*.d' 2>/dev/null)
+
+$(FZ)/libvxsim.a: $(FZLIBOBJ)
+	@rm -f $@
+	ar rcs $@ $^
+
+$(FZ)/fuzz_%: fuzz_%.c $(FZ)/libvxsim.a $(HDRS)
+	clang $(FZCFLAGS) -fsanitize=fuzzer -o $@ $< $(FZ)/libvxsim.a $(LDLIBS)
+
+fuzz-long: fuzz
+	@sh tools/fuzz.sh long $(if $(filter command line environment,$(origin FUZZ_SECONDS)),$(FUZZ_SECONDS),600)
 
 # Installed headers: the API, and what an out-of-tree machine is built against
 # (docs/architecture.md, "Adding a machine"), at their in-tree paths.

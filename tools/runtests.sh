@@ -19,20 +19,15 @@ for dir in "$@"; do
     if [ -n "${VERBOSE:-}" ]; then cat "$log"; fi
   done
 done
-# The trace reader's fuzz harness, briefly, on a copy of the seed corpus (libFuzzer
-# writes new inputs into its corpus directory). A crash fails the run.
-fz=build-fuzz/fuzz_reader
-if [ -x "$fz" ] && [ "${FUZZ_SECONDS:-0}" -gt 0 ]; then
-  corpus=$(mktemp -d)
-  cp traces/fuzz-corpus/* "$corpus"/ 2>/dev/null
-  if "$fz" -max_total_time="$FUZZ_SECONDS" -print_final_stats=1 "$corpus" >"$log" 2>&1; then
-    pass=$((pass + 1))
-    echo "ok   $fz ($(sed -n 's/^stat::number_of_executed_units: *//p' "$log") executions in ${FUZZ_SECONDS} s, no crash)"
-  else
-    fail=$((fail + 1)); bad="$bad $fz"
-    echo "---- FAILED: $fz"; tail -n 40 "$log"
-  fi
-  rm -rf "$corpus"
+# Every fuzz harness (build-fuzz/fuzz_*, `make fuzz`), briefly, FUZZ_SECONDS each, on
+# a copy of its corpus (tools/fuzz.sh, docs/fuzzing.md). A crash fails the run.
+if ls build-fuzz/fuzz_* >/dev/null 2>&1 && [ "${FUZZ_SECONDS:-0}" -gt 0 ]; then
+  sh tools/fuzz.sh brief "$FUZZ_SECONDS" >"$log" 2>&1
+  grep -v '^fuzz: ' "$log"
+  p=$(sed -n 's/^fuzz: \([0-9]*\) passed.*/\1/p' "$log"); f=$(sed -n 's/^fuzz: [0-9]* passed, \([0-9]*\) failed/\1/p' "$log")
+  [ -z "$p$f" ] && f=1
+  pass=$((pass + ${p:-0})); fail=$((fail + ${f:-0}))
+  [ "${f:-0}" -ne 0 ] && bad="$bad fuzz"
 fi
 rm -f "$log"
 [ -n "$bad" ] && echo "failed suites:$bad"
