@@ -531,6 +531,10 @@ static bool rp_read_pixels(trace_replay *tr, const trace_call *c, VXcontext *ctx
             out = (void *)rp_dummy;
         }
     }
+    /* The API reads back only into a buffer: pixels recorded without one are a
+    ** corrupt record (and there is nothing to compare them with). */
+    if (c->i[7] && !c->i[6])
+        return rp_fail(tr, "pixels recorded for a call without an output buffer");
     vxReadPixels(x, y, w, h, format, type, out);
     if (c->i[7]) {
         const void *d;
@@ -562,6 +566,8 @@ static bool rp_get_lut(trace_replay *tr, const trace_call *c, VXcontext *ctx)
             out = (void *)rp_dummy;
         }
     }
+    if (c->i[2] && !c->i[1])
+        return rp_fail(tr, "table entries recorded for a call without an output buffer");
     vxGetLookupTable(n, out);
     if (c->i[2]) {
         const void *d;
