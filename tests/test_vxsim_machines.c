@@ -15,6 +15,7 @@
 #include <stdlib.h>
 #include <string.h>
 #include <unistd.h>
+#include <sys/wait.h>
 
 #include "api/voxelator.h"
 
@@ -151,6 +152,33 @@ static void test_replay_recorded_machine(void **st)
     cJSON_Delete(j);
 }
 
+/* The replay limits on the command line: each stops a replay past it with an
+** error naming the limit (exit 3); a bad value is a usage error; 0 is no limit. */
+static void test_replay_limits_options(void **st)
+{
+    (void)st;
+    char out[1 << 16];
+    assert_int_equal(run("replay traces/ct_viewer.vxt --quiet --max-work 1000", out, sizeof out), 3);
+    assert_non_null(strstr(out, "max_work = 1000"));
+    assert_int_equal(run("replay traces/ct_viewer.vxt --quiet --max-memory 1KiB", out, sizeof out), 3);
+    assert_non_null(strstr(out, "max_memory = 1024"));
+    assert_int_equal(run("replay traces/ct_viewer.vxt --quiet --max-memory lots", out, sizeof out), 2);
+    assert_int_equal(run("replay traces/ct_viewer.vxt --quiet --max-seconds -1", out, sizeof out), 2);
+    assert_int_equal(run("replay traces/ct_viewer.vxt --quiet --timing-only --max-work 0 --max-memory 0"
+                         " --max-seconds 0", out, sizeof out), 0);
+    assert_int_equal(run("run --max-work 5 --quiet", out, sizeof out), 2);   /* replay only */
+    char vt[600], cmd[1400];
+    snprintf(vt, sizeof vt, "%s", vxsim);
+    char *p = strstr(vt, "/vxsim");
+    strcpy(p, "/vxtrace");
+    snprintf(cmd, sizeof cmd, "%s verify traces/ct_viewer.vxt --max-work 1000 >%s/v.txt 2>&1", vt, tmp);
+    int rc = system(cmd);
+    assert_int_equal(WEXITSTATUS(rc), 3);
+    snprintf(cmd, sizeof cmd, "%s info traces/ct_viewer.vxt --max-work 5 >%s/v.txt 2>&1", vt, tmp);
+    rc = system(cmd);
+    assert_int_equal(WEXITSTATUS(rc), 2);
+}
+
 int main(int argc, char **argv)
 {
     (void)argc;
@@ -164,6 +192,7 @@ int main(int argc, char **argv)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_machines_listed_and_chosen),
         cmocka_unit_test(test_replay_recorded_machine),
+        cmocka_unit_test(test_replay_limits_options),
     };
     int rc = cmocka_run_group_tests(tests, NULL, NULL);
     char cmd[128];

@@ -15,6 +15,7 @@
 #include "api/voxelator.h"
 #include "sim/cmd/exitcodes.h"
 #include "sim/cmd/image.h"
+#include "sim/cmd/limits.h"
 #include "sim/cmd/outfile.h"
 #include "sim/cmd/scenes.h"
 #include "sim/stats.h"
@@ -30,6 +31,7 @@ typedef struct opts {
     int         nsets;
     int         frames, scale, frame_a, frame_b, have_frames;
     int         quiet, dump, compare, full;
+    trace_replay_opts limits;       /* replay's --max-* */
 } opts;
 
 static void usage(FILE *f)
@@ -63,6 +65,8 @@ static void usage(FILE *f)
 "  --csv FILE          write CSV: one row per frame and figure\n"
 "  --full              print every figure of each frame (default: the summary and the chips)\n"
 "  --quiet             print only the last frame's report\n"
+"options (replay), so an untrusted trace cannot exhaust the machine:\n"
+VXS_LIMITS_HELP
 "\n"
 "exit status: 0 done, 1 the run failed, 2 a usage error, 3 a file could not be read or written.\n"
 "docs/vxsim.md describes the report; docs/stats.md every figure.\n", vx_machine_default()->name);
@@ -93,6 +97,8 @@ static const opt_info options[] = {
     {"--set", 1, C_RUN | C_REPLAY | C_CONFIG},
     {"--image", 1, C_RUN | C_REPLAY},        {"--stats", 1, C_RUN | C_REPLAY},
     {"--csv", 1, C_RUN | C_REPLAY},          {"--frames", 1, C_RUN | C_REPLAY},
+    {"--max-work", 1, C_REPLAY},             {"--max-memory", 1, C_REPLAY},
+    {"--max-seconds", 1, C_REPLAY},
     {NULL, 0, 0},
 };
 
@@ -142,6 +148,7 @@ static int check_outputs(const opts *o)
 static int parse_args(int argc, char **argv, opts *o)
 {
     memset(o, 0, sizeof *o);
+    trace_replay_opts_default(&o->limits);
     o->scene = "head";
     o->frames = -1;
     o->scale = 1;
@@ -191,6 +198,10 @@ static int parse_args(int argc, char **argv, opts *o)
             if (n < 5 || strcmp(v + n - 4, ".png") != 0)
                 return fail("--image %s: only .png images are supported", v, "");
             o->image = v;
+        }
+        else if (vxs_is_limit_option(a)) {
+            char why[256];
+            if (!vxs_parse_limit(a, v, &o->limits, why, sizeof why)) return fail("%s", why, "");
         }
         else if (strcmp(a, "--stats") == 0) o->stats_path = v;
         else if (strcmp(a, "--csv") == 0) o->csv_path = v;
@@ -640,7 +651,7 @@ static void replay_frame(void *arg, VXcontext *c, int frame)
 static int cmd_replay(const opts *o)
 {
     char err[512];
-    trace_replay *tr = trace_replay_open(o->trace, err, sizeof err);
+    trace_replay *tr = trace_replay_open_opts(o->trace, &o->limits, err, sizeof err);
     if (!tr) return fail_file("%s", err, "");
     /* The range against the trace before anything runs: a frame it lacks is a usage error. */
     int nf = trace_replay_frames(tr);

@@ -19,6 +19,7 @@
 #include <string.h>
 #include "sim/cmd/exitcodes.h"
 #include "sim/cmd/image.h"
+#include "sim/cmd/limits.h"
 #include "sim/cmd/outfile.h"
 #include "traces/replay.h"
 #include "traces/trace_format.h"
@@ -31,11 +32,14 @@ static int usage(FILE *f, int rc)
 "  dump TRACE [--frames A-B]       the recorded calls as text\n"
 "  cut TRACE --frames A-B -o OUT [--level N]\n"
 "                                  frames A..B as a new trace that replays by itself\n"
-"  verify TRACE [--frames A-B]     replay on the machine each context was captured on\n"
+"  verify TRACE [--frames A-B] [limits]\n"
+"                                  replay on the machine each context was captured on\n"
 "                                  (its machine string and settings); compare the\n"
 "                                  images stored at capture (VX_TRACE_IMAGES=1) and\n"
 "                                  every recorded result, bit for bit\n"
 "  image TRACE N OUT.png           write frame N's stored image\n"
+"limits (verify), so an untrusted trace cannot exhaust the machine:\n"
+VXS_LIMITS_HELP
 "Frames are numbered from 0; A-B is inclusive, A- runs to the end, A is one frame.\n"
 "Exit status: 0 done, 1 a check failed, 2 a usage error, 3 a file could not be\n"
 "read (or is corrupt) or written. docs/vxtrace.md has the details.\n");
@@ -651,6 +655,8 @@ static void verify_frame(void *arg, VXcontext *ctx, int frame)
     free(img);
 }
 
+static trace_replay_opts g_limits;     /* verify's replay limits (--max-*) */
+
 static int cmd_verify(const char *path, long first, long last)
 {
     trace_reader *r = open_trace(path);
@@ -666,7 +672,7 @@ static int cmd_verify(const char *path, long first, long last)
         return VXS_EXIT_USAGE;
     }
     char err[700];
-    trace_replay *tr = trace_replay_open_reader(r, err, sizeof err);
+    trace_replay *tr = trace_replay_open_reader_opts(r, &g_limits, err, sizeof err);
     if (!tr) {
         fprintf(stderr, "vxtrace: %s\n", err);
         return VXS_EXIT_FILE;
@@ -778,6 +784,8 @@ int main(int argc, char **argv)
         fprintf(stderr, "vxtrace: image needs TRACE N OUT.png\n");
         return usage(stderr, VXS_EXIT_USAGE);
     }
+    bool have_limits = false;
+    trace_replay_opts_default(&g_limits);
     for (int k = 3; k < argc; k++) {
         if (strcmp(argv[k], "--frames") == 0 && k + 1 < argc) {
             if (!parse_frames(argv[++k], &first, &last)) {
@@ -785,6 +793,14 @@ int main(int argc, char **argv)
                 return VXS_EXIT_USAGE;
             }
             have_frames = true;
+        } else if (vxs_is_limit_option(argv[k]) && k + 1 < argc) {
+            char why[256];
+            if (!vxs_parse_limit(argv[k], argv[k + 1], &g_limits, why, sizeof why)) {
+                fprintf(stderr, "vxtrace: %s\n", why);
+                return VXS_EXIT_USAGE;
+            }
+            have_limits = true;
+            k++;
         } else if (strcmp(argv[k], "-o") == 0 && k + 1 < argc) {
             out = argv[++k];
         } else if (strcmp(argv[k], "--level") == 0 && k + 1 < argc) {
@@ -804,6 +820,10 @@ int main(int argc, char **argv)
     bool is_cut = strcmp(cmd, "cut") == 0;
     if ((out || have_level) && !is_cut) {
         fprintf(stderr, "vxtrace: %s: %s is for cut\n", cmd, out ? "-o" : "--level");
+        return VXS_EXIT_USAGE;
+    }
+    if (have_limits && strcmp(cmd, "verify") != 0) {
+        fprintf(stderr, "vxtrace: %s: --max-work, --max-memory and --max-seconds are for verify\n", cmd);
         return VXS_EXIT_USAGE;
     }
     if (have_frames && strcmp(cmd, "info") == 0) {
