@@ -14,11 +14,15 @@ mode=${1:-}; amount=${2:-}; only=${3:-}
 case "$mode" in brief|long|runs|merge) ;; *) echo "usage: tools/fuzz.sh brief|long|runs|merge N [NAME]" >&2; exit 2 ;; esac
 case "$amount" in ''|*[!0-9]*) echo "tools/fuzz.sh: \"$amount\" is not a whole number" >&2; exit 2 ;; esac
 FZ=build-fuzz
-# A harness's corpus: its committed directory, and for the two trace harnesses the
-# seed traces tools/make-traces.sh writes.
+# A harness's corpus: its committed directory; the two trace harnesses also share
+# the seed traces tools/make-traces.sh writes and each other's corpus, so that each
+# commits only what the other's inputs do not already cover for it.
 seeds() {
   echo "tests/fuzz/$1"
-  case "$1" in reader|replay) echo traces/fuzz-corpus ;; esac
+  case "$1" in
+    reader) echo traces/fuzz-corpus tests/fuzz/replay ;;
+    replay) echo traces/fuzz-corpus tests/fuzz/reader ;;
+  esac
 }
 # Longest input each harness is given (libFuzzer's -max_len): keeps executions fast and
 # the committed corpora small.
