@@ -28,7 +28,7 @@ typedef struct rule {
 
 static const rule rules[] = {
     { "sim/",                 "sim/" },
-    { "sim/cmd/",             "sim/cmd/ sim/stats.h traces/ api/vx_machine.h api/vx_backend.h " API_TYPES },
+    { "sim/cmd/",             "sim/cmd/ sim/stats.h sim/tmpfile.h traces/ api/vx_machine.h api/vx_backend.h " API_TYPES },
     { "bus/",                 "bus/ sim/" },
     { "chips/",               "chips/ bus/ sim/ " API_TYPES },
     { "driver/",              "driver/ chips/ bus/ sim/ api/vx_backend.h " API_TYPES },
@@ -37,7 +37,7 @@ static const rule rules[] = {
     /* The float64 oracle depends on nothing but the API's types. */
     { "api/reference",        "api/reference.h api/vx_backend.h " API_TYPES },
     { "api/ref_backend.c",    "api/reference.h api/vx_backend.h " API_TYPES },
-    { "traces/",              "traces/ api/ sim/error.h sim/alloc.h" },
+    { "traces/",              "traces/ api/ sim/error.h sim/alloc.h sim/tmpfile.h" },
     { "traces/apps/",         "traces/apps/ api/voxelator.h" },
 };
 

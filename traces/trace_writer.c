@@ -11,8 +11,6 @@
 ** truncated by a writer that then fails: a capture that dies before its first
 ** frame, or a cut that fails, leaves the old file and removes its temporary.
 */
-/* realpath (a symlinked target is replaced where it points) is XSI, not base POSIX. */
-#define _XOPEN_SOURCE 700
 #include <errno.h>
 #include <fcntl.h>
 #include <inttypes.h>
@@ -27,6 +25,7 @@
 #include <zstd.h>
 #include "sim/alloc.h"
 #include "sim/error.h"
+#include "sim/tmpfile.h"
 #include "traces/trace_private.h"
 
 typedef struct blob_slot {
@@ -177,55 +176,12 @@ static bool w_flush_calls(trace_writer *w)
     return ok;
 }
 
-/* Opens w->f: the path itself when it exists and is not a regular file (a device
-** has nothing to rename over), else a new temporary beside it, created with
-** O_EXCL (never someone else's file) and the mode the target has or will get. */
+/* Opens w->f beside the target (sim/tmpfile.h): a temporary renamed over path on
+** success, or the path itself when it exists and is not a regular file. */
 static bool w_open(trace_writer *w, const char *path)
 {
-    struct stat st;
-    bool exists = stat(path, &st) == 0;
-    if (exists && !S_ISREG(st.st_mode)) {
-        w->f = fopen(path, "wb");
-        return w->f != NULL;
-    }
-    struct stat lst;
-    char real[PATH_MAX];
-    snprintf(w->target, sizeof w->target, "%s", path);
-    if (lstat(path, &lst) == 0 && S_ISLNK(lst.st_mode) && realpath(path, real))
-        snprintf(w->target, sizeof w->target, "%s", real);
-    const char *slash = strrchr(w->target, '/');
-    int dlen = slash ? (int)(slash - w->target) : 1;
-    const char *dir = slash ? w->target : ".", *base = slash ? slash + 1 : w->target;
-    if (slash == w->target)
-        dlen = 0;               /* in / */
-    static unsigned counter;
-    struct timespec ts;
-    clock_gettime(CLOCK_REALTIME, &ts);
-    uint64_t x = (uint64_t)ts.tv_nsec ^ ((uint64_t)getpid() << 32);
-    for (int attempt = 0; attempt < 100; attempt++) {
-        uint64_t v = x + (uint64_t)(++counter) * 0x9E3779B97F4A7C15u;
-        int n = snprintf(w->tmp, sizeof w->tmp, "%.*s/.%s.%06" PRIx64, dlen, dir, base,
-                         v & 0xffffff);
-        if (n < 0 || (size_t)n >= sizeof w->tmp) {
-            errno = ENAMETOOLONG;
-            break;
-        }
-        int fd = open(w->tmp, O_WRONLY | O_CREAT | O_EXCL, 0666);
-        if (fd < 0 && errno == EEXIST)
-            continue;
-        if (fd < 0)
-            break;
-        if (exists)
-            (void)fchmod(fd, st.st_mode & 07777);
-        w->f = fdopen(fd, "wb");
-        if (w->f)
-            return true;
-        close(fd);
-        unlink(w->tmp);
-        break;
-    }
-    w->tmp[0] = '\0';
-    return false;
+    w->f = sim_tmpfile_open(path, "wb", w->target, sizeof w->target, w->tmp, sizeof w->tmp);
+    return w->f != NULL;
 }
 
 /* The temporary, synced, takes the target's name; from now on the trace is at path. */

@@ -15,6 +15,7 @@
 #include <time.h>
 #include <unistd.h>
 #include "sim/cmd/outfile.h"
+#include "sim/tmpfile.h"
 
 /* path's directory ("." when it has none) and its last component. */
 static void split(const char *path, char *dir, size_t dlen, const char **base)
@@ -67,75 +68,16 @@ const char *vxs_same_file_any(const char *path, const char *const *names, size_t
     return NULL;
 }
 
-/* A name no other writer is using: open with O_EXCL, so a clash is retried,
-** never shared. mkstemp would do, but creates 0600 whatever the umask says. */
-static int create_tmp(vxs_outfile *o, const char *dir, const char *base, mode_t mode)
-{
-    static unsigned counter;
-    static const char digits[] = "abcdefghijklmnopqrstuvwxyz0123456789";
-    struct timespec ts;
-    clock_gettime(CLOCK_REALTIME, &ts);
-    uint64_t x = (uint64_t)ts.tv_nsec ^ ((uint64_t)getpid() << 32);
-    for (int attempt = 0; attempt < 100; attempt++) {
-        uint64_t v = x + (uint64_t)(++counter) * 0x9E3779B97F4A7C15u;
-        char suffix[7];
-        for (int k = 0; k < 6; k++, v /= 36)
-            suffix[k] = digits[v % 36];
-        suffix[6] = '\0';
-        int n = snprintf(o->tmp, sizeof o->tmp, "%s/.%s.%s", dir, base, suffix);
-        if (n < 0 || (size_t)n >= sizeof o->tmp) {
-            errno = ENAMETOOLONG;
-            return -1;
-        }
-        int fd = open(o->tmp, O_WRONLY | O_CREAT | O_EXCL, mode);
-        if (fd >= 0 || errno != EEXIST)
-            return fd;
-    }
-    return -1;
-}
-
 bool vxs_outfile_open(vxs_outfile *o, const char *path, char *err, size_t errlen)
 {
     memset(o, 0, sizeof *o);
     snprintf(o->name, sizeof o->name, "%s", path);
-    snprintf(o->target, sizeof o->target, "%s", path);
-    struct stat st;
-    bool exists = stat(path, &st) == 0;
-    if (exists && !S_ISREG(st.st_mode)) {
-        /* A device or a pipe: nothing to replace, write it as it is. */
-        o->f = fopen(path, "w");
-        if (!o->f) {
-            snprintf(err, errlen, "cannot write %s: %s", path, strerror(errno));
-            return false;
-        }
-        return true;
-    }
-    struct stat lst;
-    char real[PATH_MAX];
-    if (lstat(path, &lst) == 0 && S_ISLNK(lst.st_mode) && realpath(path, real))
-        snprintf(o->target, sizeof o->target, "%s", real);  /* replace what the link points at */
-    char dir[4096];
-    const char *base;
-    split(o->target, dir, sizeof dir, &base);
-    if (!*base) {
-        snprintf(err, errlen, "cannot write %s: names a directory, not a file", path);
-        return false;
-    }
-    int fd = create_tmp(o, dir, base, 0666);
-    if (fd < 0) {
-        snprintf(err, errlen, "cannot write %s: %s", path, strerror(errno));
-        o->tmp[0] = '\0';
-        return false;
-    }
-    /* The file keeps the mode it had; a new one gets 0666 less the umask (open's). */
-    if (exists)
-        (void)fchmod(fd, st.st_mode & 07777);
-    o->f = fdopen(fd, "w");
+    o->f = sim_tmpfile_open(path, "w", o->target, sizeof o->target, o->tmp, sizeof o->tmp);
     if (!o->f) {
-        snprintf(err, errlen, "cannot write %s: %s", path, strerror(errno));
-        close(fd);
-        unlink(o->tmp);
-        o->tmp[0] = '\0';
+        if (errno == EISDIR)
+            snprintf(err, errlen, "cannot write %s: names a directory, not a file", path);
+        else
+            snprintf(err, errlen, "cannot write %s: %s", path, strerror(errno));
         return false;
     }
     return true;
