@@ -56,6 +56,8 @@ typedef struct geom_batch {
     void        *ctx;
     uint64_t     arg;
     uint32_t     left;              /* commands not yet rasterized */
+    uint32_t     unsent;            /* commands not yet accepted by the rasterizers */
+    uint64_t     ticket;            /* its place in the rasterizers' input order */
     uint32_t     next_free;
     sim_event_id ev;                /* completion of an empty batch */
     bool         used;
@@ -499,8 +501,23 @@ static void conc_forward(geom_path *g)
 {
     geom_stage *st = &g->cstage;
     geom_cmd *cmd = st->cur;
-    if (raster_submit_prims(g->r, cmd->rop, cmd->pix, cmd->kind == GEOM_CMD_TRI ? cmd->prims : NULL,
-                            raster_done, g, (uint64_t)(uintptr_t)cmd)) {
+    geom_batch *b = &g->batches[cmd->batch];
+    if (!raster_turn(g->r, b->ticket)) {
+        /* Earlier work (a volume draw) still feeds the rasterizers: wait in order. */
+        stage_block(st);
+        if (!raster_on_turn(g->r, conc_space, g))
+            internal_error(raster_error(g->r));
+        return;
+    }
+    uint64_t ticket = b->ticket;
+    bool last = b->unsent == 1;
+    if (raster_submit_ordered(g->r, ticket, cmd->rop, cmd->pix,
+                              cmd->kind == GEOM_CMD_TRI ? cmd->prims : NULL,
+                              raster_done, g, (uint64_t)(uintptr_t)cmd)) {
+        /* (raster_done runs as its own event: b is still this batch here) */
+        b->unsent--;
+        if (last)
+            raster_ticket_close(g->r, ticket);
         stage_release(st);
         conc_pump(g->k, g, 0);
     } else if (raster_error(g->r)[0]) {
@@ -730,6 +747,7 @@ static bool batch_begin(geom_path *g, uint64_t ncmds, sim_handler done, void *ct
     b->ctx = ctx;
     b->arg = arg;
     b->left = (uint32_t)ncmds;
+    b->unsent = (uint32_t)ncmds;
     *cmds = NULL;
     for (uint64_t i = 0; i < ncmds; i++) {
         geom_cmd *c = cmd_alloc(g);
@@ -746,6 +764,18 @@ static bool batch_begin(geom_path *g, uint64_t ncmds, sim_handler done, void *ct
         }
         c->next = *cmds;
         *cmds = c;
+    }
+    /* The ticket last: once taken it must be closed, or later items wait forever. */
+    if (!raster_ticket(g->r, &b->ticket)) {
+        while (*cmds) {
+            geom_cmd *n = (*cmds)->next;
+            cmd_free(g, *cmds);
+            *cmds = n;
+        }
+        b->used = false;
+        b->next_free = g->free_batch;
+        g->free_batch = *bi;
+        goto oom;
     }
     g->pending++;
     g->n_batches++;
@@ -830,6 +860,7 @@ bool geom_submit(geom_path *g, const vx_state *s, const vx_tri_batch *t,
     if (!batch_begin(g, ncmds, done, ctx, arg, &bi, &cmds))
         return false;
     if (ncmds == 0) {
+        raster_ticket_close(g->r, g->batches[bi].ticket);     /* nothing to rasterize */
         g->batches[bi].ev = sim_schedule(g->k, 0, 0, empty_done, g, bi);
         return true;
     }

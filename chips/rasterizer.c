@@ -81,7 +81,16 @@ struct raster_array {
     size_t        nwaiters, capwaiters;
     sim_event_id  wake_ev;
 
-    uint64_t      pixels, frags, clears, setups, batches, refused;
+    /* in-order input: tickets [turn, next_ticket) are open or closed ahead of
+    ** their turn; closed[t & (capclosed - 1)] says which (capclosed a power of 2) */
+    uint64_t      turn, next_ticket;
+    uint8_t      *closed;
+    size_t        capclosed;
+    raster_waiter *turn_waiters, *turn_woken;
+    size_t        nturn, capturn;
+    sim_event_id  turn_ev;
+
+    uint64_t      pixels, frags, clears, setups, batches, refused, refused_order;
     char          err[192];
 };
 
@@ -130,6 +139,7 @@ raster_array *raster_create(sim_kernel *k, const raster_params *p, char *err, si
         r->chips[i].q = r->entries + (size_t)i * p->queue_depth;
     }
     r->free_slot = RASTER_NO_SLOT;
+    r->turn = r->next_ticket = 1;
     return r;
 }
 
@@ -142,6 +152,11 @@ void raster_destroy(raster_array *r)
             sim_cancel(r->k, r->slots[i].ev);
     if (r->wake_ev)
         sim_cancel(r->k, r->wake_ev);
+    if (r->turn_ev)
+        sim_cancel(r->k, r->turn_ev);
+    free(r->closed);
+    free(r->turn_waiters);
+    free(r->turn_woken);
     free(r->slots);
     free(r->waiters);
     free(r->woken);
@@ -294,9 +309,19 @@ static uint32_t slot_alloc(raster_array *r)
 bool raster_submit_prims(raster_array *r, raster_op op, const uint32_t *counts,
                          const uint32_t *prims, sim_handler done, void *ctx, uint64_t arg)
 {
+    return raster_submit_ordered(r, 0, op, counts, prims, done, ctx, arg);
+}
+
+bool raster_submit_ordered(raster_array *r, uint64_t ticket, raster_op op, const uint32_t *counts,
+                           const uint32_t *prims, sim_handler done, void *ctx, uint64_t arg)
+{
     if (!r)
         return false;
     r->err[0] = '\0';
+    if (!raster_turn(r, ticket)) {
+        r->refused_order++;
+        return false;               /* not its turn: err stays "" */
+    }
     if ((unsigned)op >= RASTER_NOPS) {
         snprintf(r->err, sizeof r->err, "raster_submit: unknown operation %d", (int)op);
         return false;
@@ -378,6 +403,90 @@ bool raster_submit(raster_array *r, raster_op op, const uint32_t *counts,
                    sim_handler done, void *ctx, uint64_t arg)
 {
     return raster_submit_prims(r, op, counts, NULL, done, ctx, arg);
+}
+
+/* ---- in-order input ---- */
+
+bool raster_ticket(raster_array *r, uint64_t *out)
+{
+    if (r->next_ticket - r->turn == r->capclosed) {
+        size_t n = r->capclosed ? 2 * r->capclosed : 64;
+        uint8_t *c = n > r->capclosed ? malloc(n) : NULL;
+        if (!c) {
+            snprintf(r->err, sizeof r->err, "raster_ticket: out of memory");
+            return false;
+        }
+        /* Re-index the open range under the new mask. */
+        for (uint64_t t = r->turn; t < r->next_ticket; t++)
+            c[t & (n - 1)] = r->closed[t & (r->capclosed - 1)];
+        free(r->closed);
+        r->closed = c;
+        r->capclosed = n;
+    }
+    r->closed[r->next_ticket & (r->capclosed - 1)] = 0;
+    *out = r->next_ticket++;
+    return true;
+}
+
+bool raster_turn(const raster_array *r, uint64_t t)
+{
+    return t == 0 || t == r->turn;
+}
+
+static void turn_wake(sim_kernel *k, void *ctx, uint64_t arg)
+{
+    (void)arg;
+    raster_array *r = ctx;
+    r->turn_ev = 0;
+    raster_waiter *w = r->turn_waiters;
+    size_t n = r->nturn;
+    r->turn_waiters = r->turn_woken;
+    r->turn_woken = w;
+    r->nturn = 0;
+    for (size_t i = 0; i < n; i++)
+        w[i].fn(k, w[i].ctx, 0);
+}
+
+void raster_ticket_close(raster_array *r, uint64_t t)
+{
+    if (t < r->turn || t >= r->next_ticket)
+        return;
+    r->closed[t & (r->capclosed - 1)] = 1;
+    if (t != r->turn)
+        return;
+    while (r->turn < r->next_ticket && r->closed[r->turn & (r->capclosed - 1)])
+        r->turn++;
+    if (r->nturn && !r->turn_ev)
+        r->turn_ev = sim_schedule(r->k, 0, 0, turn_wake, r, 0);
+}
+
+bool raster_on_turn(raster_array *r, sim_handler fn, void *ctx)
+{
+    if (!r || !fn)
+        return false;
+    for (size_t i = 0; i < r->nturn; i++)
+        if (r->turn_waiters[i].fn == fn && r->turn_waiters[i].ctx == ctx)
+            return true;
+    if (r->nturn == r->capturn) {
+        size_t n = r->capturn ? r->capturn * 2 : 8;
+        raster_waiter *a = realloc(r->turn_waiters, n * sizeof *a);
+        if (!a) {
+            snprintf(r->err, sizeof r->err, "raster_on_turn: out of memory");
+            return false;
+        }
+        r->turn_waiters = a;
+        raster_waiter *b = realloc(r->turn_woken, n * sizeof *b);
+        if (!b) {
+            snprintf(r->err, sizeof r->err, "raster_on_turn: out of memory");
+            return false;
+        }
+        r->turn_woken = b;
+        r->capturn = n;
+    }
+    r->turn_waiters[r->nturn].fn = fn;
+    r->turn_waiters[r->nturn].ctx = ctx;
+    r->nturn++;
+    return true;
 }
 
 static void schedule_wake(raster_array *r);
@@ -507,6 +616,8 @@ void raster_report(raster_array *r, stats *s, sim_time end)
     stats_set_u64(s, "raster.batches", r->batches, "batches", "batches accepted");
     stats_set_u64(s, "raster.refused", r->refused, "batches",
                   "submissions refused because a chip's input queue was full (back-pressure)");
+    stats_set_u64(s, "raster.refused_order", r->refused_order, "batches",
+                  "submissions refused because an earlier item in API order had not submitted all its batches");
     stats_set_u64(s, "raster.queue_depth", r->p.queue_depth, "batches", "input queue depth per chip");
 }
 
@@ -518,7 +629,7 @@ void raster_reset(raster_array *r, sim_time now)
         r->chips[c].comp.work_items = 0;
         r->chips[c].cycles = 0;
     }
-    r->pixels = r->frags = r->clears = r->setups = r->batches = r->refused = 0;
+    r->pixels = r->frags = r->clears = r->setups = r->batches = r->refused = r->refused_order = 0;
 }
 
 /* ------------------------------------------------------------------ model */

@@ -19,6 +19,15 @@
 ** refused as a whole (nothing queued); raster_on_space() wakes the producer.
 ** The model schedules ONE kernel event per accepted batch (its completion), and
 ** one per wake-up; chip busy/idle accounting is derived from the FIFO times.
+**
+** In-order input: the rasterizers take one command stream, in API order (a clear
+** must not finish after the next frame's fragments, nor a draw's fragments pass
+** the clear before them). Every work item that reaches them (a clear, a triangle
+** batch, a volume draw) takes a ticket when it is issued; a batch is accepted
+** only from the item whose turn it is: the oldest ticket not yet closed. The
+** item's producer closes its ticket after its last batch (or at once if it has
+** none); later producers wait for their turn (raster_on_turn). Ticket 0 is
+** unordered (tests of one producer alone).
 */
 #ifndef CHIPS_RASTERIZER_H
 #define CHIPS_RASTERIZER_H
@@ -99,6 +108,23 @@ bool raster_submit_prims(raster_array *r, raster_op op, const uint32_t *per_chip
 ** same (fn, ctx) again while it is pending does nothing. Several producers may
 ** wait at once; each is woken and retries. */
 bool raster_on_space(raster_array *r, sim_handler fn, void *ctx);
+/* In-order input (above). raster_ticket: the next ticket (1, 2, ...), in the order
+** items are issued; false when out of memory (raster_error says so).
+** raster_ticket_close: item t has submitted its last batch (closing one twice, or
+** an unknown one, is ignored). raster_turn: may t submit now (t is the oldest
+** open ticket, or 0)? raster_on_turn: one-shot wake-up fn(k, ctx, 0), as an event,
+** the next time the turn moves on (the waiter checks raster_turn again);
+** registering the same (fn, ctx) twice while pending does nothing. */
+bool     raster_ticket(raster_array *r, uint64_t *out);
+void     raster_ticket_close(raster_array *r, uint64_t t);
+bool     raster_turn(const raster_array *r, uint64_t t);
+bool     raster_on_turn(raster_array *r, sim_handler fn, void *ctx);
+/* raster_submit_prims for item `ticket`: refused (counted in raster.refused_order,
+** nothing queued, raster_error "") when it is not the item's turn. */
+bool     raster_submit_ordered(raster_array *r, uint64_t ticket, raster_op op,
+                               const uint32_t *per_chip_counts, const uint32_t *per_chip_prims,
+                               sim_handler done, void *ctx, uint64_t arg);
+
 /* "" or why the last refused/failed call failed. */
 const char *raster_error(const raster_array *r);
 

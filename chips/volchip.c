@@ -47,7 +47,7 @@ const cfg_section volchip_section = {
     sizeof(volchip_params)
 };
 
-enum { ST_NONE = 0, ST_DATA = 1, ST_RASTER = 2 };
+enum { ST_NONE = 0, ST_DATA = 1, ST_RASTER = 2, ST_ORDER = 3 };
 
 typedef struct vc_set {
     sim_component comp;
@@ -57,6 +57,8 @@ typedef struct vc_set {
     size_t        head, tail, cap;
     bool          running;
     volchip_job   cur;
+    sim_time      job_start;        /* while running: when cur started */
+    double        credited;         /* cur's voxels already counted in earlier windows */
     sim_time      last_end;
     bool          has_run;
 } vc_set;
@@ -74,7 +76,7 @@ struct volchip {
     size_t         rr;
     size_t         grant;           /* first chipset served by the next kick */
     size_t         batches;         /* raster batches outstanding */
-    bool           wait_space;
+    bool           wait_space, wait_turn;
     sim_time       t0;
     volchip_counts n;
 };
@@ -93,6 +95,19 @@ bool volchip_params_check(const volchip_params *p, char *err, size_t errlen)
 static uint64_t ceil_div(uint64_t a, uint64_t b)
 {
     return a / b + (a % b != 0);
+}
+
+/* The running job's voxels done by t, spread evenly over its datapath time: a
+** window's rate then never exceeds the chipsets' peak however it cuts a block. */
+static double voxels_by(const vc_set *c, sim_time t)
+{
+    if (!c->running)
+        return 0;
+    if (t >= c->compute_end || c->compute_end <= c->job_start)
+        return (double)c->cur.voxels;
+    if (t <= c->job_start)
+        return 0;
+    return (double)c->cur.voxels * (double)(t - c->job_start) / (double)(c->compute_end - c->job_start);
 }
 
 double volchip_peak_voxels_per_s(const volchip_params *p, uint64_t block_voxels)
@@ -173,6 +188,8 @@ static void set_state(volchip *v, vc_set *c, sim_activity s, int kind)
         m->stalled_ps += dt;
         if (c->stall_kind == ST_DATA)
             v->n.stall_data_ps += dt;
+        else if (c->stall_kind == ST_ORDER)
+            v->n.stall_order_ps += dt;
         else
             v->n.stall_raster_ps += dt;
     }
@@ -227,6 +244,14 @@ static void on_space(sim_kernel *k, void *ctx, uint64_t arg)
     volchip_kick(v);
 }
 
+static void on_turn(sim_kernel *k, void *ctx, uint64_t arg)
+{
+    (void)k; (void)arg;
+    volchip *v = ctx;
+    v->wait_turn = false;
+    volchip_kick(v);
+}
+
 /* Offer a job's fragments to the rasterizers: 1 accepted (or nothing to send:
 ** done at once), 0 refused for room (a wake-up is registered), -1 refused for bad
 ** input (dropped, done at once). */
@@ -238,7 +263,8 @@ static int offer_batch(volchip *v, const volchip_job *j)
             v->h.frags_done(v->h.ctx, j->ref);
         return 1;
     }
-    if (raster_submit(v->r, RASTER_OP_BLEND_FRAG, j->frags, on_batch_done, v, ref)) {
+    if (raster_submit_ordered(v->r, j->ticket, RASTER_OP_BLEND_FRAG, j->frags, NULL,
+                              on_batch_done, v, ref)) {
         v->batches++;
         return 1;
     }
@@ -264,11 +290,13 @@ static void start_job(volchip *v, size_t ci)
     if (sc > cyc)
         cyc = sc;
     if (j->compressed) {
+        v->n.decoded_voxels += j->voxels;
         uint64_t dc = ceil_div(j->voxels, v->p.decode_voxels_per_clock);
         if (dc > cyc)
             cyc = dc;
     }
     if (v->p.fragment_path == VOLCHIP_PATH_ACCUMULATION) {
+        v->n.accum_pixels += j->fragments;
         uint64_t ac = ceil_div(j->fragments, v->p.accum_pixels_per_clock);
         if (ac > cyc)
             cyc = ac;
@@ -285,11 +313,15 @@ static void start_job(volchip *v, size_t ci)
     v->n.lut_bound_jobs += lut_bound;
     v->n.jobs_started++;
     bool back_to_back = c->has_run && c->last_end == now;
-    if (!(v->p.setup_overlap && back_to_back))
+    if (!(v->p.setup_overlap && back_to_back)) {
         cyc += v->p.setup_cycles;
+        v->n.setup_cycles += v->p.setup_cycles;
+    }
     c->cur = *j;
     c->head++;
     c->running = true;
+    c->job_start = now;
+    c->credited = 0;
     c->compute_end = sim_clock_after(&v->clk, now, cyc);
     sim_time end = c->compute_end;
     if (v->tex && j->read_bytes) {
@@ -329,6 +361,15 @@ void volchip_kick(volchip *v)
             set_state(v, c, SIM_STALLED, ST_DATA);
             continue;
         }
+        if (j->fragments > 0 && v->r && j->frags && !raster_turn(v->r, j->ticket)) {
+            /* An earlier clear or triangle batch has not reached the rasterizers. */
+            if (!v->wait_turn) {
+                v->wait_turn = true;
+                raster_on_turn(v->r, on_turn, v);
+            }
+            set_state(v, c, SIM_STALLED, ST_ORDER);
+            continue;
+        }
         if (j->fragments > 0) {
             int o = offer_batch(v, j);
             if (o == 0) {
@@ -351,6 +392,8 @@ static void on_block_end(sim_kernel *k, void *ctx, uint64_t arg)
     c->comp.work_items++;
     v->n.blocks++;
     v->n.voxels += c->cur.voxels;
+    v->n.voxels_window += (double)c->cur.voxels - c->credited;
+    c->credited = 0;
     v->n.samples += c->cur.samples;
     v->n.fragments += c->cur.fragments;
     /* Leave BUSY now (the next job may start at this very instant). */
@@ -423,12 +466,24 @@ void volchip_report(const volchip *v, stats *s, sim_time end)
     }
     double per = span ? (double)span * (double)v->p.chipsets : 1;
     const volchip_counts *n = &v->n;
+    double in_window = n->voxels_window;
+    for (uint64_t i = 0; i < v->p.chipsets; i++)
+        in_window += voxels_by(&v->set[i], end) - v->set[i].credited;
     stats_set_u64(s, "volchip.chipsets", v->p.chipsets, "count", "volume chipsets");
     stats_set_u64(s, "volchip.blocks", n->blocks, "blocks", "blocks processed");
     stats_set_u64(s, "volchip.voxels", n->voxels, "voxels", "voxels classified and shaded");
+    stats_set_f64(s, "volchip.voxels_in_window", in_window, "voxels",
+                  "voxels the chipsets worked through during the window, each block's spread over its "
+                  "datapath time (the rate the window saw; volchip.voxels counts blocks finished)");
     stats_set_u64(s, "volchip.samples", n->samples, "samples", "samples interpolated");
     stats_set_u64(s, "volchip.fragments", n->fragments, "fragments",
                   "fragments sent to the rasterizers (accumulation path: final pixels)");
+    stats_set_u64(s, "volchip.decoded_voxels", n->decoded_voxels, "voxels",
+                  "voxels of compressed blocks decoded (blocks started in the window)");
+    stats_set_u64(s, "volchip.setup_cycles", n->setup_cycles, "cycles",
+                  "block set-up clocks charged, summed over chipsets (not hidden behind a previous block)");
+    stats_set_u64(s, "volchip.accum_pixels", n->accum_pixels, "pixels",
+                  "accumulation path: pixels read out of the accumulation buffer (blocks started)");
     stats_set_f64(s, "volchip.busy_frac_max", best, "fraction", "busy fraction of the busiest chipset");
     stats_set_f64(s, "volchip.busy_frac_mean", v->p.chipsets ? sum / (double)v->p.chipsets : 0,
                   "fraction", "mean busy fraction of the chipsets");
@@ -436,6 +491,9 @@ void volchip_report(const volchip *v, stats *s, sim_time end)
                   "chipset time stalled waiting for neighbourhood data (cache misses), mean over chipsets");
     stats_set_f64(s, "volchip.stall_raster_frac", (double)n->stall_raster_ps / per, "fraction",
                   "chipset time stalled on rasterizer back-pressure, mean over chipsets");
+    stats_set_f64(s, "volchip.stall_order_frac", (double)n->stall_order_ps / per, "fraction",
+                  "chipset time stalled until earlier work in API order (a clear, triangles) reached "
+                  "the rasterizers, mean over chipsets");
     stats_set_f64(s, "volchip.stall_texram_frac", (double)n->stall_texram_ps / per, "fraction",
                   "chipset time stalled on texture RAM read bandwidth, mean over chipsets");
     stats_set_f64(s, "volchip.lut_bound_frac", n->jobs_started ? (double)n->lut_bound_jobs / (double)n->jobs_started : 0,
@@ -450,6 +508,8 @@ void volchip_reset(volchip *v, sim_time now)
         /* Carry the current state into the new window. */
         if (m->state == SIM_BUSY && c->compute_end < now)
             c->compute_end = now;
+        if (c->running)
+            c->credited = voxels_by(c, now);
         m->busy_ps = m->stalled_ps = 0;
         m->work_items = 0;
         m->since = now;
@@ -478,11 +538,20 @@ static void volchip_model_utilization(const void *inst, const stats *s, sim_util
 {
     const volchip *v = inst;
     out->busy = sim_model_stat(s, "volchip.busy_frac_max");
+    /* Clocks of each pipe's work in the window (per chipset clock, summed). */
     double vox = sim_model_stat(s, "volchip.voxels") / (double)v->p.voxels_per_clock;
     double smp = sim_model_stat(s, "volchip.samples") / (double)v->p.samples_per_clock;
-    snprintf(out->cause, sizeof out->cause, "volume chips (%s)",
-             sim_model_stat(s, "volchip.lut_bound_frac") > 0.5 ? "classification-LUT memory lookups" :
-             smp > vox ? "sample interpolation" : "voxel classification and shading");
+    double dec = sim_model_stat(s, "volchip.decoded_voxels") / (double)v->p.decode_voxels_per_clock;
+    double acc = sim_model_stat(s, "volchip.accum_pixels") / (double)v->p.accum_pixels_per_clock;
+    double set = sim_model_stat(s, "volchip.setup_cycles");
+    const char *cause = smp > vox ? "sample interpolation" : "voxel classification and shading";
+    double top = smp > vox ? smp : vox;
+    if (dec > top) { top = dec; cause = "decoding compressed blocks"; }
+    if (acc > top) { top = acc; cause = "accumulation-buffer read-out"; }
+    if (set > top) { top = set; cause = "block set-up"; }
+    if (sim_model_stat(s, "volchip.lut_bound_frac") > 0.5)
+        cause = "classification-LUT memory lookups";
+    snprintf(out->cause, sizeof out->cause, "volume chips (%s)", cause);
 }
 
 const sim_model volchip_model = {

@@ -76,6 +76,8 @@ typedef struct volchip_job {
     uint64_t        read_bytes;     /* block + halo out of texture RAM */
     bool            compressed;
     const uint32_t *frags;
+    uint64_t        ticket;         /* its draw's place in the rasterizers' input order
+                                    ** (raster_ticket; 0 = unordered) */
 } volchip_job;
 
 /* The driver's side. ready: may the job start (neighbourhood resident)? started:
@@ -121,6 +123,11 @@ typedef struct volchip_counts {
     uint64_t busy_cycles;
     uint64_t jobs_started, lut_bound_jobs;  /* blocks started; of which LUT-memory bound */
     sim_time stall_data_ps, stall_raster_ps, stall_texram_ps;  /* summed over chipsets */
+    sim_time stall_order_ps;        /* waiting for earlier items' turn at the rasterizers */
+    double   voxels_window;         /* finished jobs' voxels not credited to earlier windows */
+    uint64_t decoded_voxels;        /* voxels of compressed blocks started */
+    uint64_t setup_cycles;          /* block set-up clocks charged (not hidden) */
+    uint64_t accum_pixels;          /* accumulation path: pixels read out, blocks started */
 } volchip_counts;
 volchip_counts volchip_get_counts(const volchip *v);
 

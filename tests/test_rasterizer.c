@@ -12,6 +12,7 @@
 
 #include "chips/rasterizer.h"
 #include "sim/clock.h"
+#include "sim/stats.h"
 
 #define PS_PER_CYCLE 20000ull       /* 50 MHz */
 
@@ -468,6 +469,80 @@ static void test_config(void **state)
     cfg_destroy(c);
 }
 
+/* In-order input: a later item's batch waits for the earlier item's last batch,
+** a ticket closed ahead of its turn is skipped, ticket 0 bypasses the order, and a
+** waiter is woken when the turn moves on. Thousands of tickets grow the ring. */
+static int turn_wakes;
+static void on_turn_cb(sim_kernel *k, void *ctx, uint64_t arg)
+{
+    (void)k; (void)ctx; (void)arg;
+    turn_wakes++;
+}
+
+static void test_ticket_order(void **state)
+{
+    fixture *f = *state;
+    uint32_t counts[RASTER_MAX_CHIPS] = { 0 };
+    for (int c = 0; c < raster_nchips(f->r); c++)
+        counts[c] = 10;
+    uint64_t a, b, c, d;
+    assert_true(raster_ticket(f->r, &a));
+    assert_true(raster_ticket(f->r, &b));
+    assert_true(raster_ticket(f->r, &c));
+    assert_true(raster_ticket(f->r, &d));
+    assert_true(a > 0 && b == a + 1 && c == b + 1 && d == c + 1);
+    assert_true(raster_turn(f->r, a));
+    assert_false(raster_turn(f->r, b));
+    rec r = { 0 };
+    /* b (a clear, say) is refused while a (a volume draw) has batches to come. */
+    assert_false(raster_submit_ordered(f->r, b, RASTER_OP_CLEAR, counts, NULL, on_done, &r, 2));
+    assert_string_equal(raster_error(f->r), "");
+    assert_true(raster_on_turn(f->r, on_turn_cb, NULL));
+    assert_true(raster_on_turn(f->r, on_turn_cb, NULL));     /* once while pending */
+    assert_true(raster_submit_ordered(f->r, a, RASTER_OP_BLEND_FRAG, counts, NULL, on_done, &r, 1));
+    assert_true(raster_submit_ordered(f->r, 0, RASTER_OP_PIXEL, counts, NULL, on_done, &r, 9));
+    /* c has nothing to rasterize: closed ahead of its turn. */
+    raster_ticket_close(f->r, c);
+    assert_false(raster_turn(f->r, c));
+    raster_ticket_close(f->r, a);
+    assert_true(raster_turn(f->r, b));
+    sim_run(f->k, 0);               /* the wake-up is an event at now */
+    assert_int_equal(turn_wakes, 1);
+    assert_true(raster_submit_ordered(f->r, b, RASTER_OP_CLEAR, counts, NULL, on_done, &r, 2));
+    raster_ticket_close(f->r, b);
+    assert_true(raster_turn(f->r, d));      /* c was skipped */
+    raster_ticket_close(f->r, b);           /* twice, and unknown tickets: ignored */
+    raster_ticket_close(f->r, d + 100);
+    assert_true(raster_turn(f->r, d));
+    raster_ticket_close(f->r, d);
+    sim_run(f->k, SIM_TIME_MAX);
+    assert_int_equal(r.n, 3);
+    /* The clear (arg 2) finishes after the draw's batch (arg 1) on every chip. */
+    int ia = -1, ib = -1;
+    for (int i = 0; i < r.n; i++) {
+        if (r.arg[i] == 1) ia = i;
+        if (r.arg[i] == 2) ib = i;
+    }
+    assert_true(ia >= 0 && ib >= 0 && r.t[ib] > r.t[ia]);
+    stats *st = stats_create();
+    raster_report(f->r, st, sim_now(f->k));
+    uint64_t refused = 0;
+    assert_true(stats_get_u64(st, "raster.refused_order", &refused));
+    assert_int_equal(refused, 1);
+    stats_destroy(st);
+    /* Many open tickets at once, closed in reverse: the turn jumps to the end. */
+    uint64_t t[5000];
+    for (int i = 0; i < 5000; i++)
+        assert_true(raster_ticket(f->r, &t[i]));
+    for (int i = 4999; i >= 1; i--)
+        raster_ticket_close(f->r, t[i]);
+    assert_true(raster_turn(f->r, t[0]));
+    raster_ticket_close(f->r, t[0]);
+    uint64_t next;
+    assert_true(raster_ticket(f->r, &next));
+    assert_true(raster_turn(f->r, next));
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -485,6 +560,7 @@ int main(void)
         cmocka_unit_test_setup_teardown(test_errors, setup, teardown),
         cmocka_unit_test_setup_teardown(test_destroy_pending, setup, teardown),
         cmocka_unit_test(test_config),
+        cmocka_unit_test_setup_teardown(test_ticket_order, setup, teardown),
     };
     return cmocka_run_group_tests_name("rasterizer", tests, NULL, NULL);
 }

@@ -70,6 +70,11 @@ struct drv_stream {
     /* draws in flight, in submit order; hcur: the one the host is issuing */
     drv_draw        *head, *tail, *hcur;
     size_t           nflight;
+    /* exposed interrupt latency: a miss waits for its handler with the host CPU
+    ** and the block DMA both idle (docs/driver.md, "Bottleneck") */
+    size_t           dma_inflight;
+    bool             lat_on;
+    sim_time         lat_since;
     /* the host's progress on hcur */
     int              act;
     sim_time         act_start;
@@ -182,6 +187,17 @@ static void host_state(drv_stream *s, sim_activity st)
 static void host_run(drv_stream *s);
 static void try_reserve(drv_stream *s);
 
+/* Bring the exposed-latency books up to now and re-evaluate the condition; called
+** after anything that changes the interrupts, the host's activity or the DMA. */
+static void lat_update(drv_stream *s)
+{
+    sim_time now = sim_now(s->k);
+    if (s->lat_on && now > s->lat_since)
+        s->n.irq_exposed_ps += now - s->lat_since;
+    s->lat_since = now;
+    s->lat_on = s->irq_n > 0 && s->act == ACT_NONE && s->dma_inflight == 0;
+}
+
 static void begin_act(drv_stream *s, int act)
 {
     s->act = act;
@@ -277,8 +293,11 @@ static bool hook_ready(void *ctx, const volchip_job *j)
 
 static void hook_started(void *ctx, const volchip_job *j)
 {
-    (void)j;
     drv_stream *s = ctx;
+    drv_cmd *c = j->ref;
+    /* The draw's last fragment batch is in: the rasterizers' turn moves on. */
+    if (j->fragments > 0 && j->frags && c->draw->frags_unsent && --c->draw->frags_unsent == 0)
+        raster_ticket_close(s->m->raster, c->draw->ticket);
     if (s->fifo)
         s->fifo--;
     host_run(s);
@@ -322,6 +341,7 @@ static bool irq_push(drv_stream *s, drv_cmd *cmd)
     s->irq[(s->irq_head + s->irq_n) % s->irq_cap] = (irq_entry){ cmd, now };
     if (s->irq_n++ == 0)
         s->irq_deliver = now + s->m->host.irq_latency_ps;
+    lat_update(s);
     s->n.interrupts++;
     return true;
 }
@@ -365,6 +385,9 @@ static void on_dma_done(sim_kernel *k, void *ctx, uint64_t arg)
     texchip_loaded(s->t, r->tag, r->bytes);
     r->next_free = s->dma_free;
     s->dma_free = (int)arg;
+    if (s->dma_inflight)
+        s->dma_inflight--;
+    lat_update(s);
     volchip_kick(s->m->vol);
 }
 
@@ -438,6 +461,7 @@ static void enter_queue(drv_stream *s)
         j.read_bytes = c->read_bytes;
         j.compressed = c->compressed;
         j.frags = c->frags;
+        j.ticket = d->ticket;
         if (c->fragments > 0)
             d->frags_pending++;
         volchip_assign(s->m->vol, &j);
@@ -495,6 +519,7 @@ static void on_host_event(sim_kernel *k, void *ctx, uint64_t arg)
             s->dma[r].bytes = bytes;
             s->n.dma_blocks++;
             s->n.dma_bytes += bytes;
+            s->dma_inflight++;
             submit(s, GSC_DMA, c->draw->host_addr[tg.block], bytes, on_dma_done, (uint64_t)r);
         }
         }
@@ -594,6 +619,7 @@ static void host_run(drv_stream *s)
         s->irq_wake = true;
         sim_schedule_at(s->k, s->irq_deliver, 0, on_host_event, s, ACT_WAKE);
     }
+    lat_update(s);
     if (s->act != ACT_NONE)
         host_state(s, SIM_BUSY);
     else if (s->hcur)
@@ -674,11 +700,15 @@ void drv_stream_submit(drv_stream *s, texchip *t, drv_draw *d)
     d->written = d->nfinished = d->frags_pending = 0;
     d->all_written = false;
     d->lut_version = d->lut_bytes ? ++s->lut_version : s->lut_version;
+    d->frags_unsent = 0;
     for (size_t i = 0; i < d->ncmds; i++) {
         d->cmds[i].draw = d;
         d->cmds[i].reserved = d->cmds[i].finished = false;
         d->cmds[i].nmiss = 0;
+        d->frags_unsent += d->cmds[i].fragments > 0 && d->cmds[i].frags;
     }
+    if (d->frags_unsent == 0)
+        raster_ticket_close(s->m->raster, d->ticket);  /* nothing for the rasterizers */
     if (s->tail)
         s->tail->next = d;
     else
@@ -809,6 +839,12 @@ void drv_stream_report(const drv_stream *s, stats *st, sim_time end)
     stats_set_f64(st, "host.irq_wait_mean_us", n->interrupts ?
                   (double)n->irq_wait_ps / (double)n->interrupts / 1e6 : 0, "us",
                   "mean time from a miss interrupt being raised to its handler running");
+    sim_time exposed = n->irq_exposed_ps;
+    if (s->lat_on && end > s->lat_since)
+        exposed += end - s->lat_since;
+    stats_set_f64(st, "host.irq_exposed_frac", span ? (double)exposed / (double)span : 0, "fraction",
+                  "fraction of the window a miss interrupt waited for its handler while the host CPU "
+                  "and the block DMA were both idle (exposed interrupt latency)");
     stats_set_f64(st, "host.irq_wait_max_us", (double)n->irq_wait_max_ps / 1e6, "us",
                   "longest time from a miss interrupt being raised to its handler running");
 }
@@ -820,6 +856,8 @@ void drv_stream_reset(drv_stream *s, sim_time now)
     s->host.since = now;
     memset(&s->n, 0, sizeof s->n);
     s->t0 = now;
+    lat_update(s);
+    s->n.irq_exposed_ps = 0;
 }
 
 /* ------------------------------------------------------------------ model */

@@ -70,9 +70,11 @@ typedef struct drv_draw {
     sim_time         host_setup_ps;     /* CPU time before the first command */
     sim_time         host_scan_ps;      /* of which the empty-block scan (reported apart) */
     uint64_t         tag;               /* the caller's, given back on completion */
+    uint64_t         ticket;            /* the rasterizers' input order (raster_ticket), or 0 */
     /* stream state */
     uint64_t         lut_version;
     size_t           written, nfinished, frags_pending;
+    size_t           frags_unsent;      /* commands with fragments not yet accepted */
     bool             all_written;
     struct drv_draw *next;
     /* room in the arrays (a recycled draw may be larger than it is used) */
@@ -96,7 +98,9 @@ drv_draw *drv_stream_draw_alloc(drv_stream *s, size_t ncmds, int nblocks, int nc
 /* Called once per draw when its last fragment is blended (the draw is freed after). */
 void        drv_stream_on_done(drv_stream *s, void (*fn)(void *ctx, uint64_t tag), void *ctx);
 
-/* Queue draw d on texture chips t (the machine's) for the host to issue. */
+/* Queue draw d on texture chips t (the machine's) for the host to issue. d->ticket
+** (the caller's, from raster_ticket) is closed once its last fragment batch is
+** accepted, or at once when it has none. */
 void drv_stream_submit(drv_stream *s, texchip *t, drv_draw *d);
 /* Run the kernel until the host has issued every submitted draw (the board and
 ** the interrupts of the last commands may still be busy), or until nothing is
@@ -116,6 +120,7 @@ typedef struct drv_stream_counts {
     uint64_t irq_handlers;          /* handler runs: each services every miss raised by then */
     sim_time host_irq_ps, host_cmd_ps, host_setup_ps, host_scan_ps, host_wait_ps;
     sim_time irq_wait_ps, irq_wait_max_ps;  /* raised -> handler start */
+    sim_time irq_exposed_ps;        /* a miss waited for its handler, host and DMA idle */
 } drv_stream_counts;
 drv_stream_counts drv_stream_get_counts(const drv_stream *s);
 

@@ -504,6 +504,7 @@ static VXenum drv_draw_volume(vx_backend *vb, const vx_state *s, const vx_block_
         c->nmiss = 0;
         fi->blocks_processed++;
         fi->voxels_processed += c->voxels;
+        fi->voxel_bytes += c->voxels * per_voxel;
         fi->samples += c->samples;
         fi->fragments += c->fragments;
     }
@@ -518,6 +519,12 @@ static VXenum drv_draw_volume(vx_backend *vb, const vx_state *s, const vx_block_
     d->host_setup_ps = sim_time_add(scan_ps, sim_u64_from_double((double)m->host.draw_cycles * 1e12 /
                                                                  (double)m->host.clock_hz, NULL), NULL);
     d->tag = fi->frame;
+    /* Its place in the rasterizers' input order, after everything issued before it. */
+    if (!raster_ticket(m->raster, &d->ticket)) {
+        drv_draw_free(d);
+        snprintf(b->msg, sizeof b->msg, "vis48xp: out of memory for the rasterizers' order");
+        return VX_OUT_OF_MEMORY;
+    }
     fi->volume_draws++;
     fi->empty_scans += scanned;
     f->outstanding++;

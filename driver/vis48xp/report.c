@@ -29,6 +29,17 @@ const char *drv_report_bottleneck(const stats *s, const drv_machine *m, char *bu
             win_rank = slot[i].rank;
         }
     }
+    /* Latency: no resource is busy, the chipsets wait for data and the misses wait
+    ** for their interrupt handler. Its share is what both the chipsets' data stall
+    ** and the exposed latency cover (the smaller of the two). */
+    double lat = sim_model_stat(s, "host.irq_exposed_frac");
+    double data = sim_model_stat(s, "volchip.stall_data_frac");
+    if (data < lat)
+        lat = data;
+    if (lat > win.busy) {
+        win.busy = lat;
+        snprintf(win.cause, sizeof win.cause, "latency: waiting for interrupt service");
+    }
     if (win.busy <= 0) {
         win.busy = 0;
         snprintf(win.cause, sizeof win.cause, "none (idle)");
@@ -46,8 +57,7 @@ void drv_report_frame(stats *s, drv_machine *m, const drv_stream *st, const drv_
     /* The summary first (values completed below, once the models have reported). */
     stats_set_u64(s, "summary.frame", fi->frame, "count", "frame number, from 0");
     stats_set_f64(s, "summary.sim_time_s", secs, "s", "simulated time of the frame");
-    stats_set_f64(s, "summary.voxels_per_s", secs > 0 ? (double)fi->voxels_processed / secs : 0,
-                  "voxels/s", "voxels processed per simulated second");
+    stats_set_f64(s, "summary.voxels_per_s", 0, "voxels/s", "");
     stats_set_u64(s, "summary.voxels_processed", fi->voxels_processed, "voxels",
                   "voxels of the blocks the volume chips processed");
     stats_set_u64(s, "summary.voxels_skipped", fi->voxels_skipped, "voxels",
@@ -80,6 +90,8 @@ void drv_report_frame(stats *s, drv_machine *m, const drv_stream *st, const drv_
                   "bytes DMA'd into the texture RAM through the load port");
     stats_set_u64(s, "summary.cache.interrupts", sc.interrupts, "count", "cache-miss interrupts");
     /* Placeholders keep these keys in the summary block; the real values follow. */
+    stats_set_f64(s, "summary.bus_voxels_per_s", 0, "voxels/s", "");
+    stats_set_f64(s, "summary.cache.served_frac", 0, "fraction", "");
     stats_set_u64(s, "summary.bus.bytes", 0, "B", "bytes over the GSC bus");
     stats_set_f64(s, "summary.bus.utilization", 0, "fraction", "");
     stats_set_f64(s, "summary.bus.saturated_fraction", 0, "fraction", "");
@@ -99,11 +111,33 @@ void drv_report_frame(stats *s, drv_machine *m, const drv_stream *st, const drv_
     stats_set_f64(s, "summary.bus.saturated_fraction", sim_model_stat(s, "bus.saturated_fraction"), "fraction",
                   "fraction of the frame the bus was busy while another master waited");
 
+    /* The rate the window saw: the chipsets' voxels, each block's spread over its
+    ** datapath time, so no frame reads above the chipsets' peak (a pipelined frame's
+    ** own blocks may start in the window before). */
+    double done = m->vol ? sim_model_stat(s, "volchip.voxels_in_window") : (double)fi->voxels_processed;
+    stats_set_f64(s, "summary.voxels_per_s", secs > 0 ? done / secs : 0, "voxels/s",
+                  "voxels the volume chips processed in the frame's window per simulated second");
+    /* What the bus alone could feed, and how much of the window's work the cache served. */
+    double bpv = fi->voxels_processed ? (double)fi->voxel_bytes / (double)fi->voxels_processed : 0;
+    double peak = sim_model_stat(s, "bus.peak_mb_per_s") * 1e6;
+    stats_set_f64(s, "summary.bus_voxels_per_s", bpv > 0 ? peak / bpv : 0, "voxels/s",
+                  "voxels/s the GSC bus alone could feed at its peak rate (bytes per voxel of this frame's "
+                  "volumes); a higher summary.voxels_per_s is served by blocks already in the cache");
+    double need = done * bpv, served = 0;
+    if (need > 0) {
+        served = 1 - (double)tc.bytes_loaded / need;
+        served = served < 0 ? 0 : served;
+    }
+    stats_set_f64(s, "summary.cache.served_frac", served, "fraction",
+                  "share of the window's processed voxel bytes that did not cross the bus in the window "
+                  "(served by blocks already resident): 1 - bytes_loaded / (voxels x bytes per voxel)");
+
     char buf[192];
     double busy = 0;
     drv_report_bottleneck(s, m, buf, sizeof buf, &busy);
     stats_set_str(s, "summary.bottleneck", buf,
-                  "the resource with the highest busy fraction, and why it is busy");
+                  "the resource with the highest busy fraction and why it is busy, or the latency "
+                  "the chipsets waited on (docs/stats.md)");
     stats_set_f64(s, "summary.bottleneck_busy_frac", busy, "fraction", "that resource's busy fraction");
     stats_set_f64(s, "summary.raster_imbalance", sim_model_stat(s, "raster.imbalance"), "ratio",
                   "busiest rasterizer chip's work / mean chip work");

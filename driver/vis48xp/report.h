@@ -28,6 +28,7 @@ typedef struct drv_frame_info {
     uint64_t voxels_processed, voxels_skipped, voxels_empty, voxels_total;
     uint64_t blocks_processed, blocks_skipped, blocks_empty;
     uint64_t samples, fragments;
+    uint64_t voxel_bytes;           /* stored bytes of the processed voxels */
     uint64_t triangles;
     uint64_t empty_scans;           /* empty-block lists computed */
     bool     image;                 /* bit-true image computed */

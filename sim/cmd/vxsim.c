@@ -307,6 +307,11 @@ static void print_compact(const stats *st, int frame)
     printf("   cache: %.0f hits, %.0f misses (miss rate %.3f), %.0f B loaded, %.0f interrupts\n",
            jnum(sum, "cache.hits"), jnum(sum, "cache.misses"), jnum(sum, "cache.miss_rate"),
            jnum(sum, "cache.bytes_loaded"), jnum(sum, "cache.interrupts"));
+    double feed = jnum(sum, "bus_voxels_per_s");
+    if (feed > 0 && jnum(sum, "voxels_per_s") > feed)
+        printf("   above the %.1f M voxels/s the bus alone could feed: %.1f%% of the voxels were "
+               "served by blocks already in the cache\n", feed / 1e6,
+               100 * jnum(sum, "cache.served_frac"));
     printf("   bus: %.0f B, utilization %.3f, saturated %.3f; rasterizer imbalance %.3f\n",
            jnum(sum, "bus.bytes"), jnum(sum, "bus.utilization"), jnum(sum, "bus.saturated_fraction"),
            jnum(sum, "raster_imbalance"));
