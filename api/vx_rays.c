@@ -37,12 +37,26 @@ void vx_rays_init(vx_ray_setup *rs, const vx_state *s)
         rs->vp[c] = s->viewport[c];
     rs->dr[0] = s->depth_range[0];
     rs->dr[1] = s->depth_range[1];
-    rs->box_hi[0] = (s->nx - 1) * s->spacing[0];
-    rs->box_hi[1] = (s->ny - 1) * s->spacing[1];
-    rs->box_hi[2] = (s->nz - 1) * s->spacing[2];
+    /* The box: voxel centres 0 .. (n-1) s along an axis; an axis one voxel thick
+    ** is that voxel's cell, [-s/2, s/2] around its centre (docs/pipeline.md). */
+    const int n[3] = { s->nx, s->ny, s->nz };
+    bool thin = false;
+    for (int c = 0; c < 3; c++) {
+        if (n[c] == 1) {
+            rs->box_lo[c] = -0.5 * s->spacing[c];
+            rs->box_hi[c] = 0.5 * s->spacing[c];
+            thin = true;
+        } else {
+            rs->box_lo[c] = 0.0;
+            rs->box_hi[c] = (n[c] - 1) * s->spacing[c];
+        }
+    }
     rs->d = s->sample_distance;
 #if VX_RAYS_AVX2
-    rs->vec4 = __builtin_cpu_supports("avx2");
+    /* the 4-lane error model takes every lower face at 0: thin volumes go scalar */
+    rs->vec4 = !thin && __builtin_cpu_supports("avx2");
+#else
+    (void)thin;
 #endif
     if (s->nx <= 0 || s->ny <= 0 || s->nz <= 0)
         return;
@@ -112,10 +126,10 @@ bool pred_eval(const vx_ray_setup *rs, const vx_ray *r, int kind, int c, double 
 {
     switch (kind) {
     case RP_PAST_LEN: return (double)k * rs->d > len;
-    case RP_GE0:      return ray_coord(rs, r, k, c) >= 0.0;
+    case RP_GE0:      return ray_coord(rs, r, k, c) >= rs->box_lo[c];
     case RP_GTHI:     return ray_coord(rs, r, k, c) > rs->box_hi[c];
     case RP_LEHI:     return ray_coord(rs, r, k, c) <= rs->box_hi[c];
-    default:          return ray_coord(rs, r, k, c) < 0.0;
+    default:          return ray_coord(rs, r, k, c) < rs->box_lo[c];
     }
 }
 
@@ -221,11 +235,11 @@ void vx_ray_for_pixel(const vx_ray_setup *rs, int px, int py, vx_ray *out)
     long hi = (long)kl + 2;
     long k0 = 0, k1 = hi;
     for (int c = 0; c < 3; c++) {       /* no early exit: the axes run in parallel */
-        double dc = out->dir[c], ac = out->a[c], bh = rs->box_hi[c];
+        double dc = out->dir[c], ac = out->a[c], bl = rs->box_lo[c], bh = rs->box_hi[c];
         /* estimates of the crossings x (the first k at or past x, truncated x + 1);
         ** only their accuracy, not their value, matters */
         double inv = len * rdv[c];
-        double x0 = -ac * inv + 1.0, xh = (bh - ac) * inv + 1.0;
+        double x0 = (bl == 0.0 ? -ac : bl - ac) * inv + 1.0, xh = (bh - ac) * inv + 1.0;
         long lo, up;
         if (dc > 0) {                   /* coordinate rises with k */
             lo = first_true(rs, out, RP_GE0, c, len, 0, hi, x0);
@@ -234,7 +248,7 @@ void vx_ray_for_pixel(const vx_ray_setup *rs, int px, int py, vx_ray *out)
             lo = first_true(rs, out, RP_LEHI, c, len, 0, hi, xh);
             up = first_true(rs, out, RP_LT0, c, len, 0, hi, x0) - 1;
         } else {
-            if (!(ac >= 0.0 && ac <= bh))
+            if (!(ac >= bl && ac <= bh))
                 k1 = k0 - 1;
             continue;
         }

@@ -7,7 +7,8 @@
 ** (projection * modelview) and the viewport at window depth 0 (near, A) and 1
 ** (far, F), in object space. D = (F-A)/|F-A|. Sample k is S_k = A + k*d*D, for
 ** the integers k >= 0 with k*d <= |F-A| and S_k inside the closed box
-** [0,(nx-1)sx] x [0,(ny-1)sy] x [0,(nz-1)sz]. Its fragment depth is the window z of S_k.
+** [0,(nx-1)sx] x [0,(ny-1)sy] x [0,(nz-1)sz], where an axis with n = 1 spans
+** that voxel's cell [-s/2, s/2] instead. Its fragment depth is the window z of S_k.
 */
 #ifndef VX_RAYS_H
 #define VX_RAYS_H
@@ -23,7 +24,7 @@ typedef struct vx_ray_setup {
     double mvp[16], inv_mvp[16];
     double vp[4];                   /* viewport x, y, w, h */
     double dr[2];                   /* depth range */
-    double box_hi[3];               /* (n-1)*spacing */
+    double box_lo[3], box_hi[3];    /* the closed box: [0, (n-1) s], [-s/2, s/2] when n = 1 */
     double d;                       /* sample distance */
     bool   ok;                      /* false: singular matrices or empty volume; draw nothing */
     bool   vec4;                    /* the CPU has AVX2: vx_rays_for_row uses 4 lanes */

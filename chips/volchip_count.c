@@ -473,6 +473,7 @@ static void ortho_init(dp_ctx *x)
         o->flat[c] = m[8 + c] == 0.0;
         o->dir0[c] = o->flat[c] ? 0.0 : 2.0 * m[8 + c] / len0;
         o->bh[c] = rs->box_hi[c];
+        ok = ok && rs->box_lo[c] == 0.0;    /* its faces are 0 and bh: not a thin (n = 1) axis */
         o->bend[c] = (double)(x->cmaxi[c] / x->g.B);
         double ad = fabs(o->dir0[c]);
         if (!o->flat[c] && ad <= 1e-6) {

@@ -64,11 +64,17 @@ void segment_t(const dp_segctx *sc, long ka, long kb, const int interp, const in
         double t = (double)k * d;
         double p0 = a0 + t * e0, p1 = a1 + t * e1, p2 = a2 + t * e2;
         /* u = p / spacing (step 6); by the exact reciprocal when spacings are powers of two.
-        ** Samples lie in the closed box, so u >= 0 and truncation is floor. */
+        ** Samples lie in the closed box, so u >= 0 and truncation is floor, except along
+        ** an axis one voxel thick (box [-s/2, s/2]), where u < 0 truncates to cell 0 too. */
         double u0 = umul ? p0 * r0 : p0 / s0, u1 = umul ? p1 * r1 : p1 / s1;
         double u2 = umul ? p2 * r2 : p2 / s2;
         uint64_t lo, hi;            /* channels 0,2 and 1,3 in 32-bit lanes */
         if (interp == DP_I_TRILINEAR) {
+            /* u < 0 only along an axis with n = 1, whose two corners are one voxel: its
+            ** weight does not matter, but must not be a negative number cast to unsigned */
+            u0 = u0 < 0.0 ? 0.0 : u0;
+            u1 = u1 < 0.0 ? 0.0 : u1;
+            u2 = u2 < 0.0 ? 0.0 : u2;
             int i0 = (int)u0, i1 = (int)u1, i2 = (int)u2;
             i0 = i0 > hi0 ? hi0 : i0;
             i1 = i1 > hi1 ? hi1 : i1;
