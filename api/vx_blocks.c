@@ -24,9 +24,12 @@ bool vx_block_geom_init(vx_block_geom *g, int nx, int ny, int nz, int B)
     if (nx <= 0 || ny <= 0 || nz <= 0 || B <= 0)
         return false;
     int nbx = (nx - 1) / B + 1, nby = (ny - 1) / B + 1, nbz = (nz - 1) / B + 1;
-    int64_t count = (int64_t)nbx * nby * nbz;
-    if (count > INT_MAX)
+    /* nbx * nby < 2^62 cannot overflow; the third factor is checked before it is
+    ** multiplied in (huge dimensions would wrap int64 and pass as a small count) */
+    int64_t xy = (int64_t)nbx * nby;
+    if (xy > INT_MAX / nbz)
         return false;
+    int64_t count = xy * nbz;
     g->nx = nx; g->ny = ny; g->nz = nz; g->B = B;
     g->nbx = nbx; g->nby = nby; g->nbz = nbz;
     g->count = (int)count;

@@ -146,6 +146,34 @@ static void test_sizes(void **state)
     assert_true(vxuCompressBound(1000) >= 1000 + 1000 / 128 + 2);
 }
 
+/* Huge dimensions: the block count overflows int, so the geometry is refused (no
+** wrapped count). 2^30 + 1 voxels at edge 512 is 2^21 + 1 blocks per axis, whose cube
+** wraps int64 to a negative value whose low 32 bits are a plausible 6291457. */
+static void test_geometry_overflow(void **state)
+{
+    (void)state;
+    vx_block_geom g;
+    const int big = (1 << 30) + 1;
+    bool ok = vx_block_geom_init(&g, big, big, big, 512);
+    printf("2^30+1 cubed at edge 512: %s, count %d\n", ok ? "accepted" : "refused", g.count);
+    assert_false(ok);
+    assert_false(vx_block_geom_init(&g, INT_MAX, INT_MAX, INT_MAX, 512));
+    assert_false(vx_block_geom_init(&g, INT_MAX, INT_MAX, INT_MAX, 1));
+    assert_false(vx_block_geom_init(&g, INT_MAX, 2, 1, 1));        /* 2^32 - 2 blocks */
+    assert_true(vx_block_geom_init(&g, INT_MAX, 1, 1, 1));         /* exactly INT_MAX */
+    assert_int_equal(g.count, INT_MAX);
+    assert_true(vx_block_geom_init(&g, 65536, 32768, 1, 1) == false);
+    assert_int_equal(vxuBlockBytes(VX_INTENSITY16_INDEX8, INT_MAX, INT_MAX, INT_MAX, 512, 0), 0);
+    assert_int_equal(vxuBlockBytes(VX_INTENSITY16_INDEX8, big, big, big, 512, 0), 0);
+    assert_int_equal(vxuBlockBytes(VX_INTENSITY8, big, big, big, 512, 6291456), 0);
+    /* the largest count that fits is still accepted, and its last block sized */
+    assert_int_equal(vxuBlockBytes(VX_INTENSITY8, 2048 * 512, 1024 * 512, 1, 512, 2048 * 1024 - 1), 512 * 512);
+    VXUblocks b;
+    assert_int_equal(vxuBuildBlocks(VX_INTENSITY8, INT_MAX, INT_MAX, INT_MAX, (const uint8_t[1]){ 0 }, NULL, 512, &b),
+                     VX_INVALID_VALUE);
+    printf("vxuBuildBlocks INT_MAX^3: %s\n", vxuErrorDetail());
+}
+
 static void test_build_and_convert(void **state)
 {
     (void)state;
@@ -587,6 +615,7 @@ int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_sizes),
+        cmocka_unit_test(test_geometry_overflow),
         cmocka_unit_test(test_build_and_convert),
         cmocka_unit_test(test_convert_skipped),
         cmocka_unit_test(test_compress_decompress),
