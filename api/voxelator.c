@@ -654,7 +654,11 @@ VXenum vxBeginCapture(const char *path)
         vx_set_detail("vxBeginCapture: no trace recorder in this program");
         return VX_INVALID_OPERATION;
     }
-    return vx_recorder->open(path);
+    /* A path given but not creatable is a capture that cannot start (the header's
+    ** VX_INVALID_OPERATION), not a bad argument: whatever the recorder reports, only
+    ** out of memory passes through; its reason is in vxuErrorDetail(). */
+    VXenum e = vx_recorder->open(path);
+    return e == VX_NO_ERROR || e == VX_OUT_OF_MEMORY ? e : VX_INVALID_OPERATION;
 }
 
 VXenum vxEndCapture(void)

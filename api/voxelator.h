@@ -371,8 +371,9 @@ const char *vxuErrorDetail(void);
 /* ---- capture (traces) ---- */
 /* Begin recording every API call of this process into a trace file (also started by
 ** the environment variable VX_TRACE=path at the first vxCreateContext); end it.
-** Errors (not sticky): VX_INVALID_VALUE for no path, VX_INVALID_OPERATION when a
-** capture is (begin) or is not (end) active or cannot start; vxuErrorDetail() says why. */
+** Errors (not sticky): VX_INVALID_VALUE for a NULL or empty path; VX_INVALID_OPERATION
+** when a capture is (begin) or is not (end) active or cannot start (no recorder in the
+** program, a file that cannot be created); VX_OUT_OF_MEMORY; vxuErrorDetail() says why. */
 VXenum vxBeginCapture(const char *path);
 VXenum vxEndCapture(void);
 

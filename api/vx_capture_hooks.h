@@ -71,7 +71,8 @@ extern vx_capture_sink *vx_capture;
 /* The trace recorder, as the API sees it: the API calls open and close (from
 ** vxBeginCapture/vxEndCapture, and for VX_TRACE at the first vxCreateContext and at
 ** exit) and knows nothing else of it. open starts recording into path: VX_NO_ERROR,
-** or an error with the reason set through vx_set_detail. close finishes the file
+** or an error with the reason set through vx_set_detail (vxBeginCapture returns
+** VX_OUT_OF_MEMORY as is and any other failure as VX_INVALID_OPERATION). close finishes the file
 ** and sets vx_capture to NULL. */
 typedef struct vx_capture_recorder {
     VXenum (*open)(const char *path);

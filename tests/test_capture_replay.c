@@ -580,7 +580,8 @@ static void test_capture_errors(void **state)
 {
     (void)state;
     assert_int_equal(vxBeginCapture(NULL), VX_INVALID_VALUE);
-    assert_int_equal(vxBeginCapture(tmp_path("no/such/dir/x.vxt")), VX_INVALID_VALUE);
+    /* a path given that cannot be created: a capture that cannot start (voxelator.h) */
+    assert_int_equal(vxBeginCapture(tmp_path("no/such/dir/x.vxt")), VX_INVALID_OPERATION);
     assert_non_null(strstr(vxuErrorDetail(), "cannot create"));
     assert_int_equal(vxBeginCapture(tmp_path("twice.vxt")), VX_NO_ERROR);
     assert_int_equal(vxBeginCapture(tmp_path("twice2.vxt")), VX_INVALID_OPERATION);
