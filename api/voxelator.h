@@ -128,7 +128,9 @@ void vxVolumeFormat(VXenum format);                          /* default VX_INTEN
 ** clipped size. Each block has an action. The library reads the blocks in place
 ** during the call and keeps no copy. sizes[b] is the stored length in bytes of
 ** block b: required (non-NULL) if any action is VX_RENDER_COMPRESSED; when given
-** for an uncompressed block it must be at least the block's size. */
+** for an uncompressed block it must be at least the block's size. With sizes NULL
+** nothing can check the lengths: each uncompressed block must hold its raw size
+** (vxuBlockBytes), all of which may be read, and no byte past it is. */
 #define VX_RENDER_UNCOMPRESSED      0x8A30
 #define VX_RENDER_COMPRESSED        0x8A31
 #define VX_SKIP                     0x8A32

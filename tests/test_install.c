@@ -7,6 +7,8 @@
 **                                    saturation from the public counters;
 **   tests/install/toy_machine.c      docs/architecture.md's "Adding a machine": a
 **                                    machine registered from outside, drawn, counted.
+** Both run without LD_LIBRARY_PATH: pkg-config's Libs carry the prefix's lib as a
+** run path. The machine INI files land where the docs say (share/vxsim/configs).
 ** The first program's figures must equal the same scene run here, in-process; the
 ** toy's must follow from its own rule (voxels / rate). Run from the repository root.
 */
@@ -65,8 +67,11 @@ static char *build_and_run(const char *name)
     sh(cmd);
     char out[128];
     snprintf(out, sizeof out, "%s/%s.out", g_prefix, name);
-    snprintf(cmd, sizeof cmd, "LD_LIBRARY_PATH=%s/lib %s/%s >%s 2>/tmp/vxsim_install.log", g_prefix,
-             g_prefix, name, out);
+    /* no LD_LIBRARY_PATH: the run path pkg-config gave finds the prefix's libvxsim.so */
+    snprintf(cmd, sizeof cmd, "env -u LD_LIBRARY_PATH %s/%s >%s 2>/tmp/vxsim_install.log", g_prefix, name, out);
+    sh(cmd);
+    snprintf(cmd, sizeof cmd, "env -u LD_LIBRARY_PATH ldd %s/%s | grep -F 'libvxsim.so => %s/lib/libvxsim.so'"
+             " >/tmp/vxsim_install.log 2>&1", g_prefix, name, g_prefix);
     sh(cmd);
     FILE *f = fopen(out, "r");
     assert_non_null(f);
@@ -148,10 +153,51 @@ static void test_counters_client(void **st)
     /* The trace recorder installs itself in the shared library too: VX_TRACE captures. */
     char cmd[1024], trace[128];
     snprintf(trace, sizeof trace, "%s/client.vxt", g_prefix);
-    snprintf(cmd, sizeof cmd, "VX_TRACE=%s LD_LIBRARY_PATH=%s/lib %s/counters_client >/dev/null 2>/tmp/vxsim_install.log"
-             " && %s/bin/vxtrace info %s >/tmp/vxsim_install.log 2>&1", trace, g_prefix, g_prefix, g_prefix, trace);
+    snprintf(cmd, sizeof cmd, "env -u LD_LIBRARY_PATH VX_TRACE=%s %s/counters_client >/dev/null 2>/tmp/vxsim_install.log"
+             " && %s/bin/vxtrace info %s >/tmp/vxsim_install.log 2>&1", trace, g_prefix, g_prefix, trace);
     sh(cmd);
     assert_int_equal(access(trace, R_OK), 0);
+}
+
+/* The machine descriptions: installed as docs/api.md says, identical to the tree's,
+** and usable as "NAME:FILE.ini" from the prefix. */
+static char *slurp(const char *path, size_t *n)
+{
+    FILE *f = fopen(path, "rb");
+    assert_non_null(f);
+    char *t = calloc(1, 1 << 20);
+    *n = fread(t, 1, (1 << 20) - 1, f);
+    fclose(f);
+    return t;
+}
+
+static void test_configs_installed(void **st)
+{
+    (void)st;
+    size_t n;
+    char *doc = slurp("docs/api.md", &n);
+    const char *where = "PREFIX/share/vxsim/configs/";
+    printf("docs/api.md names %s: %s\n", where, strstr(doc, where) ? "yes" : "no");
+    assert_non_null(strstr(doc, where));
+    free(doc);
+    static const char *const ini[] = { "vis48xp.ini", "gsc1x.ini" };
+    for (size_t i = 0; i < 2; i++) {
+        char p[256], q[256];
+        snprintf(p, sizeof p, "%s/share/vxsim/configs/%s", g_prefix, ini[i]);
+        snprintf(q, sizeof q, "sim/configs/%s", ini[i]);
+        size_t na, nb;
+        char *a = slurp(p, &na), *b = slurp(q, &nb);
+        assert_true(na == nb && memcmp(a, b, na) == 0);
+        free(a);
+        free(b);
+    }
+    char m[300];
+    snprintf(m, sizeof m, "vis48xp:%s/share/vxsim/configs/gsc1x.ini", g_prefix);
+    VXcontext *c = vxCreateContext(m, 8, 8, NULL);
+    if (!c)
+        printf("%s: %s\n", m, vxCreateError());
+    assert_non_null(c);
+    vxDestroyContext(c);
 }
 
 static void test_toy_machine(void **st)
@@ -176,6 +222,7 @@ int main(void)
         cmocka_unit_test(test_headers_installed),
         cmocka_unit_test(test_counters_client),
         cmocka_unit_test(test_toy_machine),
+        cmocka_unit_test(test_configs_installed),
     };
     return cmocka_run_group_tests(tests, setup, teardown);
 }
