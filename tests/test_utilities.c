@@ -553,6 +553,105 @@ static void test_end_to_end_same_image(void **state)
     vxDestroyContext(ctx);
 }
 
+/* What marking changes, exactly (docs/api.md, vxuMarkEmptyBlocks): a 16^3 volume in
+** 4^3 blocks, a visible slab in block column x = 1 (voxels x 4..7, value rising with y)
+** next to block column x = 2, transparent, whose face layer x = 8 holds `face`.
+** Marking skips block column x = 2 (and the empty rest); its voxels then read 0, so
+** the gradients of the slab's layer x = 7 change: visible with lighting, in pixel
+** column 7 only (rays along z, pixel px at x = px); invisible without lighting and
+** gradient field, or when the face layer was 0 anyway. */
+static void mark_rule_draw(int face, bool mark, bool light, double lut_low, double thr, uint8_t img[16 * 16 * 4],
+                           VXsizei *nmarked)
+{
+    static const char *const settings[] = { "reference.block=4", NULL };
+    VXcontext *ctx = vxCreateContext(NULL, 16, 16, settings);
+    assert_non_null(ctx);
+    static uint8_t vol[16 * 16 * 16];
+    memset(vol, 0, sizeof vol);
+    for (int k = 4; k < 12; k++)
+        for (int j = 4; j < 12; j++) {
+            for (int i = 4; i < 8; i++)
+                vol[(k * 16 + j) * 16 + i] = (uint8_t)(150 + 6 * j);
+            vol[(k * 16 + j) * 16 + 8] = (uint8_t)face;
+        }
+    static float lut[256 * 4];
+    for (int i = 0; i < 256; i++) {
+        lut[4 * i] = 1.0f; lut[4 * i + 1] = 0.8f; lut[4 * i + 2] = 0.6f;
+        lut[4 * i + 3] = i >= 100 ? 0.5f : i > 0 ? (float)lut_low : 0.0f;
+    }
+    vxLookupTable(256, VX_FLOAT, lut);
+    vxClassifyField(VX_INTENSITY, 8, 0);
+    vxVolumeSize(16, 16, 16);
+    if (light) {
+        const float pos[4] = { 1, 1, 1, 0 };
+        vxEnable(VX_LIGHTING);
+        vxEnable(VX_LIGHT0);
+        vxLightfv(VX_LIGHT0, VX_POSITION, pos);
+    }
+    VXUblocks b;
+    assert_int_equal(vxuBuildBlocks(VX_INTENSITY8, 16, 16, 16, vol, NULL, 4, &b), VX_NO_ERROR);
+    *nmarked = 0;
+    if (mark)
+        assert_int_equal(vxuMarkEmptyBlocks(&b, thr, nmarked), VX_NO_ERROR);
+    vxMatrixMode(VX_PROJECTION);
+    vxOrtho(-0.5, 15.5, -0.5, 15.5, -40, 40);
+    vxMatrixMode(VX_MODELVIEW);
+    vxEnable(VX_BLEND);
+    vxBlendFunc(VX_ONE, VX_ONE_MINUS_SRC_ALPHA);
+    vxClear(VX_COLOR_BUFFER_BIT);
+    vxDrawVolume(b.count, (const void *const *)b.blocks, b.actions, b.sizes);
+    assert_int_equal(vxGetError(), VX_NO_ERROR);
+    vxReadPixels(0, 0, 16, 16, VX_RGBA, VX_UNSIGNED_BYTE, img);
+    vxuFreeBlocks(&b);
+    vxDestroyContext(ctx);
+}
+
+/* Pixels that differ, and whether all lie in pixel column `col`. */
+static int diff_pixels(const uint8_t *a, const uint8_t *b, int col, bool *only_col)
+{
+    int n = 0;
+    *only_col = true;
+    for (int p = 0; p < 16 * 16; p++)
+        if (memcmp(a + 4 * p, b + 4 * p, 4) != 0) {
+            n++;
+            *only_col = *only_col && p % 16 == col;
+        }
+    return n;
+}
+
+static void test_mark_empty_image_rule(void **state)
+{
+    (void)state;
+    static uint8_t a[16 * 16 * 4], b[16 * 16 * 4];
+    VXsizei na, nb;
+    bool col;
+    /* lit, face layer 30 (transparent but not 0): column 7 changes, nothing else */
+    mark_rule_draw(30, false, true, 0.0, 0.0, a, &na);
+    mark_rule_draw(30, true, true, 0.0, 0.0, b, &nb);
+    int d = diff_pixels(a, b, 7, &col);
+    printf("lit, face 30: %d of 64 blocks marked, %d pixels differ, all in column 7: %s\n", nb, d, col ? "yes" : "no");
+    assert_int_equal(nb, 64 - 4);          /* all but the slab's 1x2x2 blocks */
+    assert_true(d >= 8 && col);
+    /* unlit, no gradient field: bit-identical */
+    mark_rule_draw(30, false, false, 0.0, 0.0, a, &na);
+    mark_rule_draw(30, true, false, 0.0, 0.0, b, &nb);
+    d = diff_pixels(a, b, 7, &col);
+    printf("unlit, face 30: %d pixels differ\n", d);
+    assert_int_equal(d, 0);
+    /* lit, face layer 0: the skipped voxels read what they hold, bit-identical */
+    mark_rule_draw(0, false, true, 0.0, 0.0, a, &na);
+    mark_rule_draw(0, true, true, 0.0, 0.0, b, &nb);
+    d = diff_pixels(a, b, 7, &col);
+    printf("lit, face 0: %d pixels differ\n", d);
+    assert_int_equal(d, 0);
+    /* threshold > 0: the faint face layer (alpha 0.001) is marked away and vanishes */
+    mark_rule_draw(30, false, false, 0.001, 0.002, a, &na);
+    mark_rule_draw(30, true, false, 0.001, 0.002, b, &nb);
+    d = diff_pixels(a, b, 8, &col);
+    printf("unlit, face alpha 0.001, threshold 0.002: %d pixels differ, all in column 8: %s\n", d, col ? "yes" : "no");
+    assert_true(d >= 8 && col);
+}
+
 /* ---- raw files ---- */
 
 static void test_load_raw(void **state)
@@ -622,6 +721,7 @@ int main(void)
         cmocka_unit_test(test_set_errors),
         cmocka_unit_test(test_single_block_codec),
         cmocka_unit_test(test_mark_empty),
+        cmocka_unit_test(test_mark_empty_image_rule),
         cmocka_unit_test(test_end_to_end_same_image),
         cmocka_unit_test(test_load_raw),
     };
