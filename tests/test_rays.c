@@ -45,7 +45,7 @@ static void check_close_print(const char *what, double got, double want, double 
 static bool inside_box(const vx_ray_setup *rs, const double p[3])
 {
     for (int a = 0; a < 3; a++)
-        if (!(p[a] >= 0 && p[a] <= rs->box_hi[a]))
+        if (!(p[a] >= rs->box_lo[a] && p[a] <= rs->box_hi[a]))
             return false;
     return true;
 }
@@ -199,7 +199,9 @@ static void test_oblique_ranges(void **st)
     }
 }
 
-/* A one-voxel-thick volume is the plane x = 0: only rays that hit it exactly sample it. */
+/* A one-voxel-thick volume spans the voxel's cell x in [-1/2, 1/2] (docs/pipeline.md):
+** at d = 1 every ray crossing it takes the one sample x = 0, at d = 1/4 the five
+** samples -1/2 .. 1/2 (both faces, exact). */
 static void test_thin_volume(void **st)
 {
     (void)st;
@@ -214,15 +216,37 @@ static void test_thin_volume(void **st)
     vx_ray_setup rs;
     vx_rays_init(&rs, vx_context_state(c));
     assert_true(rs.ok);
-    assert_true(rs.box_hi[0] == 0.0);
+    assert_true(rs.box_lo[0] == -0.5 && rs.box_hi[0] == 0.5);
+    assert_true(rs.box_lo[1] == 0.0 && rs.box_hi[1] == 7.0);
     long total = 0;
     double werr = 0;
     for (int y = 0; y < 16; y++)
         for (int x = 0; x < 16; x++)
             total += check_ray(&rs, x, y, &werr);
     /* pixel centres give z = px - 7.5 and y = py - 3.5: 7 x 7 inside, one sample each */
-    printf("  1x8x8 volume seen face-on along x: %ld samples, each exactly on x = 0 (want 49)\n", total);
+    printf("  1x8x8 volume seen face-on along x, d = 1: %ld samples, each on x = 0 (want 49)\n", total);
     assert_int_equal(total, 49);
+    vxSampleDistance(0.25);
+    vx_rays_init(&rs, vx_context_state(c));
+    total = 0;
+    for (int y = 0; y < 16; y++)
+        for (int x = 0; x < 16; x++)
+            total += check_ray(&rs, x, y, &werr);
+    printf("  the same at d = 1/4: %ld samples, x = -1/2 .. 1/2 (want 245)\n", total);
+    assert_int_equal(total, 245);
+    /* oblique: every ray's range obeys the header's promises on the cell box */
+    vxRotated(20, 0, 1, 0.3);
+    vx_rays_init(&rs, vx_context_state(c));
+    long hit = 0;
+    total = 0;
+    for (int y = 0; y < 16; y++)
+        for (int x = 0; x < 16; x++) {
+            long n = check_ray(&rs, x, y, &werr);
+            hit += n > 0;
+            total += n;
+        }
+    printf("  oblique: %ld rays hit, %ld samples, window error %.3g px\n", hit, total, werr);
+    assert_true(hit > 20);
     ctx_free(c);
 }
 
