@@ -6,7 +6,7 @@
 ** The sample set of a ray is defined by predicates on the computed points
 ** S_k = a + (k*d)*dir, not by a closed-form intersection: each coordinate of
 ** S_k is monotone in k (floating-point +, * are monotone), so "coordinate i
-** of S_k lies in [0, hi_i]" holds on an interval of k that a binary search
+** of S_k lies in [lo_i, hi_i]" holds on an interval of k that a binary search
 ** finds exactly. The k range is then precisely the set the header promises,
 ** including samples that lie exactly on a face of the box.
 */

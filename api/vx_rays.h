@@ -27,7 +27,7 @@ typedef struct vx_ray_setup {
     double box_lo[3], box_hi[3];    /* the closed box: [0, (n-1) s], [-s/2, s/2] when n = 1 */
     double d;                       /* sample distance */
     bool   ok;                      /* false: singular matrices or empty volume; draw nothing */
-    bool   vec4;                    /* the CPU has AVX2: vx_rays_for_row uses 4 lanes */
+    bool   vec4;                    /* the CPU has AVX2 and no axis is thin: vx_rays_for_row uses 4 lanes */
     int    ncols;                   /* col_n0[0 .. ncols-1] are set */
     double col_n0[VX_RAYS_COLS];    /* 2 (px + 0.5 - vp.x) / vp.w - 1, as vx_ray_for_pixel */
 } vx_ray_setup;
