@@ -71,7 +71,7 @@ APPBIN   := $(patsubst traces/apps/%.c,$(B)/apps/%,$(APPSRC))
 # step from a .c list every header, which is cheap and always right.
 HDRS     := $(shell find sim bus chips driver api traces tests -name '*.h')
 
-.PHONY: all deps run test test-one tsan tsan-bins bench install clean fuzz fuzz-long
+.PHONY: all deps run test test-one tsan tsan-bins bench install clean fuzz fuzz-long mutate
 all: $(B)/libvxsim.a $(B)/libvxsim.so $(B)/vxsim $(B)/vxtrace $(APPBIN)
 
 deps:
@@ -133,6 +133,12 @@ tests-san-bins: $(TESTBIN)
 # One build's suites only (used by tools/runtests.sh and by hand).
 test-one: all $(TESTBIN)
 	@sh tools/runtests.sh $(B)
+
+# `make mutate`: the mutation check of the accuracy gates (tools/mutate.sh,
+# docs/datapath.md): plants small datapath defects one at a time in a scratch copy
+# and shows test_bittrue catches each. About a minute; not part of `make test`.
+mutate: deps
+	@sh tools/mutate.sh
 
 bench: deps
 	@$(MAKE) --no-print-directory all $(BENCHBIN)

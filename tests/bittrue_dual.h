@@ -39,8 +39,24 @@ typedef struct dual {
     dp_options   twin_opt;
     dp_work      twin_work;
     int          block;
+    long         kmax;          /* samples on the longest ray of any volume drawn: the box's
+                                   diagonal over the sample distance, from the state alone */
     char         msg[512];
 } dual;
+
+/* The most samples a ray can take through the volume of state s: the box
+** [0,(n-1)s] has diagonal D and samples are d apart, so at most floor(D/d) + 1.
+** From the geometry the application set, not from the code under test. */
+static inline long ray_samples_max(const vx_state *s)
+{
+    double D2 = 0;
+    double n[3] = { s->nx, s->ny, s->nz };
+    for (int a = 0; a < 3; a++) {
+        double e = (n[a] - 1) * s->spacing[a];
+        D2 += e * e;
+    }
+    return (long)floor(sqrt(D2) / s->sample_distance) + 1;
+}
 
 static inline void du_destroy(vx_backend *b)
 {
@@ -78,6 +94,9 @@ static inline VXenum du_clear(vx_backend *b, const vx_state *s, VXbitfield m)
 static inline VXenum du_volume(vx_backend *b, const vx_state *s, const vx_block_list *bl)
 {
     dual *d = (dual *)b;
+    long k = ray_samples_max(s);
+    if (k > d->kmax)
+        d->kmax = k;
     VXenum e = vxref_draw_volume(d->ref, s, bl, d->msg, sizeof d->msg);
     if (e != VX_NO_ERROR)
         return e;
@@ -166,39 +185,179 @@ static inline bool dual_twin_same(const dual *d)
            memcmp(d->fb->depth, d->twin->depth, n * sizeof *d->fb->depth) == 0;
 }
 
+/* ---------------------------------------------------------------- image metrics and gates
+**
+** Two views of the error, each per channel (R, G, B, A), board minus reference:
+**  - at the 8-bit read-back (what an application sees), in LSB of 8 bits: max, RMSE and
+**    PSNR over every channel (the gates MAX_LSB, MIN_PSNR of accuracy-references.md), and
+**    the mean signed error ("bias") and RMS over the active channels;
+**  - at the datapath's resolution: the frame buffer's colour code minus the reference's
+**    value times 2^F - 1 (F = color_bits), in LSB of F bits, before either read-back
+**    rounds; bias and RMS over the active channels.
+** A channel is active if it is non-zero in either image: one that is 0 in both is
+** background or black in both, and counting it would dilute a bias by the empty part
+** of the image.
+**
+** The bounds on bias and RMS follow from the datapath's rounding analysis
+** (docs/datapath.md, "Accuracy gates"); gate_bounds computes them from the precision
+** and the number of samples K on the longest ray (ray_samples_max, from the geometry).
+** In LSB of F bits (L = lut_bits, W = weight_bits):
+**  - RMS. Every rounding of the chain is to nearest, an error uniform in [-1/2, 1/2]
+**    LSB (variance 1/12) reaching the output with a weight of at most 1 (trilinear
+**    weights sum to 1, a blend multiplies what is behind by 1 - a <= 1). Per sample:
+**    the LUT's colour and alpha and the shaded colour at L bits (3 roundings of
+**    2^(F-L) LSB each), Q, the three lerp stages and the blend (5 of 1 LSB). Over K
+**    samples, independent: RMS_F <= sqrt(K (3 4^(F-L) + 5) / 12).
+**  - Bias. rnd and rdiv by the odd 2^F - 1 never meet a tie on integers, so they are
+**    unbiased; a shift of W bits rounds a tie up, +2^-(W+1) LSB on average per lerp
+**    stage, 3 K 2^-(W+1) in all. What does not average out within one image is the
+**    fixed rounding of each LUT entry (colour and alpha, 1/2 LSB of L bits each) and of
+**    the per-draw lighting constants (1/2 LSB): |bias_F| <= 2^(F-L) + 1/2 + 3 K 2^-(W+1),
+**    plus the sampling error of a mean of N channels, 4 RMS_F / sqrt(N).
+**  - The read-back. If the board's value is the reference's plus e (in 8-bit LSB,
+**    |e| < 1), the two 8-bit read-backs differ by sign(e) exactly when a rounding
+**    boundary lies between them, with probability |e| for a uniformly placed value:
+**    so the 8-bit mean error estimates E[e] and the 8-bit mean square is E|e| <=
+**    sqrt(E e^2) (E|e| + E e^2 for any e, when |e| can exceed 1). Hence, with
+**    r = RMS_F 255 / (2^F - 1), RMS_8 <= sqrt(r + r^2), and |bias_8| <= the bias
+**    bound times 255 / (2^F - 1) plus 4 RMS_8 / sqrt(N).
+** 4 standard errors for the sampling term: neighbouring pixels share samples, so the
+** channels are not independent and the effective N is smaller than the count. */
+typedef struct gate_bounds {
+    double rms_f, bias_f;       /* LSB of F bits, bias before its sampling term */
+    double rms_8, bias_8;       /* LSB of 8 bits, bias before its sampling term */
+} gate_bounds;
+
+static inline gate_bounds gate_bounds_for(const dp_precision *p, long K)
+{
+    gate_bounds g;
+    int F = (int)p->color_bits, L = (int)p->lut_bits, W = (int)p->weight_bits;
+    double lsb_l = ldexp(1.0, F - L) > 1 ? ldexp(1.0, F - L) : 1.0;   /* an L-bit LSB in F-bit LSB */
+    double to8 = 255.0 / (ldexp(1.0, F) - 1);
+    if (K < 1)
+        K = 1;
+    g.rms_f = sqrt((double)K * (3 * lsb_l * lsb_l + 5) / 12.0);
+    g.bias_f = lsb_l + 0.5 + 3.0 * (double)K * ldexp(1.0, -(W + 1));
+    g.rms_8 = sqrt(g.rms_f * to8 + g.rms_f * to8 * g.rms_f * to8);
+    g.bias_8 = g.bias_f * to8;
+    return g;
+}
+
 typedef struct metrics {
     int    maxe;
     double rmse, psnr;
     long   differ;          /* channels that differ */
+    /* 8-bit read-back, over the active channels */
+    int    ch_max[4];       /* max |error| per channel */
+    double ch_mean[4];      /* mean signed error (board - reference) per channel: the bias */
+    double ch_rms[4];       /* RMS error per channel */
+    long   ch_n[4];         /* active channels counted */
+    /* at the datapath's resolution, LSB of f_bits = color_bits */
+    double f_mean[4], f_rms[4], f_max[4];
+    long   f_n[4];
+    int    f_bits;
+    long   kmax;            /* samples on the longest ray */
+    gate_bounds g;          /* the bounds for this draw */
 } metrics;
 
-static inline metrics compare(const dual *d)
+static inline metrics compare_fb(const vxref_fb *ref, const raster_fb *fb, const dp_precision *p, long kmax)
 {
-    int w = d->fb->w, h = d->fb->h;
+    int w = fb->w, h = fb->h;
     size_t n = (size_t)w * h * 4;
     uint8_t *a = malloc(n), *b = malloc(n);
-    vxref_read_pixels(d->ref, 0, 0, w, h, VX_RGBA, VX_UNSIGNED_BYTE, a);
-    rfb_read_pixels(d->fb, 0, 0, w, h, VX_RGBA, VX_UNSIGNED_BYTE, b);
-    metrics m = { 0, 0, 0, 0 };
-    double se = 0;
+    assert_non_null(a);
+    assert_non_null(b);
+    vxref_read_pixels(ref, 0, 0, w, h, VX_RGBA, VX_UNSIGNED_BYTE, a);
+    rfb_read_pixels(fb, 0, 0, w, h, VX_RGBA, VX_UNSIGNED_BYTE, b);
+    metrics m;
+    memset(&m, 0, sizeof m);
+    double se = 0, cs[4] = { 0, 0, 0, 0 }, cse[4] = { 0, 0, 0, 0 };
+    double fs[4] = { 0, 0, 0, 0 }, fse[4] = { 0, 0, 0, 0 }, M = (double)fb->cmax;
     for (size_t i = 0; i < n; i++) {
-        int e = abs(a[i] - b[i]);
-        if (e > m.maxe)
-            m.maxe = e;
+        int e = b[i] - a[i], ae = abs(e), c = (int)(i & 3);
+        if (ae > m.maxe)
+            m.maxe = ae;
         m.differ += e != 0;
         se += (double)e * e;
+        if (a[i] != 0 || b[i] != 0) {
+            m.ch_n[c]++;
+            cs[c] += e;
+            cse[c] += (double)e * e;
+            if (ae > m.ch_max[c])
+                m.ch_max[c] = ae;
+        }
+        double r = ref->rgba[i], code = fb->rgba[i];
+        r = r < 0 ? 0 : r > 1 ? 1 : r;
+        if (r != 0 || code != 0) {
+            double ef = code - r * M;
+            m.f_n[c]++;
+            fs[c] += ef;
+            fse[c] += ef * ef;
+            if (fabs(ef) > m.f_max[c])
+                m.f_max[c] = fabs(ef);
+        }
     }
+    for (int c = 0; c < 4; c++) {
+        m.ch_mean[c] = m.ch_n[c] ? cs[c] / (double)m.ch_n[c] : 0;
+        m.ch_rms[c] = m.ch_n[c] ? sqrt(cse[c] / (double)m.ch_n[c]) : 0;
+        m.f_mean[c] = m.f_n[c] ? fs[c] / (double)m.f_n[c] : 0;
+        m.f_rms[c] = m.f_n[c] ? sqrt(fse[c] / (double)m.f_n[c]) : 0;
+    }
+    m.f_bits = fb->color_bits;
     m.rmse = sqrt(se / (double)n);
     m.psnr = se == 0 ? INFINITY : 10.0 * log10(255.0 * 255.0 / (se / (double)n));
+    m.kmax = kmax;
+    m.g = gate_bounds_for(p, kmax);
     free(a);
     free(b);
     return m;
+}
+
+static inline metrics compare(const dual *d)
+{
+    return compare_fb(d->ref, d->fb, &d->p, d->kmax);
+}
+
+/* The bias bounds of channel c, with the sampling term of its count. */
+static inline double bias_bound_8(const metrics *m, int c)
+{
+    return m->g.bias_8 + 4 * m->g.rms_8 / sqrt((double)(m->ch_n[c] > 0 ? m->ch_n[c] : 1));
+}
+
+static inline double bias_bound_f(const metrics *m, int c)
+{
+    return m->g.bias_f + 4 * m->g.rms_f / sqrt((double)(m->f_n[c] > 0 ? m->f_n[c] : 1));
 }
 
 static inline void report(const char *name, metrics m)
 {
     printf("    %-44s max %d LSB (<= %d)  RMSE %.3f  PSNR %6.2f dB (>= %.0f)\n", name, m.maxe,
            MAX_LSB, m.rmse, m.psnr, MIN_PSNR);
+    printf("      8-bit R G B A: bias %+.4f %+.4f %+.4f %+.4f (|.| <= %.3f..%.3f)  RMS %.3f %.3f %.3f %.3f"
+           " (<= %.3f)  over %ld %ld %ld %ld\n", m.ch_mean[0], m.ch_mean[1], m.ch_mean[2], m.ch_mean[3],
+           fmin(fmin(bias_bound_8(&m, 0), bias_bound_8(&m, 1)), fmin(bias_bound_8(&m, 2), bias_bound_8(&m, 3))),
+           fmax(fmax(bias_bound_8(&m, 0), bias_bound_8(&m, 1)), fmax(bias_bound_8(&m, 2), bias_bound_8(&m, 3))),
+           m.ch_rms[0], m.ch_rms[1], m.ch_rms[2], m.ch_rms[3], m.g.rms_8, m.ch_n[0], m.ch_n[1], m.ch_n[2],
+           m.ch_n[3]);
+    printf("      %2d-bit R G B A: bias %+.3f %+.3f %+.3f %+.3f (|.| <= %.2f..%.2f)  RMS %.2f %.2f %.2f %.2f"
+           " (<= %.2f, K = %ld)  max %.1f %.1f %.1f %.1f\n", m.f_bits, m.f_mean[0], m.f_mean[1], m.f_mean[2],
+           m.f_mean[3],
+           fmin(fmin(bias_bound_f(&m, 0), bias_bound_f(&m, 1)), fmin(bias_bound_f(&m, 2), bias_bound_f(&m, 3))),
+           fmax(fmax(bias_bound_f(&m, 0), bias_bound_f(&m, 1)), fmax(bias_bound_f(&m, 2), bias_bound_f(&m, 3))),
+           m.f_rms[0], m.f_rms[1], m.f_rms[2], m.f_rms[3], m.g.rms_f, m.kmax, m.f_max[0], m.f_max[1], m.f_max[2],
+           m.f_max[3]);
+}
+
+/* The bias and RMS gates alone (true: within every bound). */
+static inline bool within_gates(const metrics *m)
+{
+    for (int c = 0; c < 4; c++) {
+        if (fabs(m->ch_mean[c]) > bias_bound_8(m, c) || m->ch_rms[c] > m->g.rms_8)
+            return false;
+        if (fabs(m->f_mean[c]) > bias_bound_f(m, c) || m->f_rms[c] > m->g.rms_f)
+            return false;
+    }
+    return true;
 }
 
 static inline void check_bounds(const char *name, metrics m)
@@ -206,6 +365,12 @@ static inline void check_bounds(const char *name, metrics m)
     report(name, m);
     assert_true(m.maxe <= MAX_LSB);
     assert_true(m.psnr >= MIN_PSNR);
+    for (int c = 0; c < 4; c++) {
+        assert_true(fabs(m.ch_mean[c]) <= bias_bound_8(&m, c));
+        assert_true(m.ch_rms[c] <= m.g.rms_8);
+        assert_true(fabs(m.f_mean[c]) <= bias_bound_f(&m, c));
+        assert_true(m.f_rms[c] <= m.g.rms_f);
+    }
 }
 
 /* The image is not all background (a comparison of empty images proves nothing). */
