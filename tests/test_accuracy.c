@@ -243,6 +243,54 @@ static void test_marschner_lobb_table(void **st)
 
 /* ---------------- opacity correction on a slab ---------------- */
 
+/* Samples of the ray A + t D (t in [0, len]) at t = k d, k >= 0, inside the closed box
+** [0, hi]: found from the geometry alone (the slab method), not from the code under
+** test. Unless exact (every quantity a small binary fraction, so this arithmetic is
+** exact), *ambiguous is set when a crossing falls within 1e-6 of a sample, where an
+** independent computation can round to the other side of the face. */
+static long slab_samples(const double A[3], const double D[3], const double hi[3], double d, double len,
+                         bool exact, bool *ambiguous)
+{
+    double tlo = 0, thi = len;
+    *ambiguous = false;
+    for (int c = 0; c < 3; c++) {
+        if (D[c] == 0) {
+            if (A[c] < 0 || A[c] > hi[c])
+                return 0;
+            continue;
+        }
+        double t0 = (0 - A[c]) / D[c], t1 = (hi[c] - A[c]) / D[c];
+        if (t0 > t1) {
+            double t = t0;
+            t0 = t1;
+            t1 = t;
+        }
+        tlo = fmax(tlo, t0);
+        thi = fmin(thi, t1);
+    }
+    if (thi < tlo)
+        return 0;
+    double u0 = tlo / d, u1 = thi / d;
+    if (!exact && (fabs(u0 - nearbyint(u0)) < 1e-6 || fabs(u1 - nearbyint(u1)) < 1e-6))
+        *ambiguous = true;
+    long k0 = (long)ceil(u0), k1 = (long)floor(u1);
+    return k1 >= k0 ? k1 - k0 + 1 : 0;
+}
+
+/* The rotation of glRotated(deg, x, y, z) (column vectors), as a 3x3 row-major matrix. */
+static void rotation(double deg, double x, double y, double z, double R[9])
+{
+    double l = sqrt(x * x + y * y + z * z), c = cos(deg * pi / 180), s = sin(deg * pi / 180);
+    x /= l;
+    y /= l;
+    z /= l;
+    double t = 1 - c;
+    double m[9] = { x * x * t + c, x * y * t - z * s, x * z * t + y * s,
+                    y * x * t + z * s, y * y * t + c, y * z * t - x * s,
+                    z * x * t - y * s, z * y * t + x * s, z * z * t + c };
+    memcpy(R, m, sizeof m);
+}
+
 static void test_slab_opacity_correction(void **st)
 {
     (void)st;
@@ -258,6 +306,13 @@ static void test_slab_opacity_correction(void **st)
         lut[4 * i + 3] = (float)a;
     }
     double af = (float)a;                      /* the LUT holds floats */
+    const double hi[3] = { 39, 39, NZ - 1 };
+    /* The oblique view's rotation, about the slab's centre c: object = c + R^T (eye - c),
+    ** and the eye ray of pixel (x, y) runs from (4.5 + x, 4.5 + y, 128) (the near plane of
+    ** glOrtho(4, 36, 4, 36, -128, 128) at the pixel's centre) along -z for 256. */
+    double R[9];
+    rotation(25, 1, 0.5, 0, R);
+    const double cen[3] = { 20, 20, 8 };
     for (int view = 0; view < 2; view++) {
         for (int t = 0; t < 3; t++) {
             VXcontext *c = ctx_new(W, W, NULL);
@@ -281,12 +336,36 @@ static void test_slab_opacity_correction(void **st)
             vx_ray_setup rs;
             vx_rays_init(&rs, vx_context_state(c));
             double maxe = 0;
-            long nmin = 1L << 30, nmax = 0;
+            long nmin = 1L << 30, nmax = 0, ambiguous = 0, agree = 0;
             for (int y = 0; y < W; y++)
                 for (int x = 0; x < W; x++) {
+                    /* the expected count, by hand from the geometry */
+                    double Ae[3] = { 4.5 + x, 4.5 + y, 128 }, De[3] = { 0, 0, -1 }, A[3], D[3];
+                    for (int i = 0; i < 3; i++) {
+                        if (view == 0) {
+                            A[i] = Ae[i];
+                            D[i] = De[i];
+                            continue;
+                        }
+                        A[i] = cen[i];
+                        D[i] = 0;
+                        for (int j = 0; j < 3; j++) {   /* R^T: R[j][i] */
+                            A[i] += R[3 * j + i] * (Ae[j] - cen[j]);
+                            D[i] += R[3 * j + i] * De[j];
+                        }
+                    }
+                    bool amb;
+                    long n = slab_samples(A, D, hi, dist[t], 256, view == 0, &amb);
+                    /* the code under test's count, compared where the hand count is sure */
                     vx_ray r;
                     vx_ray_for_pixel(&rs, x, y, &r);
-                    long n = r.k1 >= r.k0 ? r.k1 - r.k0 + 1 : 0;
+                    long nc = r.k1 >= r.k0 ? r.k1 - r.k0 + 1 : 0;
+                    if (amb) {
+                        ambiguous++;
+                        continue;
+                    }
+                    assert_int_equal(nc, n);
+                    agree++;
                     double L = n * dist[t];
                     double want = 1 - pow(1 - af, L / d0);
                     maxe = fmax(maxe, fabs(fb->rgba[4 * (y * W + x) + 3] - want));
@@ -297,21 +376,24 @@ static void test_slab_opacity_correction(void **st)
                     }
                 }
             if (view == 0) {
-                /* Sample count by hand, not from the code under test: the closed box
-                ** [0, NZ-1] holds the samples k = 0 .. (NZ-1)/d, both faces included. */
+                /* face on: the closed box [0, NZ-1] holds the samples k = 0 .. (NZ-1)/d */
                 long expect = lround((NZ - 1) / dist[t]) + 1;
                 printf("  slab samples per ray: %ld..%ld (expected %ld = (NZ-1)/d + 1)\n", nmin, nmax, expect);
                 assert_int_equal(nmin, expect);
                 assert_int_equal(nmax, expect);
+                assert_int_equal(ambiguous, 0);
             }
             if (view == 0)
                 printf("  slab 16 thick, d = %-5g: %ld samples, L = n*d = %g, alpha %.12f,"
                        " max |err| %.3g (bound 1e-9)\n", dist[t], nmax, nmax * dist[t],
                        fb->rgba[4 * (16 * W + 16) + 3], maxe);
             else
-                printf("  oblique slab, d = %-5g: %ld..%ld samples per ray, max |err| %.3g (bound 1e-9)\n",
-                       dist[t], nmin, nmax, maxe);
+                printf("  oblique slab, d = %-5g: %ld..%ld samples per ray (counted from the geometry;"
+                       " %ld rays agree with vx_rays, %ld within 1e-6 of a face skipped),"
+                       " max |err| %.3g (bound 1e-9)\n", dist[t], nmin, nmax, agree, ambiguous, maxe);
             assert_true(nmax > 0);
+            assert_true(nmin < nmax || view == 0);      /* the oblique path lengths do vary */
+            assert_true(ambiguous <= W * W / 100);
             assert_true(maxe < 1e-9);
             vxuFreeBlocks(&b);
             ctx_free(c);
