@@ -41,6 +41,7 @@ typedef struct dual {
     int          block;
     long         kmax;          /* samples on the longest ray of any volume drawn: the box's
                                    diagonal over the sample distance, from the state alone */
+    int          lconst;        /* most lighting constants of any volume drawn (light_constants) */
     char         msg[512];
 } dual;
 
@@ -56,6 +57,19 @@ static inline long ray_samples_max(const vx_state *s)
         D2 += e * e;
     }
     return (long)floor(sqrt(D2) / s->sample_distance) + 1;
+}
+
+/* The per-draw lighting constants quantized to light_bits that scale a shaded
+** colour: the model's ambient, the material's specular and emission, and each
+** enabled light's ambient, diffuse and specular colour. 0 without lighting. */
+static inline int light_constants(const vx_state *s)
+{
+    if (!s->lighting)
+        return 0;
+    int n = 3;
+    for (int l = 0; l < VX_NUM_LIGHTS; l++)
+        n += s->light[l].enabled ? 3 : 0;
+    return n;
 }
 
 static inline void du_destroy(vx_backend *b)
@@ -97,6 +111,8 @@ static inline VXenum du_volume(vx_backend *b, const vx_state *s, const vx_block_
     long k = ray_samples_max(s);
     if (k > d->kmax)
         d->kmax = k;
+    if (light_constants(s) > d->lconst)
+        d->lconst = light_constants(s);
     VXenum e = vxref_draw_volume(d->ref, s, bl, d->msg, sizeof d->msg);
     if (e != VX_NO_ERROR)
         return e;
@@ -210,9 +226,17 @@ static inline bool dual_twin_same(const dual *d)
 **    samples, independent: RMS_F <= sqrt(K (3 4^(F-L) + 5) / 12).
 **  - Bias. rnd and rdiv by the odd 2^F - 1 never meet a tie on integers, so they are
 **    unbiased; a shift of W bits rounds a tie up, +2^-(W+1) LSB on average per lerp
-**    stage, 3 K 2^-(W+1) in all. What does not average out within one image is the
-**    fixed rounding of each LUT entry (colour and alpha, 1/2 LSB of L bits each) and of
-**    the per-draw lighting constants (1/2 LSB): |bias_F| <= 2^(F-L) + 1/2 + 3 K 2^-(W+1),
+**    stage, 3 K 2^-(W+1) in all. What does not average out within one image are the
+**    roundings fixed for the whole draw, each at most 1/2 of its LSB, all taken as
+**    adding up (the worst case): a colour channel's LUT entries (1/2 LSB of L bits,
+**    weight <= 1: the accumulated opacity) and, when lit, each lighting constant
+**    that scales it (light_constants: 1/2 LSB each, relative to a colour <= 1); and
+**    the LUT's alpha entries, on every channel. An alpha entry's error reaches the
+**    output through the sum of the transmittances along the ray, which thin media
+**    make large (it is K/2 in the worst case, not a useful bound): the bound allows
+**    ALPHA_REUSE = 4 times its 1/2 LSB (assumption, from the scenes: the largest
+**    unlit colour bias measured is 1.65 LSB of 16 bits, labels at full scale). So
+**    |bias_F| <= 3 K 2^-(W+1) + 2^(F-L) (1/2 [colour] + ALPHA_REUSE/2) + (lit) n/2,
 **    plus the sampling error of a mean of N channels, 4 RMS_F / sqrt(N).
 **  - The read-back. If the board's value is the reference's plus e (in 8-bit LSB,
 **    |e| < 1), the two 8-bit read-backs differ by sign(e) exactly when a rounding
@@ -223,12 +247,15 @@ static inline bool dual_twin_same(const dual *d)
 **    bound times 255 / (2^F - 1) plus 4 RMS_8 / sqrt(N).
 ** 4 standard errors for the sampling term: neighbouring pixels share samples, so the
 ** channels are not independent and the effective N is smaller than the count. */
+#define ALPHA_REUSE 4.0
+
 typedef struct gate_bounds {
-    double rms_f, bias_f;       /* LSB of F bits, bias before its sampling term */
-    double rms_8, bias_8;       /* LSB of 8 bits, bias before its sampling term */
+    double rms_f, bias_f[4];    /* LSB of F bits, bias before its sampling term */
+    double rms_8, bias_8[4];    /* LSB of 8 bits, bias before its sampling term */
 } gate_bounds;
 
-static inline gate_bounds gate_bounds_for(const dp_precision *p, long K)
+/* K samples on the longest ray, lconst lighting constants (light_constants). */
+static inline gate_bounds gate_bounds_for(const dp_precision *p, long K, int lconst)
 {
     gate_bounds g;
     int F = (int)p->color_bits, L = (int)p->lut_bits, W = (int)p->weight_bits;
@@ -237,9 +264,12 @@ static inline gate_bounds gate_bounds_for(const dp_precision *p, long K)
     if (K < 1)
         K = 1;
     g.rms_f = sqrt((double)K * (3 * lsb_l * lsb_l + 5) / 12.0);
-    g.bias_f = lsb_l + 0.5 + 3.0 * (double)K * ldexp(1.0, -(W + 1));
     g.rms_8 = sqrt(g.rms_f * to8 + g.rms_f * to8 * g.rms_f * to8);
-    g.bias_8 = g.bias_f * to8;
+    double ties = 3.0 * (double)K * ldexp(1.0, -(W + 1)), alpha = lsb_l * ALPHA_REUSE / 2;
+    for (int c = 0; c < 4; c++) {
+        g.bias_f[c] = ties + alpha + (c < 3 ? lsb_l / 2 + lconst / 2.0 : 0);
+        g.bias_8[c] = g.bias_f[c] * to8;
+    }
     return g;
 }
 
@@ -257,10 +287,12 @@ typedef struct metrics {
     long   f_n[4];
     int    f_bits;
     long   kmax;            /* samples on the longest ray */
+    int    lconst;          /* lighting constants */
     gate_bounds g;          /* the bounds for this draw */
 } metrics;
 
-static inline metrics compare_fb(const vxref_fb *ref, const raster_fb *fb, const dp_precision *p, long kmax)
+static inline metrics compare_fb(const vxref_fb *ref, const raster_fb *fb, const dp_precision *p, long kmax,
+                                 int lconst)
 {
     int w = fb->w, h = fb->h;
     size_t n = (size_t)w * h * 4;
@@ -307,7 +339,8 @@ static inline metrics compare_fb(const vxref_fb *ref, const raster_fb *fb, const
     m.rmse = sqrt(se / (double)n);
     m.psnr = se == 0 ? INFINITY : 10.0 * log10(255.0 * 255.0 / (se / (double)n));
     m.kmax = kmax;
-    m.g = gate_bounds_for(p, kmax);
+    m.lconst = lconst;
+    m.g = gate_bounds_for(p, kmax, lconst);
     free(a);
     free(b);
     return m;
@@ -315,18 +348,18 @@ static inline metrics compare_fb(const vxref_fb *ref, const raster_fb *fb, const
 
 static inline metrics compare(const dual *d)
 {
-    return compare_fb(d->ref, d->fb, &d->p, d->kmax);
+    return compare_fb(d->ref, d->fb, &d->p, d->kmax, d->lconst);
 }
 
 /* The bias bounds of channel c, with the sampling term of its count. */
 static inline double bias_bound_8(const metrics *m, int c)
 {
-    return m->g.bias_8 + 4 * m->g.rms_8 / sqrt((double)(m->ch_n[c] > 0 ? m->ch_n[c] : 1));
+    return m->g.bias_8[c] + 4 * m->g.rms_8 / sqrt((double)(m->ch_n[c] > 0 ? m->ch_n[c] : 1));
 }
 
 static inline double bias_bound_f(const metrics *m, int c)
 {
-    return m->g.bias_f + 4 * m->g.rms_f / sqrt((double)(m->f_n[c] > 0 ? m->f_n[c] : 1));
+    return m->g.bias_f[c] + 4 * m->g.rms_f / sqrt((double)(m->f_n[c] > 0 ? m->f_n[c] : 1));
 }
 
 static inline void report(const char *name, metrics m)

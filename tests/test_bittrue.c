@@ -3,8 +3,13 @@
 ** frame buffer chips/raster_fb.c) against the float64 reference renderer
 ** (api/reference.c), image by image. Bounds (accuracy-references.md, "Image
 ** comparison"): at default precision max error <= 2 LSB of the 8-bit read-back and
-** PSNR >= 48 dB on every scene; maximum intensity projection with nearest
-** interpolation exactly equal. Precision experiments must change the image.
+** PSNR >= 48 dB on every scene, and per channel the bias (mean signed error) and RMS
+** error within the bounds of the rounding analysis, at the read-back and at the
+** datapath's color_bits (tests/bittrue_dual.h, docs/datapath.md "Accuracy gates"),
+** so a small systematic error (a truncation, a scale of 0.996) fails; `make mutate`
+** plants such defects and shows this suite catches each. Maximum intensity
+** projection with nearest interpolation exactly equal. Precision experiments must
+** change the image (the full-scale precision table is tests/test_precision_table.c).
 **
 ** A test backend draws every API call into both frame buffers, so one sequence of
 ** ordinary API calls (the built-in scenes of sim/cmd/scenes.c at reduced scale, and

@@ -149,6 +149,68 @@ static void test_create_defaults(void **st)
     ctx_free(c);
 }
 
+/* The parameter tables of docs/driver.md ("`[host]`", "`[driver]`") list real keys:
+** every key in them exists in that section of the machine, and the [driver] table
+** lists every key of [driver]. (It once listed [driver] lut_entry_bytes and
+** lut_entries, which are not keys: the LUT is lutmem.entries and precision.lut_bits.) */
+static void test_driver_doc_keys(void **st)
+{
+    (void)st;
+    FILE *f = fopen("docs/driver.md", "r");
+    assert_non_null(f);
+    size_t n;
+    const cfg_section *const *secs = drv_machine_sections(&n);
+    char line[1024];
+    const cfg_section *cur = NULL;
+    int rows = 0, listed_driver = 0;
+    bool in_table = false;
+    while (fgets(line, sizeof line, f)) {
+        if (line[0] == '`' && line[1] == '[') {
+            char name[64] = "", whole[96];
+            if (sscanf(line, "`[%63[a-z0-9_]]`", name) == 1 &&
+                snprintf(whole, sizeof whole, "`[%s]`\n", name) > 0 && strcmp(line, whole) == 0) {
+                cur = NULL;
+                for (size_t i = 0; i < n; i++)
+                    if (strcmp(secs[i]->name, name) == 0)
+                        cur = secs[i];
+                printf("  docs/driver.md table [%s]%s\n", name, cur ? "" : ": NO SUCH SECTION");
+                assert_non_null(cur);
+                in_table = false;
+            }
+            continue;
+        }
+        if (!cur)
+            continue;
+        if (strncmp(line, "| key |", 7) == 0 || strncmp(line, "|---", 4) == 0) {
+            in_table = true;
+            continue;
+        }
+        if (line[0] != '|') {
+            if (in_table)
+                cur = NULL;             /* the table ended */
+            continue;
+        }
+        char key[64];
+        assert_int_equal(sscanf(line, "| %63[a-z0-9_] |", key), 1);
+        bool found = false;
+        for (size_t i = 0; i < cur->nparams; i++)
+            found |= strcmp(cur->params[i].key, key) == 0;
+        if (!found)
+            printf("  docs/driver.md lists [%s] %s, which is not a key\n", cur->name, key);
+        assert_true(found);
+        rows++;
+        listed_driver += strcmp(cur->name, "driver") == 0;
+    }
+    fclose(f);
+    const cfg_section *drv = NULL;
+    for (size_t i = 0; i < n; i++)
+        if (strcmp(secs[i]->name, "driver") == 0)
+            drv = secs[i];
+    assert_non_null(drv);
+    printf("  %d keys listed, all real; [driver]: %d of %zu keys listed\n", rows, listed_driver, drv->nparams);
+    assert_int_equal((size_t)listed_driver, drv->nparams);
+}
+
 static void test_create_errors(void **st)
 {
     (void)st;
@@ -161,10 +223,34 @@ static void test_create_errors(void **st)
     assert_null(vxCreateContext("vis48xp", W, W, bad2));
     printf("  %s\n", vxCreateError());
     assert_non_null(strstr(vxCreateError(), "nosuch"));
-    const char *bad3[] = { "driver.lut_entries=100000", NULL };
-    assert_null(vxCreateContext("vis48xp", W, W, bad3));
-    printf("  %s\n", vxCreateError());
-    assert_non_null(strstr(vxCreateError(), "lut_entries"));
+    /* The LUT's size is lutmem.entries (docs/driver.md, docs/chips.md): its range
+    ** [65536, 16777216] and its relation (a power of two) are checked, and a size in
+    ** range is what the board reports as VX_LUT_SIZE. The names docs/driver.md once
+    ** listed ([driver] lut_entries, lut_entry_bytes) are not keys. */
+    static const char *const lut_bad[][2] = {
+        { "lutmem.entries=32768", "out of range [65536, 16777216]" },
+        { "lutmem.entries=33554432", "out of range [65536, 16777216]" },
+        { "lutmem.entries=100000", "not a power of two" },
+        { "driver.lut_entries=65536", "unknown key" },
+        { "driver.lut_entry_bytes=4", "unknown key" },
+    };
+    for (size_t i = 0; i < sizeof lut_bad / sizeof lut_bad[0]; i++) {
+        const char *set[] = { lut_bad[i][0], NULL };
+        assert_null(vxCreateContext("vis48xp", W, W, set));
+        printf("  %s: %s\n", lut_bad[i][0], vxCreateError());
+        assert_non_null(strstr(vxCreateError(), lut_bad[i][1]));
+        assert_non_null(strstr(vxCreateError(), i < 3 ? "entries" : "lut_entr"));
+    }
+    const char *lut_ok[] = { "lutmem.entries=131072", NULL };
+    VXcontext *cl = vxCreateContext("vis48xp", W, W, lut_ok);
+    assert_non_null(cl);
+    vxMakeCurrent(cl);
+    VXint lut_size = 0;
+    vxGetIntegerv(VX_LUT_SIZE, &lut_size);
+    printf("  lutmem.entries=131072: VX_LUT_SIZE %d\n", (int)lut_size);
+    assert_int_equal(lut_size, 131072);
+    vxMakeCurrent(NULL);
+    vxDestroyContext(cl);
     const char *bad4[] = { "texchip.copies=4", NULL };
     assert_null(vxCreateContext("vis48xp", W, W, bad4));
     printf("  %s\n", vxCreateError());
@@ -918,6 +1004,7 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_create_defaults),
         cmocka_unit_test(test_create_errors),
+        cmocka_unit_test(test_driver_doc_keys),
         cmocka_unit_test(test_ini_file),
         cmocka_unit_test(test_image_independent_of_timing),
         cmocka_unit_test(test_timing_only_same_stats),
