@@ -37,6 +37,9 @@ EOF
 )
 
 want=" $* "
+for name in "$@"; do
+    printf '%s\n' "$MUTANTS" | grep -q "^$name~" || { echo "mutate: no mutant named $name"; exit 2; }
+done
 # the tree as the work tree has it: tracked and untracked-but-not-ignored files
 (cd "$src" && git ls-files -z -c -o --exclude-standard | xargs -0 tar cf - 2>/dev/null) |
     (cd "$scratch" && tar xf -) || { echo "mutate: cannot copy the tree"; exit 2; }
@@ -77,7 +80,6 @@ while IFS='~' read -r name file expr what; do
     mv "$file.orig" "$file"
     touch "$file"                       # newer than the mutant's object: rebuilt next time
 done
-if [ "$n" -eq 0 ]; then echo "mutate: no mutant named$want"; exit 2; fi
 if [ "$bad" -ne 0 ]; then echo "mutate: $bad of $n mutants not caught"; exit 1; fi
 echo "mutate: all $n mutants caught"
 }
