@@ -386,6 +386,47 @@ static void test_field_layouts(void **st)
     }
 }
 
+/* The bias and RMS gates see small systematic errors that the max and PSNR cannot:
+** the head image, then the same image with its colour codes scaled by 0.996, with
+** half an 8-bit LSB taken off every non-zero code (what a truncating read-back does),
+** and with 0.3% added to alpha. Each stays within the max and PSNR bounds and fails
+** the gates. (tools/mutate.sh plants such defects in the datapath itself.) */
+static void test_gates_catch_small_errors(void **st)
+{
+    (void)st;
+    dual *d;
+    VXcontext *c;
+    metrics m0 = run_head(&head_cases[0], NULL, 96, &d, &c);
+    report("head 8-bit ortho f2b, as rendered:", m0);
+    assert_true(within_gates(&m0));
+    size_t n = (size_t)d->fb->w * d->fb->h * 4;
+    uint16_t *keep = malloc(n * sizeof *keep);
+    assert_non_null(keep);
+    memcpy(keep, d->fb->rgba, n * sizeof *keep);
+    const uint32_t M = d->fb->cmax;
+    for (int k = 0; k < 3; k++) {
+        for (size_t i = 0; i < n; i++) {
+            double v = keep[i];
+            if (k == 0 && (i & 3) != 3)
+                v = floor(v * 0.996 + 0.5);
+            else if (k == 1 && v > 0)
+                v = v - (M + 1) / 512.0 < 0 ? 0 : floor(v - (M + 1) / 512.0 + 0.5);
+            else if (k == 2 && (i & 3) == 3)
+                v = fmin(M, floor(v * 1.003 + 0.5));
+            d->fb->rgba[i] = (uint16_t)v;
+        }
+        static const char *names[3] = { "colours x 0.996:", "every code - 1/2 LSB of 8 bits:",
+                                        "alpha x 1.003:" };
+        metrics m = compare(d);
+        report(names[k], m);
+        assert_true(m.maxe <= MAX_LSB && m.psnr >= MIN_PSNR);   /* the old bounds pass */
+        assert_false(within_gates(&m));                          /* the gates do not */
+    }
+    memcpy(d->fb->rgba, keep, n * sizeof *keep);
+    free(keep);
+    vxDestroyContext(c);
+}
+
 /* ---------------------------------------------------------------- precision experiments */
 
 static bool fb_differs(const raster_fb *a, const raster_fb *b)
@@ -451,6 +492,7 @@ int main(void)
         cmocka_unit_test(test_mixed_geometry),
         cmocka_unit_test(test_general_lighting_compressed_masked),
         cmocka_unit_test(test_field_layouts),
+        cmocka_unit_test(test_gates_catch_small_errors),
         cmocka_unit_test(test_precision_experiments),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
