@@ -1,8 +1,10 @@
 /*
 ** tests/test_traversal.c -- driver/vis48xp/traversal.c: every block exactly once, a valid
 ** front-to-back order along every ray (orthographic and perspective, many
-** views), the reversed order for back-to-front, the slowest-axis policies and
-** the error paths.
+** views, every policy, tiled or not), the reversed order for back-to-front, the
+** policies and auto's choice by estimated bytes (issue 11: the 48 MiB boundary,
+** the 512 MB volume), the tiles' aprons against a brute-force count of the
+** voxels the datapath reads, and the error paths.
 */
 #include <stdarg.h>
 #include <stddef.h>
@@ -65,6 +67,19 @@ static void set_view(const vx_state *v, double deg, double ax, double ay, double
     vxTranslated(-cx, -cy, -cz);
 }
 
+/* A cache of `slots` blocks of B^3 8-bit voxels, trilinear aprons. */
+static drv_traversal_cfg cfg_for(drv_trav_policy pol, int B, uint64_t slots)
+{
+    drv_traversal_cfg c;
+    memset(&c, 0, sizeof c);
+    c.policy = pol;
+    c.cache_bytes = slots * (uint64_t)B * B * B;
+    c.voxel_bytes = 1;
+    c.apron_lo = 1;
+    c.apron_hi = 2;
+    return c;
+}
+
 static int *positions(const int *order, int n)
 {
     int *pos = malloc(sizeof *pos * (size_t)n);
@@ -116,7 +131,8 @@ static long check_rays(const vx_state *s, const vx_block_geom *g, const int *pos
 }
 
 static void check_view(int nx, int ny, int nz, int B, double deg, double ax, double ay, double az,
-                       bool persp, drv_trav_policy pol, VXenum ordering, long *steps)
+                       bool persp, drv_trav_policy pol, uint64_t slots, VXenum ordering,
+                       long *steps, int *tiled)
 {
     vx_state s0 = state_for(nx, ny, nz, B);
     set_view(&s0, deg, ax, ay, az, persp);
@@ -129,13 +145,16 @@ static void check_view(int nx, int ny, int nz, int B, double deg, double ax, dou
     assert_non_null(order);
     drv_traversal_info info;
     char err[128];
-    assert_true(drv_traversal_order(&s, &g, pol, 512, 32, order, &info, err, sizeof err));
+    drv_traversal_cfg cfg = cfg_for(pol, B, slots);
+    assert_true(drv_traversal_order(&s, &g, &cfg, order, &info, err, sizeof err));
     assert_int_equal(info.perspective, persp);
+    *tiled += info.ntiles > 1;
     assert_int_equal(info.reversed, ordering == VX_BACK_TO_FRONT);
     int *pos = positions(order, g.count);
     *steps += check_rays(&s, &g, pos, ordering == VX_BACK_TO_FRONT);
     free(pos);
     free(order);
+    drv_traversal_info_free(&info);
 }
 
 static void test_valid_order_many_views(void **st)
@@ -143,6 +162,7 @@ static void test_valid_order_many_views(void **st)
     (void)st;
     VXcontext *c = ctx_new(48, 48);
     long steps = 0;
+    int tiled = 0;
     static const double axes[][3] = {
         { 0, 1, 0 }, { 1, 0, 0 }, { 0, 0, 1 }, { 1, 1, 0 }, { 1, 2, 3 }, { -2, 1, 0.5 },
     };
@@ -150,12 +170,16 @@ static void test_valid_order_many_views(void **st)
     for (size_t a = 0; a < sizeof axes / sizeof axes[0]; a++)
         for (size_t d = 0; d < sizeof degs / sizeof degs[0]; d++)
             for (int persp = 0; persp < 2; persp++)
-                for (int pol = 0; pol < 3; pol++)
-                    check_view(40, 33, 27, 8, degs[d], axes[a][0], axes[a][1], axes[a][2],
-                               persp != 0, (drv_trav_policy)pol,
-                               (d + a) % 2 ? VX_BACK_TO_FRONT : VX_FRONT_TO_BACK, &steps);
-    printf("  block-to-block steps along rays checked: %ld\n", steps);
+                for (int pol = 0; pol < DRV_TRAV_NPOLICIES; pol++)
+                    for (int small = 0; small < 2; small++)
+                        check_view(40, 33, 27, 8, degs[d], axes[a][0], axes[a][1], axes[a][2],
+                                   persp != 0, (drv_trav_policy)pol, small ? 48 : 512,
+                                   (d + a) % 2 ? VX_BACK_TO_FRONT : VX_FRONT_TO_BACK, &steps,
+                                   &tiled);
+    printf("  block-to-block steps along rays checked: %ld; tiled orders among them: %d\n", steps,
+           tiled);
     assert_true(steps > 10000);
+    assert_true(tiled >= 72);   /* tile and auto with the 48-slot cache, at least */
     ctx_free(c);
 }
 
@@ -180,7 +204,8 @@ static void test_eye_inside_volume(void **st)
     int order[512];
     drv_traversal_info info;
     char err[128];
-    assert_true(drv_traversal_order(&s, &g, DRV_TRAV_VIEW, 512, 32, order, &info, err, sizeof err));
+    drv_traversal_cfg cfg = cfg_for(DRV_TRAV_VIEW, 8, 512);
+    assert_true(drv_traversal_order(&s, &g, &cfg, order, &info, err, sizeof err));
     assert_true(info.perspective);
     /* The eye's own block comes first. */
     int eb = vx_block_of_voxel(&g, 30, 30, 34);
@@ -209,7 +234,8 @@ static void test_axis_aligned_ortho(void **st)
     drv_traversal_info info;
     char err[128];
     s.ordering = VX_FRONT_TO_BACK;
-    assert_true(drv_traversal_order(&s, &g, DRV_TRAV_VIEW, 512, 0, order, &info, err, sizeof err));
+    drv_traversal_cfg cfg = cfg_for(DRV_TRAV_VIEW, 16, 512);
+    assert_true(drv_traversal_order(&s, &g, &cfg, order, &info, err, sizeof err));
     assert_false(info.perspective);
     assert_int_equal(info.slow, 2);
     assert_int_equal(info.step[2], -1);
@@ -219,50 +245,162 @@ static void test_axis_aligned_ortho(void **st)
     assert_int_equal(order[63], 3 + 4 * (3 + 4 * 0));
     s.ordering = VX_BACK_TO_FRONT;
     int rev[64];
-    assert_true(drv_traversal_order(&s, &g, DRV_TRAV_VIEW, 512, 0, rev, &info, err, sizeof err));
+    assert_true(drv_traversal_order(&s, &g, &cfg, rev, &info, err, sizeof err));
     for (int i = 0; i < 64; i++)
         assert_int_equal(rev[i], order[63 - i]);
     ctx_free(c);
+}
+
+/* Orthographic, looking down -z, on an nx x ny x nz volume. */
+static vx_state down_z(int nx, int ny, int nz, int B)
+{
+    vxMatrixMode(VX_PROJECTION);
+    vxLoadIdentity();
+    vxOrtho(0, nx, 0, ny, -4.0 * nz, 4.0 * nz);
+    vxMatrixMode(VX_MODELVIEW);
+    vxLoadIdentity();
+    return state_for(nx, ny, nz, B);
 }
 
 static void test_policies(void **st)
 {
     (void)st;
     /* The dense figure's volume: 512x512x256 in 32^3 blocks = 16x16x8 blocks, seen
-    ** down z. The z slab holds 256 blocks: 3 slabs do not fit 512 slots. */
+    ** down z. The z slab holds 256 blocks: three do not fit 512 slots, and LRU
+    ** refetches; x or y slabs are 128 blocks and stream once. */
     VXcontext *c = ctx_new(16, 16);
-    vxMatrixMode(VX_PROJECTION);
-    vxLoadIdentity();
-    vxOrtho(0, 512, 0, 512, -1000, 1000);
-    vx_state s = state_for(512, 512, 256, 32);
+    vx_state s = down_z(512, 512, 256, 32);
     vx_block_geom g;
     assert_true(vx_block_geom_init(&g, 512, 512, 256, 32));
     int *order = malloc(sizeof *order * (size_t)g.count);
     drv_traversal_info info;
     char err[128];
-    assert_true(drv_traversal_order(&s, &g, DRV_TRAV_VIEW, 512, 32, order, &info, err, sizeof err));
+    drv_traversal_cfg cfg = cfg_for(DRV_TRAV_VIEW, 32, 512);
+    assert_true(drv_traversal_order(&s, &g, &cfg, order, &info, err, sizeof err));
+    printf("  view: slow axis %d, %llu block loads per frame estimated (of %d)\n", info.slow,
+           (unsigned long long)info.fetches, g.count);
     assert_int_equal(info.slow, 2);
-    printf("  view: slow axis z, working set %llu blocks (fits 512: %d)\n",
-           (unsigned long long)info.working_set, info.fits);
-    assert_false(info.fits);
-    assert_int_equal(info.working_set, 3 * 256 + 32);
-    assert_true(drv_traversal_order(&s, &g, DRV_TRAV_CACHE, 512, 32, order, &info, err, sizeof err));
+    assert_true(info.fetches > (uint64_t)g.count);
+    cfg.policy = DRV_TRAV_CACHE;
+    assert_true(drv_traversal_order(&s, &g, &cfg, order, &info, err, sizeof err));
     assert_true(info.slow == 0 || info.slow == 1);
-    assert_true(info.fits);
-    assert_true(drv_traversal_order(&s, &g, DRV_TRAV_AUTO, 512, 32, order, &info, err, sizeof err));
-    printf("  auto: slow axis %d, working set %llu blocks\n", info.slow,
-           (unsigned long long)info.working_set);
-    assert_true(info.slow == 0 || info.slow == 1);
-    assert_int_equal(info.working_set, 3 * 128 + 32);
-    /* A big enough cache keeps the view's nesting. */
-    assert_true(drv_traversal_order(&s, &g, DRV_TRAV_AUTO, 2048, 32, order, &info, err, sizeof err));
+    assert_int_equal(info.fetches, g.count);
+    assert_int_equal(info.fetch_bytes, 64u << 20);
+    cfg.policy = DRV_TRAV_AUTO;
+    assert_true(drv_traversal_order(&s, &g, &cfg, order, &info, err, sizeof err));
+    printf("  auto: %d, slow axis %d; estimated bytes view %llu, cache %llu, tile %llu\n",
+           (int)info.chosen, info.slow, (unsigned long long)info.cost[DRV_TRAV_VIEW],
+           (unsigned long long)info.cost[DRV_TRAV_CACHE], (unsigned long long)info.cost[DRV_TRAV_TILE]);
+    assert_int_equal(info.chosen, DRV_TRAV_CACHE);
+    assert_int_equal(info.ntiles, 1);
+    assert_int_equal(info.slot_bytes, 32768);
+    /* The issue's boundary: 768 slots hold exactly three z slabs, which the old
+    ** estimate called a fit; under LRU the view order still refetches. */
+    cfg = cfg_for(DRV_TRAV_AUTO, 32, 768);
+    assert_true(drv_traversal_order(&s, &g, &cfg, order, &info, err, sizeof err));
+    printf("  768 slots: estimated bytes view %llu, cache %llu: auto %d\n",
+           (unsigned long long)info.cost[DRV_TRAV_VIEW], (unsigned long long)info.cost[DRV_TRAV_CACHE],
+           (int)info.chosen);
+    assert_true(info.cost[DRV_TRAV_VIEW] > info.cost[DRV_TRAV_CACHE]);
+    assert_int_equal(info.chosen, DRV_TRAV_CACHE);
+    /* A cache holding the volume keeps the view's nesting (nothing moves either way). */
+    cfg = cfg_for(DRV_TRAV_AUTO, 32, 2048);
+    assert_true(drv_traversal_order(&s, &g, &cfg, order, &info, err, sizeof err));
+    assert_int_equal(info.chosen, DRV_TRAV_VIEW);
     assert_int_equal(info.slow, 2);
+    assert_int_equal(info.fetches, 0);
     free(order);
-    /* Working set of a thin volume: fewer than 3 slabs. */
-    vx_block_geom g2;
-    assert_true(vx_block_geom_init(&g2, 64, 64, 32, 32));
-    assert_int_equal(drv_traversal_working_set(&g2, 2, 0), 4);
+    drv_traversal_info_free(&info);
+
+    /* The paper's 512 MB volume: 32x32x16 blocks, the thinnest slab 512 blocks. */
+    s = down_z(1024, 1024, 512, 32);
+    assert_true(vx_block_geom_init(&g, 1024, 1024, 512, 32));
+    order = malloc(sizeof *order * (size_t)g.count);
+    cfg = cfg_for(DRV_TRAV_AUTO, 32, 512);
+    assert_true(drv_traversal_order(&s, &g, &cfg, order, &info, err, sizeof err));
+    uint64_t raw = (uint64_t)g.count * 32768;
+    printf("  1024x1024x512: auto %d, %d tiles of %dx%dx%d blocks, %llu slots of %llu B; estimated"
+           " %.4f volumes per frame (view %.3f, cache %.3f)\n", (int)info.chosen, info.ntiles,
+           info.tile_w[0], info.tile_w[1], info.tile_w[2], (unsigned long long)info.capacity,
+           (unsigned long long)info.slot_bytes, (double)info.fetch_bytes / (double)raw,
+           (double)info.cost[DRV_TRAV_VIEW] / (double)raw, (double)info.cost[DRV_TRAV_CACHE] / (double)raw);
+    assert_int_equal(info.chosen, DRV_TRAV_TILE);
+    assert_true(info.ntiles > 1);
+    assert_true(info.fetches <= (uint64_t)g.count);
+    assert_true(info.fetch_bytes >= raw && info.fetch_bytes <= raw + raw / 20);
+    assert_true(info.cost[DRV_TRAV_CACHE] > 2 * raw);
+    free(order);
+    drv_traversal_info_free(&info);
     ctx_free(c);
+}
+
+/* The apron and the neighbourhood against the datapath's reads, voxel by voxel:
+** the voxels [lo - 1, hi + 2) of a block (clipped) are each either in a block of
+** its neighbourhood (resident with it) or in its apron, never both, and the
+** apron is exactly the ones in other tiles. */
+static void check_apron(int nx, int ny, int nz, int B, uint64_t slots, long *checked)
+{
+    VXcontext *c = ctx_new(16, 16);
+    vx_state s = down_z(nx, ny, nz, B);
+    vxRotated(30, 1, 2, 0);
+    s = state_for(nx, ny, nz, B);
+    vx_block_geom g;
+    assert_true(vx_block_geom_init(&g, nx, ny, nz, B));
+    int *order = malloc(sizeof *order * (size_t)g.count);
+    drv_traversal_info info;
+    char err[128];
+    drv_traversal_cfg cfg = cfg_for(DRV_TRAV_TILE, B, slots);
+    assert_true(drv_traversal_order(&s, &g, &cfg, order, &info, err, sizeof err));
+    printf("  %dx%dx%d in %d^3 blocks, %llu slots: %d tiles of %dx%dx%d\n", nx, ny, nz, B,
+           (unsigned long long)slots, info.ntiles, info.tile_w[0], info.tile_w[1], info.tile_w[2]);
+    assert_true(info.ntiles > 1);
+    uint64_t most = 0;
+    for (int bi = 0; bi < g.count; bi++) {
+        int lo[3], dim[3], nb[27];
+        vx_block_extent(&g, bi, lo, dim);
+        int k = drv_traversal_neighbours(&info, &g, bi, nb);
+        uint64_t apron = 0;
+        for (int z = lo[2] - 1; z < lo[2] + dim[2] + 2; z++)
+            for (int y = lo[1] - 1; y < lo[1] + dim[1] + 2; y++)
+                for (int x = lo[0] - 1; x < lo[0] + dim[0] + 2; x++) {
+                    int v = vx_block_of_voxel(&g, x, y, z);
+                    if (v < 0)
+                        continue;
+                    bool resident = false;
+                    for (int i = 0; i < k; i++)
+                        resident = resident || nb[i] == v;
+                    apron += !resident;
+                    (*checked)++;
+                }
+        assert_int_equal(drv_traversal_apron_voxels(&info, &g, bi), apron);
+        uint64_t vox = (uint64_t)dim[0] * dim[1] * dim[2] + apron;
+        if (vox > most)
+            most = vox;
+        /* Neighbours in another tile are never asked to be resident. */
+        int c0[3] = { bi % g.nbx, (bi / g.nbx) % g.nby, bi / g.nbx / g.nby };
+        for (int i = 0; i < k; i++) {
+            int c1[3] = { nb[i] % g.nbx, (nb[i] / g.nbx) % g.nby, nb[i] / g.nbx / g.nby };
+            for (int a = 0; a < 3; a++)
+                if (info.tile_of[a])
+                    assert_int_equal(info.tile_of[a][c0[a]], info.tile_of[a][c1[a]]);
+        }
+    }
+    uint64_t full = (uint64_t)B * B * B;
+    assert_int_equal(info.slot_bytes, most > full ? most : full);
+    free(order);
+    drv_traversal_info_free(&info);
+    ctx_free(c);
+}
+
+static void test_apron_exact(void **st)
+{
+    (void)st;
+    long checked = 0;
+    check_apron(64, 40, 24, 8, 40, &checked);       /* 8x5x3 blocks, edge blocks partial */
+    check_apron(100, 96, 90, 8, 60, &checked);
+    check_apron(96, 96, 96, 8, 44, &checked);       /* tiles across two axes */
+    printf("  voxels checked: %ld\n", checked);
+    assert_true(checked > 1000000);
 }
 
 static void test_errors(void **st)
@@ -274,14 +412,20 @@ static void test_errors(void **st)
     assert_true(vx_block_geom_init(&g, 32, 32, 32, 16));
     int order[8] = { 7, 7, 7, 7, 7, 7, 7, 7 };
     char err[128] = "";
-    assert_false(drv_traversal_order(&s, &g, (drv_trav_policy)9, 512, 0, order, NULL, err, sizeof err));
+    drv_traversal_cfg cfg = cfg_for((drv_trav_policy)9, 16, 512);
+    assert_false(drv_traversal_order(&s, &g, &cfg, order, NULL, err, sizeof err));
     printf("  %s\n", err);
     assert_non_null(strstr(err, "policy"));
     for (int i = 0; i < 16; i++)
         s.modelview[i] = 0;         /* singular */
-    assert_false(drv_traversal_order(&s, &g, DRV_TRAV_AUTO, 512, 0, order, NULL, err, sizeof err));
+    cfg.policy = DRV_TRAV_AUTO;
+    assert_false(drv_traversal_order(&s, &g, &cfg, order, NULL, err, sizeof err));
     printf("  %s\n", err);
     assert_non_null(strstr(err, "singular"));
+    cfg.apron_hi = 99;
+    assert_false(drv_traversal_order(&s, &g, &cfg, order, NULL, err, sizeof err));
+    printf("  %s\n", err);
+    assert_non_null(strstr(err, "apron"));
     assert_int_equal(order[0], 7);  /* untouched */
     ctx_free(c);
 }
@@ -293,6 +437,7 @@ int main(void)
         cmocka_unit_test(test_eye_inside_volume),
         cmocka_unit_test(test_axis_aligned_ortho),
         cmocka_unit_test(test_policies),
+        cmocka_unit_test(test_apron_exact),
         cmocka_unit_test(test_errors),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);

@@ -315,27 +315,19 @@ static VXenum drv_clear(vx_backend *vb, const vx_state *s, VXbitfield mask)
     return e;
 }
 
-/* The 27-neighbourhood of block bi that must be resident (VX_SKIP blocks read as
-** zeros and are never transferred). */
-static int neighbourhood(const vx_block_geom *g, const vx_block_list *bl, int bi, texchip_tag *out)
+/* The neighbourhood of block bi that must be resident: the block and its 26
+** neighbours, less those in another tile (their voxels come in bi's apron) and
+** VX_SKIP blocks (they read as zeros and are never transferred). */
+static int neighbourhood(const drv_traversal_info *ti, const vx_block_geom *g,
+                         const vx_block_list *bl, int bi, texchip_tag *out)
 {
-    int bx = bi % g->nbx, by = (bi / g->nbx) % g->nby, bz = bi / g->nbx / g->nby;
-    /* The 3x3x3 box clipped to the grid, visited in z, y, x order. */
-    int x0 = bx > 0 ? bx - 1 : 0, x1 = bx + 1 < g->nbx ? bx + 1 : g->nbx - 1;
-    int y0 = by > 0 ? by - 1 : 0, y1 = by + 1 < g->nby ? by + 1 : g->nby - 1;
-    int z0 = bz > 0 ? bz - 1 : 0, z1 = bz + 1 < g->nbz ? bz + 1 : g->nbz - 1;
-    int n = 0;
-    for (int z = z0; z <= z1; z++)
-        for (int y = y0; y <= y1; y++) {
-            int row = g->nbx * (y + g->nby * z);
-            for (int x = x0; x <= x1; x++) {
-                int nb = x + row;
-                if (bl->action[nb] != VX_SKIP) {
-                    out[n].ptr = bl->ptr[nb];
-                    out[n].block = nb;
-                    n++;
-                }
-            }
+    int nbr[DRV_MAX_NBR];
+    int k = drv_traversal_neighbours(ti, g, bi, nbr), n = 0;
+    for (int i = 0; i < k; i++)
+        if (bl->action[nbr[i]] != VX_SKIP) {
+            out[n].ptr = bl->ptr[nbr[i]];
+            out[n].block = nbr[i];
+            n++;
         }
     return n;
 }
@@ -423,31 +415,53 @@ static VXenum drv_draw_volume(vx_backend *vb, const vx_state *s, const vx_block_
             scan_ps = sim_time_from_seconds((double)el->scanned_voxels / m->host.scan_voxels_per_s,
                                             NULL);  /* saturated: the kernel reports the overflow */
     }
-    /* The cache, sized for this format's blocks (a new size flushes it: drain first). */
-    uint64_t per_voxel = (uint64_t)vx_format_voxel_bytes(s->format) + (s->has_index ? 1 : 0);
-    uint64_t slot = (uint64_t)s->block * s->block * s->block * per_voxel;
-    if (m->tex && m->tex_block_bytes != slot && drv_stream_in_flight(b->st))
-        sim_run(m->k, SIM_TIME_MAX);
-    texchip *t = drv_machine_texchip(m, slot, err, sizeof err);
-    if (!t) {
-        snprintf(b->msg, sizeof b->msg, "vis48xp: %s", err);
-        return VX_INVALID_OPERATION;
-    }
     if (!grow_order(b, (size_t)g.count)) {
         snprintf(b->msg, sizeof b->msg, "vis48xp: out of memory for %d blocks", g.count);
         return VX_OUT_OF_MEMORY;
     }
-    /* Reservations beyond the cache wait in the queue, so the lookahead adds
+    /* The order and layout (tiles, aprons) for the cache this format's blocks
+    ** get. Reservations beyond the cache wait in the queue, so the lookahead adds
     ** nothing to the working set the traversal must fit. */
+    uint64_t per_voxel = (uint64_t)vx_format_voxel_bytes(s->format) + (s->has_index ? 1 : 0);
+    drv_traversal_cfg tc;
+    tc.policy = (drv_trav_policy)m->drv.traversal;
+    tc.cache_bytes = m->tex_p.copies ? m->tex_p.ram_bytes / m->tex_p.copies : 0;
+    tc.voxel_bytes = per_voxel;
+    tc.apron_lo = 1;                                        /* central differences */
+    tc.apron_hi = s->interpolation != VX_NEAREST ? 2 : 1;   /* + the trilinear cell */
+    /* What each block is to the estimate (without memory: every block processed). */
+    uint8_t *kind = malloc((size_t)g.count);
+    if (kind)
+        for (int i = 0; i < g.count; i++)
+            kind[i] = bl->action[i] == VX_SKIP ? DRV_BLOCK_SKIP
+                    : el && el->empty[i] ? DRV_BLOCK_NEIGHBOUR : DRV_BLOCK_PROCESS;
+    tc.kind = kind;
     drv_traversal_info info;
-    if (!drv_traversal_order(s, &g, (drv_trav_policy)m->drv.traversal, texchip_capacity(t),
-                             0, b->order, &info, err, sizeof err)) {
+    bool ordered = drv_traversal_order(s, &g, &tc, b->order, &info, err, sizeof err);
+    free(kind);
+    if (!ordered) {
         /* Singular matrices: no ray sees the volume, any order will do. */
+        drv_traversal_info_free(&info);
+        memset(&info, 0, sizeof info);
+        info.ntiles = 1;
+        info.slot_bytes = (uint64_t)s->block * s->block * s->block * per_voxel;
         for (int i = 0; i < g.count; i++)
             b->order[i] = i;
     }
+    /* The cache, its slots sized for this format's blocks and their aprons (a
+    ** new size flushes it: drain first). */
+    uint64_t slot = info.slot_bytes;
+    if (m->tex && m->tex_block_bytes != slot && drv_stream_in_flight(b->st))
+        sim_run(m->k, SIM_TIME_MAX);
+    texchip *t = drv_machine_texchip(m, slot, err, sizeof err);
+    if (!t) {
+        drv_traversal_info_free(&info);
+        snprintf(b->msg, sizeof b->msg, "vis48xp: %s", err);
+        return VX_INVALID_OPERATION;
+    }
     drv_draw *d = drv_stream_draw_alloc(b->st, (size_t)g.count, g.count, nchips);
     if (!d) {
+        drv_traversal_info_free(&info);
         snprintf(b->msg, sizeof b->msg, "vis48xp: out of memory for %d block commands", g.count);
         return VX_OUT_OF_MEMORY;
     }
@@ -459,6 +473,7 @@ static VXenum drv_draw_volume(vx_backend *vb, const vx_state *s, const vx_block_
         const int *dim = b->ext[i].dim;
         uint64_t raw = (uint64_t)dim[0] * dim[1] * dim[2] * per_voxel;
         d->dma_bytes[i] = bl->action[i] == VX_RENDER_COMPRESSED && bl->size ? (uint64_t)bl->size[i] : raw;
+        d->dma_bytes[i] += drv_traversal_apron_voxels(&info, &g, i) * per_voxel;
         if (d->dma_bytes[i] == 0)
             d->dma_bytes[i] = 1;
         d->host_addr[i] = (uint64_t)i * stride;
@@ -490,7 +505,7 @@ static VXenum drv_draw_volume(vx_backend *vb, const vx_state *s, const vx_block_
         ** more than the rest of the loop, and those are filled before use. */
         c->draw = NULL;
         c->block = bi;
-        c->nnbr = neighbourhood(&g, bl, bi, c->nbr);
+        c->nnbr = neighbourhood(&info, &g, bl, bi, c->nbr);
         c->voxels = w->voxels ? w->voxels : nvox;
         c->samples = w->samples;
         memcpy(fr, w->frags_per_chip, sizeof *fr * (size_t)nchips);
@@ -508,6 +523,7 @@ static VXenum drv_draw_volume(vx_backend *vb, const vx_state *s, const vx_block_
         fi->fragments += c->fragments;
     }
     d->ncmds = nc;
+    drv_traversal_info_free(&info);
     /* The LUT goes down only when what the board holds is stale. */
     if (!lut_held(b, s, lut_unchanged)) {
         d->lut_bytes = lutmem_download_bytes((uint64_t)s->lut_size, m->prec.lut_bits);

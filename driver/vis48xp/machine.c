@@ -31,9 +31,10 @@ static const cfg_param driver_table[] = {
       " frame's misses keep the bus busy (reproduces the ~250 M voxels/s bus bound, paper s5)" },
     { "cmd_batch", CFG_U64, CFG_UNIT_NONE, DOFF(cmd_batch), 8, 1, 4096, NULL,
       "block commands per PIO write burst; assumption" },
-    { "traversal", CFG_ENUM, CFG_UNIT_NONE, DOFF(traversal), DRV_TRAV_AUTO, 0, 2, DRV_TRAV_CHOICES,
-      "slowest block axis: view (most view-parallel), cache (thinnest slab), auto (view unless its"
-      " working set exceeds the cache); assumption, docs/driver.md" },
+    { "traversal", CFG_ENUM, CFG_UNIT_NONE, DOFF(traversal), DRV_TRAV_AUTO, 0, 3, DRV_TRAV_CHOICES,
+      "block order: view (most view-parallel axis slowest), cache (thinnest slab), tile (tiles whose"
+      " slabs fit the cache, boundary blocks carrying their neighbours' voxels), auto (the fewest"
+      " bytes moved by an LRU estimate); assumption, docs/driver.md" },
     { "empty_skip", CFG_BOOL, CFG_UNIT_NONE, DOFF(empty_skip), 1, 0, 1, NULL,
       "skip blocks whose voxels all classify to alpha 0; paper s4 (internal empty-block list)" },
     { "empty_lists", CFG_U64, CFG_UNIT_NONE, DOFF(empty_lists), 4, 1, 1024, NULL,
