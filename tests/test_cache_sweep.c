@@ -66,11 +66,30 @@ static double rate(const totals *t)
 
 /* ------------------------------------------------------------ cache sweep */
 
+/* The scene of the last run, kept: building stream64's 64 MiB volume costs more
+** than its three timing-only frames, and a scene's frames set all their state. */
+static vxs_scene *kept;
+static char kept_name[32];
+
+static vxs_scene *scene_for(const char *name)
+{
+    if (kept && strcmp(kept_name, name) == 0)
+        return kept;
+    vxs_scene_destroy(kept);
+    char err[256];
+    kept = vxs_scene_create(name, 1, err, sizeof err);
+    if (!kept)
+        printf("  scene %s: %s\n", name, err);
+    assert_non_null(kept);
+    snprintf(kept_name, sizeof kept_name, "%s", name);
+    return kept;
+}
+
 static totals run_scene(const char *scene, const char *ram, const char *traversal)
 {
     const vxs_scene_info *info = vxs_scene_find(scene);
     assert_non_null(info);
-    char s_ram[64], s_trav[64], err[256];
+    char s_ram[64], s_trav[64];
     snprintf(s_ram, sizeof s_ram, "texchip.ram=%s", ram);
     snprintf(s_trav, sizeof s_trav, "driver.traversal=%s", traversal);
     const char *sets[] = { "run.image=false", "volchip.chipsets=2", s_ram, s_trav, NULL };
@@ -82,15 +101,13 @@ static totals run_scene(const char *scene, const char *ram, const char *traversa
     totals t;
     memset(&t, 0, sizeof t);
     vxFrameCallback(on_frame, &t);
-    vxs_scene *sc = vxs_scene_create(scene, 1, err, sizeof err);
-    assert_non_null(sc);
+    vxs_scene *sc = scene_for(scene);
     for (int f = 0; f < info->frames; f++) {
         vxs_scene_frame(sc, f, info->frames);
         vxSwapBuffers();
     }
     vxFinish();
     assert_int_equal(vxGetError(), VX_NO_ERROR);
-    vxs_scene_destroy(sc);
     vxMakeCurrent(NULL);
     vxDestroyContext(c);
     assert_int_equal(t.frames, info->frames);
@@ -150,10 +167,10 @@ static void test_auto_at_boundary(void **st)
                rate(&t) / 1e6);
         if (rate(&t) > best)
             best = rate(&t);
+        printf("  auto: %.1f M voxels/s, %.2f%% of the best fixed policy so far\n",
+               rate(&a) / 1e6, 100 * rate(&a) / best);
+        assert_true(rate(&a) >= 0.99 * best);
     }
-    printf("  auto: %.1f M voxels/s, %.2f%% of the best fixed policy\n", rate(&a) / 1e6,
-           100 * rate(&a) / best);
-    assert_true(rate(&a) >= 0.99 * best);
 }
 
 /* ------------------------------------------------ streaming past the cache */
@@ -326,5 +343,7 @@ int main(void)
         cmocka_unit_test(test_sweep_stream64),
         cmocka_unit_test(test_sweep_head),
     };
-    return cmocka_run_group_tests(tests, NULL, NULL);
+    int failed = cmocka_run_group_tests(tests, NULL, NULL);
+    vxs_scene_destroy(kept);
+    return failed;
 }
