@@ -2,8 +2,9 @@
 ** tests/test_cache_sweep.c -- the traversal policy against the texture cache, on
 ** whole-run figures (every frame of the run, timing only):
 **   - a bigger cache is never slower on the same work: texchip.ram swept from 2 to
-**     256 MiB (powers of two and the points between, e.g. 48 MiB) on stream64 and
-**     head, with driver.traversal=auto; the rate may not fall by more than 1%
+**     256 MiB (powers of two and the points between, e.g. 48 MiB) on stream64 (its
+**     3-frame orbit and an 8-frame one) and head, with driver.traversal=auto; the
+**     whole-run rate may not fall by more than 1%
 **     from one size to the next (issue 11, defect 4: auto took the view order at
 **     48 MiB because its three-slab estimate "fit", and LRU refetched);
 **   - a volume whose slab working set exceeds the cache still streams every
@@ -85,7 +86,7 @@ static vxs_scene *scene_for(const char *name)
     return kept;
 }
 
-static totals run_scene(const char *scene, const char *ram, const char *traversal)
+static totals run_scene(const char *scene, int frames, const char *ram, const char *traversal)
 {
     const vxs_scene_info *info = vxs_scene_find(scene);
     assert_non_null(info);
@@ -102,15 +103,16 @@ static totals run_scene(const char *scene, const char *ram, const char *traversa
     memset(&t, 0, sizeof t);
     vxFrameCallback(on_frame, &t);
     vxs_scene *sc = scene_for(scene);
-    for (int f = 0; f < info->frames; f++) {
-        vxs_scene_frame(sc, f, info->frames);
+    int n = frames > 0 ? frames : info->frames;
+    for (int f = 0; f < n; f++) {
+        vxs_scene_frame(sc, f, n);
         vxSwapBuffers();
     }
     vxFinish();
     assert_int_equal(vxGetError(), VX_NO_ERROR);
     vxMakeCurrent(NULL);
     vxDestroyContext(c);
-    assert_int_equal(t.frames, info->frames);
+    assert_int_equal(t.frames, n);
     return t;
 }
 
@@ -120,13 +122,15 @@ static const char *const sweep_sizes[] = {
 };
 #define NSIZES (sizeof sweep_sizes / sizeof sweep_sizes[0])
 
-static void sweep(const char *scene)
+/* frames 0: the scene's own count (an orbit of that many views). */
+static void sweep(const char *scene, int frames)
 {
-    printf("  %s, 2 chipsets, driver.traversal=auto, whole run:\n", scene);
+    printf("  %s, %d frames, 2 chipsets, driver.traversal=auto, whole run:\n", scene,
+           frames ? frames : vxs_scene_find(scene)->frames);
     double prev = 0, worst = 0;
     const char *worst_at = "";
     for (size_t i = 0; i < NSIZES; i++) {
-        totals t = run_scene(scene, sweep_sizes[i], "auto");
+        totals t = run_scene(scene, frames, sweep_sizes[i], "auto");
         double r = rate(&t);
         double change = prev > 0 ? (r - prev) / prev : 0;
         printf("    texchip.ram=%-7s %7.1f M voxels/s  %6.2f MB loaded per frame  (%+.2f%%)\n",
@@ -145,13 +149,14 @@ static void sweep(const char *scene)
 static void test_sweep_stream64(void **st)
 {
     (void)st;
-    sweep("stream64");
+    sweep("stream64", 0);
+    sweep("stream64", 8);       /* more views of the orbit */
 }
 
 static void test_sweep_head(void **st)
 {
     (void)st;
-    sweep("head");
+    sweep("head", 0);
 }
 
 /* The boundary of the issue: at 48 MiB auto is as fast as the best fixed order. */
@@ -159,10 +164,10 @@ static void test_auto_at_boundary(void **st)
 {
     (void)st;
     static const char *const trav[] = { "view", "cache", "tile" };
-    totals a = run_scene("stream64", "48MiB", "auto");
+    totals a = run_scene("stream64", 0, "48MiB", "auto");
     double best = 0;
     for (int i = 0; i < 3; i++) {
-        totals t = run_scene("stream64", "48MiB", trav[i]);
+        totals t = run_scene("stream64", 0, "48MiB", trav[i]);
         printf("  stream64, texchip.ram=48MiB, traversal=%-5s: %.1f M voxels/s\n", trav[i],
                rate(&t) / 1e6);
         if (rate(&t) > best)
