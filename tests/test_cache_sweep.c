@@ -12,7 +12,8 @@
 **     within 5%: the dense 512x512x256 volume through an 8 MiB cache, and the
 **     paper's 512 MB volume (1024x1024x512 8-bit) through the default 16 MiB
 **     cache at 2 chipsets (issue 11, defect 3). The bus bound comes from the
-**     bus model's own cost of one block's DMA (gsc_xfer_ps), not a constant.
+**     bus model's own cost of one block's DMA (gsc_xfer_ps), not a constant;
+**   - the image with tiles and aprons is bit-identical to the image without.
 */
 #include <stdarg.h>
 #include <stddef.h>
@@ -339,11 +340,62 @@ static void test_stream_512mb(void **st)
     volume_free(&v);
 }
 
+/* The image with tiles and aprons is the image without: the chip reads the same
+** voxels, from the block's apron instead of the neighbour's slot. */
+static uint8_t *render_head(const char *ram, const char *traversal, double *loaded)
+{
+    char s_ram[64], s_trav[64], err[256];
+    snprintf(s_ram, sizeof s_ram, "texchip.ram=%s", ram);
+    snprintf(s_trav, sizeof s_trav, "driver.traversal=%s", traversal);
+    const char *sets[] = { s_ram, s_trav, NULL };
+    VXcontext *c = vxCreateContext("vis48xp", 96, 96, sets);
+    assert_non_null(c);
+    vxMakeCurrent(c);
+    totals t;
+    memset(&t, 0, sizeof t);
+    vxFrameCallback(on_frame, &t);
+    vxs_scene *sc = vxs_scene_create("head", 2, err, sizeof err);
+    assert_non_null(sc);
+    vxs_scene_frame(sc, 1, 4);
+    uint8_t *px = malloc(96 * 96 * 4);
+    assert_non_null(px);
+    vxReadPixels(0, 0, 96, 96, VX_RGBA, VX_UNSIGNED_BYTE, px);
+    vxSwapBuffers();
+    vxFinish();
+    assert_int_equal(vxGetError(), VX_NO_ERROR);
+    vxs_scene_destroy(sc);
+    vxMakeCurrent(NULL);
+    vxDestroyContext(c);
+    *loaded = t.loaded;
+    return px;
+}
+
+static void test_image_unchanged(void **st)
+{
+    (void)st;
+    double a_loaded, b_loaded;
+    uint8_t *a = render_head("32MiB", "view", &a_loaded);
+    uint8_t *b = render_head("2MiB", "tile", &b_loaded);
+    printf("  head at 128^3: view order, 32 MiB: %.0f B loaded; tiles with aprons, 2 MiB: %.0f B"
+           " loaded; images %s\n", a_loaded, b_loaded,
+           memcmp(a, b, 96 * 96 * 4) == 0 ? "identical" : "DIFFER");
+    long lit = 0;
+    for (int i = 0; i < 96 * 96 * 4; i++)
+        lit += a[i] != 0;
+    printf("  non-zero bytes in the image: %ld\n", lit);
+    assert_true(lit > 1000);
+    assert_true(b_loaded != a_loaded);      /* another layout really ran */
+    assert_memory_equal(a, b, 96 * 96 * 4);
+    free(a);
+    free(b);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_stream_small_cache),
         cmocka_unit_test(test_stream_512mb),
+        cmocka_unit_test(test_image_unchanged),
         cmocka_unit_test(test_auto_at_boundary),
         cmocka_unit_test(test_sweep_stream64),
         cmocka_unit_test(test_sweep_head),
