@@ -116,6 +116,7 @@ typedef struct run_result {
     double vps, sim_s, bus_util, loaded, misses, mbps;
     double vol_busy[8], tex_busy, ras_max, imbalance;
     int    chipsets;
+    double loaded_run;              /* bytes loaded over the whole run */
     char   bottleneck[192];
 } run_result;
 
@@ -128,9 +129,11 @@ static double get(const stats *s, const char *k)
     return v;
 }
 
-/* Draw `frames` frames of v on a board with the given settings and report frame
-** `at`: the board is pipelined (the host issues frame n+1 while the board finishes
-** frame n), so a frame in the middle of the stream shows the sustained rate. */
+/* Draw `frames` frames of v on a board with the given settings and report the
+** steady state: frames `at` .. frames-1 together (the board is pipelined, the
+** host issues frame n+1 while the board finishes frame n, so one frame's window
+** is not its own work; the windows tile time, so their sum is). Rates are over
+** the summed windows, fractions time-weighted, bytes and misses per frame. */
 static run_result run(const volume *v, int frames, int at, const char *const *settings)
 {
     VXcontext *c = vxCreateContext("vis48xp", v->nx, v->ny, settings);
@@ -148,34 +151,52 @@ static run_result run(const volume *v, int frames, int at, const char *const *se
     vxFinish();
     vx_backend *be = vx_context_backend(c);
     assert_int_equal(be_frame_count(be), frames);
-    const stats *s = be_frame_stats_at(be, (size_t)at);
-    assert_non_null(s);
+    assert_true(at >= 0 && at < frames);
     run_result r;
     memset(&r, 0, sizeof r);
-    r.vps = get(s, "summary.voxels_per_s");
-    r.sim_s = get(s, "summary.sim_time_s");
-    r.bus_util = get(s, "summary.bus.utilization");
-    r.loaded = get(s, "summary.cache.bytes_loaded");
-    r.misses = get(s, "summary.cache.misses");
-    r.mbps = r.sim_s > 0 ? r.loaded / r.sim_s / 1e6 : 0;
-    r.chipsets = (int)get(s, "volchip.chipsets");
-    for (int i = 0; i < r.chipsets && i < 8; i++) {
-        char k[48];
-        snprintf(k, sizeof k, "chips.volchip%d.busy_frac", i);
-        r.vol_busy[i] = get(s, k);
+    const stats *s = NULL;
+    double n = frames - at, voxels = 0;
+    for (int f = 0; f < frames; f++)
+        r.loaded_run += get(be_frame_stats_at(be, (size_t)f), "summary.cache.bytes_loaded");
+    for (int f = at; f < frames; f++) {
+        s = be_frame_stats_at(be, (size_t)f);
+        assert_non_null(s);
+        double t = get(s, "summary.sim_time_s");
+        r.sim_s += t;
+        voxels += get(s, "summary.voxels_per_s") * t;
+        r.bus_util += get(s, "summary.bus.utilization") * t;
+        r.loaded += get(s, "summary.cache.bytes_loaded");
+        r.misses += get(s, "summary.cache.misses");
+        r.chipsets = (int)get(s, "volchip.chipsets");
+        for (int i = 0; i < r.chipsets && i < 8; i++) {
+            char k[48];
+            snprintf(k, sizeof k, "chips.volchip%d.busy_frac", i);
+            r.vol_busy[i] += get(s, k) * t;
+        }
+        r.tex_busy += get(s, "texchip.busy_frac_max") * t;
+        r.ras_max += get(s, "raster.busy_frac_max") * t;
+        r.imbalance += get(s, "raster.imbalance") / n;
     }
-    r.tex_busy = get(s, "texchip.busy_frac_max");
-    r.ras_max = get(s, "raster.busy_frac_max");
-    r.imbalance = get(s, "raster.imbalance");
+    double T = r.sim_s;
+    r.vps = T > 0 ? voxels / T : 0;
+    r.mbps = T > 0 ? r.loaded / T / 1e6 : 0;
+    r.bus_util /= T;
+    r.tex_busy /= T;
+    r.ras_max /= T;
+    for (int i = 0; i < r.chipsets && i < 8; i++)
+        r.vol_busy[i] /= T;
+    r.sim_s = T / n;
+    r.loaded /= n;
+    r.misses /= n;
     snprintf(r.bottleneck, sizeof r.bottleneck, "%s", stats_get_str(s, "summary.bottleneck"));
-    printf("    %d chipset(s): %.1f M voxels/s over %.3f ms; bus %.3f busy, %.1f MB/s loaded,"
-           " misses %.0f\n", r.chipsets, r.vps / 1e6, r.sim_s * 1e3, r.bus_util, r.mbps, r.misses);
+    printf("    %d chipset(s), frames %d-%d: %.1f M voxels/s, %.3f ms a frame; bus %.3f busy, %.1f MB/s loaded,"
+           " misses %.0f a frame\n", r.chipsets, at, frames - 1, r.vps / 1e6, r.sim_s * 1e3, r.bus_util, r.mbps, r.misses);
     printf("      busy: volchips");
     for (int i = 0; i < r.chipsets && i < 8; i++)
         printf(" %.3f", r.vol_busy[i]);
     printf(", texture RAM %.3f, rasterizers max %.3f (imbalance %.3f), host %.3f\n", r.tex_busy,
            r.ras_max, r.imbalance, get(s, "chips.host.busy_frac"));
-    printf("      bottleneck: %s\n", r.bottleneck);
+    printf("      bottleneck of the last frame: %s\n", r.bottleneck);
     vxMakeCurrent(NULL);
     vxDestroyContext(c);
     return r;
@@ -202,7 +223,7 @@ static int teardown_dense(void **st)
 static void test_dense_bus_bound(void **st)
 {
     (void)st;
-    printf("  dense 512x512x256 8-bit (64 MiB) through the 16 MiB cache, second frame:\n");
+    printf("  dense 512x512x256 8-bit (64 MiB) through the 16 MiB cache, frames 1-2 (steady state):\n");
     const char *s2[] = { "run.image=false", "volchip.chipsets=2", NULL };
     const char *s4[] = { "run.image=false", "volchip.chipsets=4", NULL };
     run_result a = run(&dense, 3, 1, s2);
@@ -215,8 +236,11 @@ static void test_dense_bus_bound(void **st)
     assert_true(b.vps >= 235e6 && b.vps <= 255e6);
     assert_non_null(strstr(a.bottleneck, "GSC-2X bus"));
     assert_non_null(strstr(b.bottleneck, "GSC-2X bus"));
-    /* Every block crosses the bus once per frame: the traversal's working set fits. */
-    assert_true(a.loaded == 64.0 * 1024 * 1024);
+    /* Every block crosses the bus once per frame: the traversal's working set fits
+    ** (over the whole run: a pipelined frame's window holds the next one's first loads). */
+    printf("  bytes loaded over the 3 frames: %.0f = %.4f x 3 volumes\n", a.loaded_run,
+           a.loaded_run / (3 * 64.0 * 1024 * 1024));
+    assert_true(a.loaded_run == 3 * 64.0 * 1024 * 1024);
     /* The board's view of the bus: block bytes arriving per second. */
     printf("  GSC-2X sustained block DMA seen from the board: %.1f MB/s (expected 240 +/- 5)\n", a.mbps);
     assert_true(a.mbps >= 235 && a.mbps <= 245);
@@ -235,7 +259,7 @@ static void test_faster_bus_and_bigger_cache(void **st)
     assert_true(b.vps > 1.6 * a.vps);
     assert_true(b.vps < 2.05 * a.vps);
     const char *big[] = { "run.image=false", "volchip.chipsets=2", "texchip.ram=128MiB", NULL };
-    printf("  texture RAM 128 MiB (64 MiB effective), 2 chipsets, second frame:\n");
+    printf("  texture RAM 128 MiB (64 MiB effective), 2 chipsets, frames 1-2 (steady state):\n");
     run_result c = run(&dense, 3, 1, big);
     printf("  resident: misses %.0f, %.1f M voxels/s, bottleneck \"%s\" (expected the volume chips)\n",
            c.misses, c.vps / 1e6, c.bottleneck);
@@ -252,7 +276,7 @@ static void test_resident_scaling(void **st)
     const char *s1[] = { "run.image=false", "volchip.chipsets=1", NULL };
     const char *s2[] = { "run.image=false", "volchip.chipsets=2", NULL };
     const char *s4[] = { "run.image=false", "volchip.chipsets=4", NULL };
-    printf("  resident 128^3, second frame (cache warm):\n");
+    printf("  resident 128^3, frames 1-2 (cache warm):\n");
     run_result a = run(&v, 3, 1, s1);
     run_result b = run(&v, 3, 1, s2);
     run_result c = run(&v, 3, 1, s4);
