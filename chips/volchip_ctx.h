@@ -45,6 +45,8 @@ enum { DP_G_NONE = 0, DP_G_EXACT = 1, DP_G_QUANT = 2 };
 typedef struct dp_ray {
     double a[3], dir[3];            /* as vx_ray */
     long   k0, k1;
+    int16_t rem[4];                 /* under/over with aexp > 0: the accumulator's bits below
+                                       the frame buffer's (value - (pixel << aexp)), per channel */
 } dp_ray;
 
 /* Walk state of a ray: the next sample, its block, and per axis the first k (in
@@ -196,7 +198,8 @@ struct dp_ctx {
     uint16_t             vmask;
     double               maxval;
     double              *ftab;
-    uint64_t            *lutq;          /* straight rgb + corrected alpha, lut_bits */
+    uint64_t            *lutq;          /* straight rgb + corrected alpha * 2^aexp, lut_bits */
+    int                  aexp;          /* alpha exponent: Q holds (c a, a) * 2^aexp (alpha_scale_bits) */
     uint8_t             *int_zero;      /* per intensity code: every reachable entry transparent */
     uint32_t             int_zero_mask; /* table size - 1 (0: one entry, 0 = never skip) */
     uint8_t             *zero_row;      /* labels of a format without an index plane */

@@ -76,16 +76,14 @@ static void generic_kernels(dp_ctx *x)
         x->lmode = DP_L_GENERAL;
 }
 
-/* The fragment operations of the state, the fragment and depth modes, and the
-** specialised loops for them (tiles of at most tw x th pixels). */
+/* The fragment operations of the state and the fragment and depth modes (tiles
+** of at most tw x th pixels); before the tables, which depend on the mode. */
 static VXenum setup_fragments(dp_ctx *x, const dp_options *o, int tw, int th, char *err,
                               size_t errlen)
 {
     const vx_state *s = x->s;
     rfb_ops_init(&x->ops, x->fb, s);
     bool generic = o->generic_fragments || o->generic_kernels;
-    if (o->generic_kernels)
-        generic_kernels(x);
     if (o->path == DP_PATH_ACCUMULATION) {
         vx_state sa = *s;
         sa.depth_test = false;
@@ -114,6 +112,14 @@ static VXenum setup_fragments(dp_ctx *x, const dp_options *o, int tw, int th, ch
             x->zmode = x->ops.depth_func == VX_ALWAYS ? DP_Z_NONE : DP_Z_TEST;
         x->zle = x->ops.depth_func == VX_LEQUAL ? 1 : 0;
     }
+    return VX_NO_ERROR;
+}
+
+/* The specialised loops for the modes and the tables (after dp_build_tables). */
+static VXenum select_loops(dp_ctx *x, const dp_options *o, char *err, size_t errlen)
+{
+    if (o->generic_kernels)
+        generic_kernels(x);
     if (!dp_row_select(x) || !dp_segment_select(x)) {
         sim_errf(err, errlen, "volchip: no specialised loop for this state");  /* a bug */
         return VX_INVALID_OPERATION;
@@ -224,15 +230,18 @@ VXenum dp_render_volume(raster_fb *fb, const vx_state *s, const vx_block_list *b
     dp_draw_rect(s, rect);
     bool any = x->rs.ok && rect[0] < rect[2] && rect[1] < rect[3];
     if (any) {
+        int tw = rect[2] - rect[0] < DP_TILE ? rect[2] - rect[0] : DP_TILE;
+        int th = rect[3] - rect[1] < DP_TILE ? rect[3] - rect[1] : DP_TILE;
+        e = setup_fragments(x, o, tw, th, err, errlen);
+        if (e != VX_NO_ERROR)
+            goto done;
         if (!dp_build_tables(x, err, errlen) || !dp_compute_order(x)) {
             e = VX_OUT_OF_MEMORY;
             sim_errf(err, errlen, "volchip: out of memory for the draw tables");
             goto done;
         }
         x->WS = 1u << p->weight_bits;
-        int tw = rect[2] - rect[0] < DP_TILE ? rect[2] - rect[0] : DP_TILE;
-        int th = rect[3] - rect[1] < DP_TILE ? rect[3] - rect[1] : DP_TILE;
-        e = setup_fragments(x, o, tw, th, err, errlen);
+        e = select_loops(x, o, err, errlen);
         if (e != VX_NO_ERROR)
             goto done;
         if (!block_buffers(x, tw, th))

@@ -35,6 +35,8 @@ typedef struct dp_precision {
     uint64_t color_bits;        /* sample / accumulator / frame-buffer colour bits per channel */
     uint64_t z_bits;            /* depth buffer bits */
     uint64_t subpixel_bits;     /* rasterizer vertex sub-pixel fraction bits */
+    uint64_t alpha_scale_bits;  /* most extra fraction bits of corrected alpha and Q at small sample
+                                   distances (a per-draw exponent; docs/datapath.md) */
 } dp_precision;
 
 extern const cfg_section dp_precision_section;

@@ -37,6 +37,13 @@ static const cfg_param dp_prec_table[] = {
     { "subpixel_bits", CFG_U64, CFG_UNIT_BITS, offsetof(dp_precision, subpixel_bits), 16, 1, 16, NULL,
       "fraction bits of window x,y after the concentrator's float-to-fixed conversion; assumption: "
       "16 keeps triangle coverage identical to float64 except within 2^-17 px of an edge" },
+    { "alpha_scale_bits", CFG_U64, CFG_UNIT_BITS, offsetof(dp_precision, alpha_scale_bits), 12, 0, 12, NULL,
+      "most bits the corrected alpha and the associated colour (Q) are scaled up by when the sample "
+      "distance d is below the LUT's reference distance d0: a per-draw exponent e = min(this, "
+      "floor(log2(d0/d)), the largest that keeps every corrected alpha <= 1), undone in the blend "
+      "(under and over compositing only); 0 = no scaling. Assumption: VolumePro 500 keeps 12-bit "
+      "alpha beside 8-bit colour (hardware-facts.md) for the same reason, that small opacities need "
+      "more fraction bits; 12 reaches d = 1/4096" },
 };
 
 const cfg_section dp_precision_section = {

@@ -15,6 +15,21 @@ static inline uint64_t lerp2(uint64_t a, uint64_t b, uint64_t w, uint64_t wc, in
     return ((a * wc + b * w + rnd) >> W) & DP_LANES;
 }
 
+/* The blends with the alpha exponent e (docs/datapath.md, "Small sample
+** distances"): samples and the ray's accumulator are both at K = M 2^e = 1.0 (the
+** sample's lanes never exceed M, as e keeps a' 2^e <= 1). q(v) = floor((v + c) /
+** (M 2^e)), computed as floor(floor((v + c) / 2^e) / M) (nested floor divisions
+** are exact), the last by rdiv_pow2m1's identity floor(y / M) = (y + (y >> F) + 1)
+** >> F, valid for y <= M(M+1) - 1: v <= M K gives y <= M^2 + M/2.
+** Under: D + rnd(s (K - A) / K) = D + q(s (K - A)), c = K/2 ((M-1)/2 at e = 0).
+** Over:  s + rnd(D (K - sa) / K) = s + D - q(D sa), c = K/2 - 1 (rounding half up
+** of the difference; (M-1)/2 at e = 0). At e = 0 both are the blends of rfb_fragment. */
+static inline uint64_t blend_q(uint64_t v, int F, uint64_t c, int e)
+{
+    uint64_t y = (v + c) >> e;
+    return (y + (y >> F) + 1) >> F;
+}
+
 /* Samples k = ka .. kb (walk order) of one ray inside one classified block. */
 static inline __attribute__((always_inline))
 void segment_t(const dp_segctx *sc, long ka, long kb, const int interp, const int mode, const int zmode,
@@ -22,7 +37,7 @@ void segment_t(const dp_segctx *sc, long ka, long kb, const int interp, const in
 {
     dp_ctx *x = sc->x;
     const dp_qbuf *q = sc->q;
-    const dp_ray *r = &x->rays[sc->pix];
+    dp_ray *r = &x->rays[sc->pix];
     uint8_t *flag = &x->flags[sc->pix];
     raster_fb *tgt = x->acc ? x->acc : x->fb;
     const rfb_ops *ops = x->acc ? &x->ops_acc : &x->ops;
@@ -55,10 +70,22 @@ void segment_t(const dp_segctx *sc, long ka, long kb, const int interp, const in
     const uint32_t zd = tgt->depth[tn];
     const int64_t zle = x->zle;
     uint32_t dr = dst[0], dg = dst[1], db = dst[2], da = dst[3];
+    /* under and over: the accumulator at K = M 2^ae (blend_q); at ae = 0 the pixel */
+    const int ae = mode == DP_M_UNDER || mode == DP_M_OVER ? x->aexp : 0;
+    const uint64_t K = (uint64_t)M << ae, hh = ae > 0 ? (uint64_t)1 << (ae - 1) : 0;
+    const uint64_t uc = ae > 0 ? K / 2 : (M - 1) / 2, oc = ae > 0 ? K / 2 - 1 : (M - 1) / 2;
+    /* A >= term_q at color_bits: the rounded accumulator (A + hh) >> ae */
+    const uint64_t term_k = ((uint64_t)term_q << ae) - hh;
     if (mode != DP_M_GENERIC && da >= term_q) {
         *flag &= (uint8_t)~DP_F_LIVE;
         sc->t->terminated++;
         return;
+    }
+    if (mode == DP_M_UNDER || mode == DP_M_OVER) {
+        dr = (uint32_t)(((uint64_t)dr << ae) + (uint64_t)(int64_t)r->rem[0]);
+        dg = (uint32_t)(((uint64_t)dg << ae) + (uint64_t)(int64_t)r->rem[1]);
+        db = (uint32_t)(((uint64_t)db << ae) + (uint64_t)(int64_t)r->rem[2]);
+        da = (uint32_t)(((uint64_t)da << ae) + (uint64_t)(int64_t)r->rem[3]);
     }
     for (long k = ka;; k += step) {
         double t = (double)k * d;
@@ -125,24 +152,29 @@ void segment_t(const dp_segctx *sc, long ka, long kb, const int interp, const in
             if (mode == DP_M_UNDER || mode == DP_M_OVER) {
                 if (zmode == DP_Z_TEST && !((int64_t)z < (int64_t)zd + zle))
                     goto next;
-                /* the same blend both ways: the destination in front under, the sample over */
-                const int under = mode == DP_M_UNDER;
-                uint64_t fr = under ? dr : sr, fg = under ? dg : sg, fb = under ? db : sb;
-                uint64_t fa = under ? da : sa;
-                uint64_t br = under ? sr : dr, bg = under ? sg : dg, bb = under ? sb : db;
-                uint64_t ba = under ? sa : da;
-                uint64_t f = M - fa;
-                uint64_t nr = fr + rdiv_pow2m1(br * f, F), ng = fg + rdiv_pow2m1(bg * f, F);
-                uint64_t nb = fb + rdiv_pow2m1(bb * f, F), na = fa + rdiv_pow2m1(ba * f, F);
-                dr = (uint32_t)(nr > M ? M : nr);
-                dg = (uint32_t)(ng > M ? M : ng);
-                db = (uint32_t)(nb > M ? M : nb);
-                da = (uint32_t)(na > M ? M : na);
+                /* the sample is (c a, a) 2^ae; one rounding of the exact blend either way */
+                uint64_t nr, ng, nb, na;
+                if (mode == DP_M_UNDER) {
+                    uint64_t f = K - da;
+                    nr = dr + blend_q(sr * f, F, uc, ae);
+                    ng = dg + blend_q(sg * f, F, uc, ae);
+                    nb = db + blend_q(sb * f, F, uc, ae);
+                    na = da + blend_q(sa * f, F, uc, ae);
+                } else {
+                    nr = sr + dr - blend_q((uint64_t)dr * sa, F, oc, ae);
+                    ng = sg + dg - blend_q((uint64_t)dg * sa, F, oc, ae);
+                    nb = sb + db - blend_q((uint64_t)db * sa, F, oc, ae);
+                    na = sa + da - blend_q((uint64_t)da * sa, F, oc, ae);
+                }
+                dr = (uint32_t)(nr > K ? K : nr);
+                dg = (uint32_t)(ng > K ? K : ng);
+                db = (uint32_t)(nb > K ? K : nb);
+                da = (uint32_t)(na > K ? K : na);
                 if (zmode == DP_Z_TRACK && sa > 0 && (step < 0 || !(*flag & DP_F_ZSET))) {
                     x->zfirst[sc->pix] = z;
                     *flag |= DP_F_ZSET;
                 }
-                if (da >= term_q) {
+                if (da >= term_k) {
                     *flag &= (uint8_t)~DP_F_LIVE;
                     sc->t->terminated++;
                     break;
@@ -177,6 +209,19 @@ void segment_t(const dp_segctx *sc, long ka, long kb, const int interp, const in
 next:
         if (k == kb)
             break;
+    }
+    if (mode == DP_M_UNDER || mode == DP_M_OVER) {
+        /* the frame buffer holds the accumulator rounded to color_bits, the ray the rest */
+        uint32_t v[4] = { dr, dg, db, da };
+        for (int ch = 0; ch < 4; ch++) {
+            uint32_t p = (uint32_t)((v[ch] + hh) >> ae);
+            r->rem[ch] = (int16_t)((int64_t)v[ch] - ((int64_t)p << ae));
+            v[ch] = p;
+        }
+        dr = v[0];
+        dg = v[1];
+        db = v[2];
+        da = v[3];
     }
     if (mode != DP_M_GENERIC) {
         dst[0] = (uint16_t)dr;

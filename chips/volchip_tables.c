@@ -13,6 +13,29 @@
 #include "api/vx_math.h"
 #include "sim/error.h"
 
+/* The alpha exponent e of a draw (docs/datapath.md, "Small sample distances"): Q
+** holds (c a', a') 2^e. 0 unless the blend is under or over compositing and d < d0;
+** else the largest e <= alpha_scale_bits with (d/d0) 2^e <= 1 and every corrected
+** alpha a' 2^e <= 1, so that no entry saturates. Decided by exact comparisons of
+** doubles scaled by powers of two. */
+static int alpha_exponent(const dp_ctx *x, double expo)
+{
+    const vx_state *s = x->s;
+    int cap = (int)x->p.alpha_scale_bits;
+    if (cap == 0 || !(expo < 1.0) || (x->mode != DP_M_UNDER && x->mode != DP_M_OVER))
+        return 0;
+    double amax = 0.0;
+    for (int e = 0; e < s->lut_size; e++) {
+        double a = 1.0 - pow(1.0 - (double)s->lut[4 * (size_t)e + 3], expo);
+        a = !(a > 0) ? 0 : a > 1 ? 1 : a;
+        amax = a > amax ? a : amax;
+    }
+    int e = 0;
+    while (e < cap && ldexp(expo, e + 1) <= 1.0 && ldexp(amax, e + 1) <= 1.0)
+        e++;
+    return e;
+}
+
 bool dp_build_tables(dp_ctx *x, char *err, size_t errlen)
 {
     const vx_state *s = x->s;
@@ -69,6 +92,7 @@ bool dp_build_tables(dp_ctx *x, char *err, size_t errlen)
         goto oom;
     double SCd = (double)x->SC;
     double expo = s->sample_distance / s->lut_ref_distance;
+    x->aexp = alpha_exponent(x, expo);
     for (int e = 0; e < s->lut_size; e++) {
         const float *L = s->lut + 4 * (size_t)e;
         /* pow(y, 1) is y exactly (a correctly rounded pow), so d == d0 needs no call */
@@ -80,7 +104,7 @@ bool dp_build_tables(dp_ctx *x, char *err, size_t errlen)
             q[ch] = (uint64_t)floor(v * SCd + 0.5);
         }
         a = !(a > 0) ? 0 : a > 1 ? 1 : a;
-        q[3] = (uint64_t)floor(a * SCd + 0.5);
+        q[3] = (uint64_t)floor(ldexp(a, x->aexp) * SCd + 0.5);     /* exact scaling by 2^aexp */
         x->lutq[e] = pack4(q[0], q[1], q[2], q[3]);
     }
     /* intensity values whose every reachable entry is transparent (fields disjoint);

@@ -104,6 +104,7 @@ static void phase_setup(dp_ctx *x, int tid)
                 continue;
             }
             x->flags[pix] = DP_F_LIVE;
+            memset(r->rem, 0, sizeof r->rem);
             t->rays_hit++;
             dp_walk_start(x, r, &x->walk[pix]);
         }
