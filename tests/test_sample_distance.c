@@ -69,11 +69,15 @@ static metrics run_case(const sd_case *c, bool f2b, const dp_precision *p)
     return m;
 }
 
+/* Max error per distance, both orders; gated at 2 LSB (MAX_LSB) and 48 dB at every
+** distance down to 0.001 (docs/datapath.md, "Small sample distances": the bound
+** holds while the alpha exponent reaches floor(log2(d0/d))). */
 static void test_sample_distances(void **st)
 {
     (void)st;
     dp_precision p;
     dp_precision_default(&p);
+    int worst = 0;
     for (int o = 0; o < 2; o++) {
         bool f2b = o == 0;
         for (size_t i = 0; i < NCASES; i++) {
@@ -83,14 +87,34 @@ static void test_sample_distances(void **st)
             snprintf(name, sizeof name, "d = %.6g, %s, %d^3 at %dx%d:", c->d, f2b ? "f2b" : "b2f",
                      c->n, c->size, c->size);
             report(name, m);
+            worst = m.maxe > worst ? m.maxe : worst;
+            assert_true(m.maxe <= MAX_LSB);
+            assert_true(m.psnr >= MIN_PSNR);
         }
     }
+    printf("    worst over all distances: %d LSB\n", worst);
+}
+
+/* Without the exponent (alpha_scale_bits = 0, the datapath before issue 11) the
+** error grows as d falls: the gate above is not vacuous. Measured at 0.001, where
+** 16-bit alpha keeps about 3 significant bits of a 1% opacity. */
+static void test_without_exponent(void **st)
+{
+    (void)st;
+    dp_precision p;
+    dp_precision_default(&p);
+    p.alpha_scale_bits = 0;
+    const sd_case *c = &sd_cases[NCASES - 1];
+    metrics m = run_case(c, true, &p);
+    report("alpha_scale_bits = 0, d = 0.001, f2b:", m);
+    assert_true(m.maxe > MAX_LSB);
 }
 
 int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_sample_distances),
+        cmocka_unit_test(test_without_exponent),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
