@@ -102,6 +102,8 @@ typedef struct dp_work {
                                            none (no segment sampled, or dp_count_work) */
     int            classify_spec;       /* the classification row loop that ran
                                            (dp_classify_spec_name), -1: none */
+    int            alpha_exponent;      /* the draw's alpha exponent e (docs/datapath.md,
+                                           "Small sample distances"), 0 when none */
     /* diagnostics of dp_count_work (0 from dp_render_volume) */
     uint64_t       ortho_rays;          /* rays of an orthographic view counted from the frame's
                                            direction, without their exact set-up */

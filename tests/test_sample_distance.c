@@ -39,7 +39,7 @@ static const sd_case sd_cases[] = {
 
 /* The shaded head of tests/test_bittrue.c (intensity x gradient LUT, two lights),
 ** 8-bit, orthographic, at sample distance c->d. */
-static metrics run_case(const sd_case *c, bool f2b, const dp_precision *p)
+static metrics run_case(const sd_case *c, bool f2b, const dp_precision *p, int *aexp)
 {
     VXcontext *ctx;
     dual *du = dual_new(c->size, c->size, 16, p, &ctx);
@@ -62,6 +62,7 @@ static metrics run_case(const sd_case *c, bool f2b, const dp_precision *p)
     compositing(f2b);
     vol_draw(&v);
     metrics m = compare(du);
+    *aexp = du->work.alpha_exponent;
     assert_true(nonzero_pixels(du) > c->size * c->size / 20);
     free(lut);
     vxuFreeBlocks(&v.b);
@@ -82,11 +83,17 @@ static void test_sample_distances(void **st)
         bool f2b = o == 0;
         for (size_t i = 0; i < NCASES; i++) {
             const sd_case *c = &sd_cases[i];
-            metrics m = run_case(c, f2b, &p);
+            int e;
+            metrics m = run_case(c, f2b, &p, &e);
             char name[96];
             snprintf(name, sizeof name, "d = %.6g, %s, %d^3 at %dx%d:", c->d, f2b ? "f2b" : "b2f",
                      c->n, c->size, c->size);
             report(name, m);
+            /* the exponent is floor(log2(d0/d)) here: the LUT's largest corrected alpha is
+            ** small enough at every distance (its alpha is at most 0.35) */
+            int want = (int)floor(-log2(c->d));
+            printf("      alpha exponent %d (floor(log2(d0/d)) = %d)\n", e, want);
+            assert_int_equal(e, want);
             worst = m.maxe > worst ? m.maxe : worst;
             assert_true(m.maxe <= MAX_LSB);
             assert_true(m.psnr >= MIN_PSNR);
@@ -105,8 +112,10 @@ static void test_without_exponent(void **st)
     dp_precision_default(&p);
     p.alpha_scale_bits = 0;
     const sd_case *c = &sd_cases[NCASES - 1];
-    metrics m = run_case(c, true, &p);
+    int e;
+    metrics m = run_case(c, true, &p, &e);
     report("alpha_scale_bits = 0, d = 0.001, f2b:", m);
+    assert_int_equal(e, 0);
     assert_true(m.maxe > MAX_LSB);
 }
 
