@@ -39,10 +39,13 @@ static const sd_case sd_cases[] = {
 
 /* The shaded head of tests/test_bittrue.c (intensity x gradient LUT, two lights),
 ** 8-bit, orthographic, at sample distance c->d. */
-static metrics run_case(const sd_case *c, bool f2b, const dp_precision *p, int *aexp)
+static metrics run_case(const sd_case *c, bool f2b, const dp_precision *p, int *aexp,
+                        const dp_options *twin)
 {
     VXcontext *ctx;
     dual *du = dual_new(c->size, c->size, 16, p, &ctx);
+    if (twin)
+        dual_add_twin(du, twin);
     vol v;
     vol_build(&v, V_HEAD, VX_INTENSITY8, c->n, 16);
     float *lut = calloc(65536 * 4, sizeof(float));
@@ -63,6 +66,10 @@ static metrics run_case(const sd_case *c, bool f2b, const dp_precision *p, int *
     vol_draw(&v);
     metrics m = compare(du);
     *aexp = du->work.alpha_exponent;
+    if (twin) {
+        assert_int_equal(du->twin_work.alpha_exponent, *aexp);
+        assert_true(dual_twin_same(du));
+    }
     assert_true(nonzero_pixels(du) > c->size * c->size / 20);
     free(lut);
     vxuFreeBlocks(&v.b);
@@ -84,7 +91,7 @@ static void test_sample_distances(void **st)
         for (size_t i = 0; i < NCASES; i++) {
             const sd_case *c = &sd_cases[i];
             int e;
-            metrics m = run_case(c, f2b, &p, &e);
+            metrics m = run_case(c, f2b, &p, &e, NULL);
             char name[96];
             snprintf(name, sizeof name, "d = %.6g, %s, %d^3 at %dx%d:", c->d, f2b ? "f2b" : "b2f",
                      c->n, c->size, c->size);
@@ -113,10 +120,39 @@ static void test_without_exponent(void **st)
     p.alpha_scale_bits = 0;
     const sd_case *c = &sd_cases[NCASES - 1];
     int e;
-    metrics m = run_case(c, true, &p, &e);
+    metrics m = run_case(c, true, &p, &e, NULL);
     report("alpha_scale_bits = 0, d = 0.001, f2b:", m);
     assert_int_equal(e, 0);
     assert_true(m.maxe > MAX_LSB);
+}
+
+/* The accumulator's low bits live with each ray between its segments: the image is
+** the same at 1, 3 and 8 threads (the default draws with 2), both orders, at e = 6. */
+static void test_threads_same(void **st)
+{
+    (void)st;
+    dp_precision p;
+    dp_precision_default(&p);
+    static const int nt[] = { 1, 3, 8 };
+    for (int o = 0; o < 2; o++)
+        for (size_t i = 0; i < sizeof nt / sizeof nt[0]; i++) {
+            dp_options t;
+            memset(&t, 0, sizeof t);          /* the defaults: rasterizer path */
+            t.threads = nt[i];
+            int e;
+            run_case(&sd_cases[5], o == 0, &p, &e, &t);
+            printf("    d = 0.01, %s: %d threads bit-identical to 2 (exponent %d)\n",
+                   o == 0 ? "f2b" : "b2f", nt[i], e);
+            assert_int_equal(e, 6);
+        }
+    /* the accumulation path keeps the low bits the same way: front to back into a
+    ** cleared buffer it is the rasterizer path bit for bit (docs/datapath.md) */
+    dp_options a;
+    memset(&a, 0, sizeof a);
+    a.path = DP_PATH_ACCUMULATION;
+    int e;
+    run_case(&sd_cases[5], true, &p, &e, &a);
+    printf("    d = 0.01, f2b: accumulation path bit-identical to the rasterizer path\n");
 }
 
 int main(void)
@@ -124,6 +160,7 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_sample_distances),
         cmocka_unit_test(test_without_exponent),
+        cmocka_unit_test(test_threads_same),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
