@@ -24,16 +24,17 @@
 #include "api/vx_blocks.h"
 #include "chips/raster_fb.h"
 #include "chips/volchip_datapath.h"
+#include "sim/cmd/scenes.h"
 #include "tests/bittrue_dual.h"
 
 typedef struct sd_case {
     double d;
-    int    n, size;         /* volume edge, image edge (smaller below 0.01: the reference's time) */
+    int    n, size;         /* volume edge, image edge of the procedural head */
 } sd_case;
 
 static const sd_case sd_cases[] = {
-    { 0.5, 96, 64 }, { 0.25, 96, 64 }, { 0.1, 96, 64 }, { 1.0 / 32, 96, 64 }, { 1.0 / 64, 96, 64 },
-    { 0.01, 96, 64 }, { 0.005, 96, 64 }, { 0.001, 96, 64 },
+    { 0.5, 64, 48 }, { 0.25, 64, 48 }, { 0.1, 64, 48 }, { 1.0 / 32, 64, 48 }, { 1.0 / 64, 64, 48 },
+    { 0.01, 64, 48 }, { 0.005, 64, 48 }, { 0.001, 64, 48 },
 };
 #define NCASES (sizeof sd_cases / sizeof sd_cases[0])
 
@@ -109,6 +110,73 @@ static void test_sample_distances(void **st)
     printf("    worst over all distances: %d LSB\n", worst);
 }
 
+/* ---------------------------------------------------------------- built-in scenes */
+
+/* The built-in scenes set d = 1 (sim/cmd/scenes.c); this backend draws their volumes
+** at sd_d instead, the same state into both renderers. */
+static double sd_d = 1.0;
+static VXenum sd_volume(vx_backend *b, const vx_state *s, const vx_block_list *bl)
+{
+    vx_state t = *s;
+    t.sample_distance = sd_d;
+    return du_volume(b, &t, bl);
+}
+
+static metrics run_scene(const char *name, double dist, const dp_precision *p, int *aexp)
+{
+    static vx_backend_ops ops;
+    ops = du_ops;
+    ops.draw_volume = sd_volume;
+    sd_d = dist;
+    VXcontext *ctx;
+    dual *du = dual_new(96, 96, 32, p, &ctx);
+    du->base.ops = &ops;
+    char err[256];
+    vxs_scene *sc = vxs_scene_create(name, 4, err, sizeof err);
+    assert_non_null(sc);
+    vxs_scene_frame(sc, 0, vxs_scene_find(name)->frames);
+    assert_int_equal(vxGetError(), VX_NO_ERROR);
+    metrics m = compare(du);
+    assert_true(nonzero_pixels(du) > 50);
+    *aexp = du->work.alpha_exponent;
+    vxs_scene_destroy(sc);
+    vxDestroyContext(ctx);
+    return m;
+}
+
+/* Every built-in compositing scene at 1/4 scale (96x96, frame 0) at 1/64 and 0.005
+** (0.001 costs the reference 14 s a scene), the head at every distance of the list:
+** max <= 2 LSB and 48 dB. Before the exponent the head measured 5 LSB at 1/64, 16 at
+** 0.005 and 27 at 0.001 (docs/datapath.md, "Small sample distances"). */
+static void test_builtin_scenes(void **st)
+{
+    (void)st;
+    dp_precision p;
+    dp_precision_default(&p);
+    int worst = 0;
+    for (size_t i = 0; i < vxs_scene_count(); i++) {
+        const char *name = vxs_scene_at(i)->name;
+        bool head = strcmp(name, "head") == 0;
+        if (strcmp(name, "vessels") == 0)
+            continue;       /* MIP: no exponent (e = 0), and its maximum of c a' fades with d */
+        for (size_t k = 0; k < NCASES; k++) {
+            double dist = sd_cases[k].d;
+            if (!head && dist != 1.0 / 64 && dist != 0.005)
+                continue;
+            int e;
+            metrics m = run_scene(name, dist, &p, &e);
+            char label[96];
+            snprintf(label, sizeof label, "%s (1/4 scale) d = %.6g, e = %d:", name, dist, e);
+            report(label, m);
+            assert_int_equal(e, (int)floor(-log2(dist)));
+            worst = m.maxe > worst ? m.maxe : worst;
+            assert_true(m.maxe <= MAX_LSB);
+            assert_true(m.psnr >= MIN_PSNR);
+        }
+    }
+    printf("    worst over the scenes: %d LSB\n", worst);
+}
+
 /* Without the exponent (alpha_scale_bits = 0, the datapath before issue 11) the
 ** error grows as d falls: the gate above is not vacuous. Measured at 0.001, where
 ** 16-bit alpha keeps about 3 significant bits of a 1% opacity. */
@@ -124,6 +192,10 @@ static void test_without_exponent(void **st)
     report("alpha_scale_bits = 0, d = 0.001, f2b:", m);
     assert_int_equal(e, 0);
     assert_true(m.maxe > MAX_LSB);
+    m = run_scene("head", 1.0 / 64, &p, &e);
+    report("alpha_scale_bits = 0, built-in head, d = 1/64:", m);
+    assert_int_equal(e, 0);
+    assert_true(m.maxe > MAX_LSB);
 }
 
 /* The accumulator's low bits live with each ray between its segments: the image is
@@ -134,13 +206,14 @@ static void test_threads_same(void **st)
     dp_precision p;
     dp_precision_default(&p);
     static const int nt[] = { 1, 3, 8 };
+    static const sd_case small = { 0.01, 40, 32 };
     for (int o = 0; o < 2; o++)
         for (size_t i = 0; i < sizeof nt / sizeof nt[0]; i++) {
             dp_options t;
             memset(&t, 0, sizeof t);          /* the defaults: rasterizer path */
             t.threads = nt[i];
             int e;
-            run_case(&sd_cases[5], o == 0, &p, &e, &t);
+            run_case(&small, o == 0, &p, &e, &t);
             printf("    d = 0.01, %s: %d threads bit-identical to 2 (exponent %d)\n",
                    o == 0 ? "f2b" : "b2f", nt[i], e);
             assert_int_equal(e, 6);
@@ -151,13 +224,14 @@ static void test_threads_same(void **st)
     memset(&a, 0, sizeof a);
     a.path = DP_PATH_ACCUMULATION;
     int e;
-    run_case(&sd_cases[5], true, &p, &e, &a);
+    run_case(&small, true, &p, &e, &a);
     printf("    d = 0.01, f2b: accumulation path bit-identical to the rasterizer path\n");
 }
 
 int main(void)
 {
     const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_builtin_scenes),
         cmocka_unit_test(test_sample_distances),
         cmocka_unit_test(test_without_exponent),
         cmocka_unit_test(test_threads_same),
