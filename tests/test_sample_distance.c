@@ -40,6 +40,8 @@ static const sd_case sd_cases[] = {
 
 /* The shaded head of tests/test_bittrue.c (intensity x gradient LUT, two lights),
 ** 8-bit, orthographic, at sample distance c->d. */
+static float sd_extra_alpha = -1;      /* >= 0: LUT entry 0xffff gets this alpha */
+
 static metrics run_case(const sd_case *c, bool f2b, const dp_precision *p, int *aexp,
                         const dp_options *twin)
 {
@@ -52,6 +54,8 @@ static metrics run_case(const sd_case *c, bool f2b, const dp_precision *p, int *
     float *lut = calloc(65536 * 4, sizeof(float));
     assert_non_null(lut);
     lut_head(lut);
+    if (sd_extra_alpha >= 0)
+        lut[4 * 0xffff + 3] = sd_extra_alpha;   /* I = 255 with the steepest gradient */
     vxClearColor(0, 0, 0, 0);
     vxClear(VX_COLOR_BUFFER_BIT | VX_DEPTH_BUFFER_BIT);
     static const double sp[3] = { 1, 1, 1 };
@@ -198,6 +202,35 @@ static void test_without_exponent(void **st)
     assert_true(m.maxe > MAX_LSB);
 }
 
+/* Where the exponent is cut short (docs/datapath.md): the LUT's largest corrected
+** alpha limits it, so one entry of alpha 0.99 allows 5 at d = 0.005 instead of 7, and
+** an entry of alpha 1 none at all. Prints the error then;
+** asserts the exponent, and that with none the image is the unscaled datapath's. */
+static void test_exponent_limits(void **st)
+{
+    (void)st;
+    dp_precision p, p0;
+    dp_precision_default(&p);
+    p0 = p;
+    p0.alpha_scale_bits = 0;
+    static const sd_case c = { 0.005, 64, 48 };
+    static const struct { float a; int e; } lim[] = { { 0.99f, 5 }, { 1.0f, 0 } };
+    for (size_t i = 0; i < sizeof lim / sizeof lim[0]; i++) {
+        sd_extra_alpha = lim[i].a;
+        int e, e0;
+        metrics m = run_case(&c, true, &p, &e, NULL);
+        metrics m0 = run_case(&c, true, &p0, &e0, NULL);
+        char name[96];
+        snprintf(name, sizeof name, "d = 0.005, LUT max alpha %.2f, e = %d:", (double)lim[i].a, e);
+        report(name, m);
+        assert_int_equal(e, lim[i].e);
+        assert_int_equal(e0, 0);
+        if (lim[i].e == 0)
+            assert_true(m.maxe == m0.maxe && m.rmse == m0.rmse);
+    }
+    sd_extra_alpha = -1;
+}
+
 /* The accumulator's low bits live with each ray between its segments: the image is
 ** the same at 1, 3 and 8 threads (the default draws with 2), both orders, at e = 6. */
 static void test_threads_same(void **st)
@@ -234,6 +267,7 @@ int main(void)
         cmocka_unit_test(test_builtin_scenes),
         cmocka_unit_test(test_sample_distances),
         cmocka_unit_test(test_without_exponent),
+        cmocka_unit_test(test_exponent_limits),
         cmocka_unit_test(test_threads_same),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
