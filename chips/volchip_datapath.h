@@ -35,6 +35,8 @@ typedef struct dp_precision {
     uint64_t color_bits;        /* sample / accumulator / frame-buffer colour bits per channel */
     uint64_t z_bits;            /* depth buffer bits */
     uint64_t subpixel_bits;     /* rasterizer vertex sub-pixel fraction bits */
+    uint64_t alpha_scale_bits;  /* most extra fraction bits of corrected alpha and Q at small sample
+                                   distances (a per-draw exponent; docs/datapath.md) */
 } dp_precision;
 
 extern const cfg_section dp_precision_section;
@@ -100,6 +102,8 @@ typedef struct dp_work {
                                            none (no segment sampled, or dp_count_work) */
     int            classify_spec;       /* the classification row loop that ran
                                            (dp_classify_spec_name), -1: none */
+    int            alpha_exponent;      /* the draw's alpha exponent e (docs/datapath.md,
+                                           "Small sample distances"), 0 when none */
     /* diagnostics of dp_count_work (0 from dp_render_volume) */
     uint64_t       ortho_rays;          /* rays of an orthographic view counted from the frame's
                                            direction, without their exact set-up */
