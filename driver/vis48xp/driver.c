@@ -520,10 +520,14 @@ static VXenum drv_draw_volume(vx_backend *vb, const vx_state *s, const vx_block_
         fi->blocks_processed++;
         fi->voxels_processed += c->voxels;
         fi->voxel_bytes += c->voxels * per_voxel;
+        fi->apron_bytes += drv_traversal_apron_voxels(&info, &g, bi) * per_voxel;
         fi->samples += c->samples;
         fi->fragments += c->fragments;
     }
     d->ncmds = nc;
+    fi->traversal = ordered ? (int)info.chosen : 0;
+    fi->tiles = info.ntiles;
+    fi->est_load_bytes = ordered ? info.fetch_bytes : 0;
     drv_traversal_info_free(&info);
     /* The LUT goes down only when what the board holds is stale. */
     if (!lut_held(b, s, lut_unchanged)) {

@@ -145,5 +145,14 @@ void drv_report_frame(stats *s, drv_machine *m, const drv_stream *st, const drv_
     stats_set_f64(s, "host.real_time_factor", fi->wall_s > 0 ? secs / fi->wall_s : 0, "ratio",
                   "simulated seconds per wall-clock second (> 1: faster than the real machine)");
     stats_set_u64(s, "host.empty_scans", fi->empty_scans, "count", "empty-block lists computed");
+    static const char *const trav[] = { "none", "view", "cache", "tile" };
+    stats_set_str(s, "driver.traversal", fi->traversal >= 0 && fi->traversal < 4 ? trav[fi->traversal] : "?",
+                  "the block order of the frame's last volume draw (driver.traversal=auto chooses; docs/driver.md)");
+    stats_set_u64(s, "driver.tiles", (uint64_t)(fi->tiles > 0 ? fi->tiles : 0), "count",
+                  "tiles of that order (1: untiled)");
+    stats_set_u64(s, "driver.apron_bytes", fi->apron_bytes, "B",
+                  "apron bytes of the frame's processed blocks, moved with a block when it misses");
+    stats_set_u64(s, "driver.estimated_load_bytes", fi->est_load_bytes, "B",
+                  "the traversal's estimate of the bytes the last draw loads per frame in a steady stream");
     stats_set_u64(s, "run.image", fi->image ? 1 : 0, "bool", "1 if the bit-true image was computed");
 }

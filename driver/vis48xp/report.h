@@ -29,6 +29,10 @@ typedef struct drv_frame_info {
     uint64_t blocks_processed, blocks_skipped, blocks_empty;
     uint64_t samples, fragments;
     uint64_t voxel_bytes;           /* stored bytes of the processed voxels */
+    int      traversal;             /* the last draw's order (drv_trav_policy), 0: no draw */
+    int      tiles;                 /* its tiles (1: untiled) */
+    uint64_t apron_bytes;           /* apron bytes of the processed blocks (moved on a miss) */
+    uint64_t est_load_bytes;        /* the last draw's estimate of the bytes a frame loads */
     uint64_t triangles;
     uint64_t empty_scans;           /* empty-block lists computed */
     bool     image;                 /* bit-true image computed */
