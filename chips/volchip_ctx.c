@@ -80,7 +80,7 @@ bool dp_work_reset(dp_work *w, int nblocks, int nchips)
     w->classified_blocks = w->fallback_rays = w->terminated_rays = 0;
     w->ortho_rays = w->ortho_refetched = 0;
     w->segment_spec = w->classify_spec = -1;
-    w->alpha_exponent = 0;
+    w->alpha_exponent = w->alpha_exponent_wanted = 0;
     return true;
 }
 

@@ -200,6 +200,7 @@ struct dp_ctx {
     double              *ftab;
     uint64_t            *lutq;          /* straight rgb + corrected alpha * 2^aexp, lut_bits */
     int                  aexp;          /* alpha exponent: Q holds (c a, a) * 2^aexp (alpha_scale_bits) */
+    int                  aexp_wanted;   /* the exponent the sample distance asked for (aexp <= it) */
     uint8_t             *int_zero;      /* per intensity code: every reachable entry transparent */
     uint32_t             int_zero_mask; /* table size - 1 (0: one entry, 0 = never skip) */
     uint8_t             *zero_row;      /* labels of a format without an index plane */

@@ -263,6 +263,7 @@ VXenum dp_render_volume(raster_fb *fb, const vx_state *s, const vx_block_list *b
         work->segment_spec = segments > 0 ? x->segment_spec : -1;
         work->classify_spec = x->classified > 0 ? x->classify_spec : -1;
         work->alpha_exponent = x->aexp;
+        work->alpha_exponent_wanted = x->aexp_wanted;
     }
     goto done;
 oom:

@@ -104,6 +104,9 @@ typedef struct dp_work {
                                            (dp_classify_spec_name), -1: none */
     int            alpha_exponent;      /* the draw's alpha exponent e (docs/datapath.md,
                                            "Small sample distances"), 0 when none */
+    int            alpha_exponent_wanted; /* what the sample distance asked for: larger than
+                                           alpha_exponent when a LUT entry near opacity 1 cut
+                                           it short, and the small-distance bound is lost */
     /* diagnostics of dp_count_work (0 from dp_render_volume) */
     uint64_t       ortho_rays;          /* rays of an orthographic view counted from the frame's
                                            direction, without their exact set-up */

@@ -18,12 +18,16 @@
 ** else the largest e <= alpha_scale_bits with (d/d0) 2^e <= 1 and every corrected
 ** alpha a' 2^e <= 1, so that no entry saturates. Decided by exact comparisons of
 ** doubles scaled by powers of two. */
-static int alpha_exponent(const dp_ctx *x, double expo)
+static int alpha_exponent(const dp_ctx *x, double expo, int *wanted)
 {
     const vx_state *s = x->s;
     int cap = (int)x->p.alpha_scale_bits;
+    *wanted = 0;
     if (cap == 0 || !(expo < 1.0) || (x->mode != DP_M_UNDER && x->mode != DP_M_OVER))
         return 0;
+    /* What the distance alone asks for; a LUT entry near opacity 1 may cut it short. */
+    while (*wanted < cap && ldexp(expo, *wanted + 1) <= 1.0)
+        ++*wanted;
     double amax = 0.0;
     for (int e = 0; e < s->lut_size; e++) {
         double a = 1.0 - pow(1.0 - (double)s->lut[4 * (size_t)e + 3], expo);
@@ -92,7 +96,7 @@ bool dp_build_tables(dp_ctx *x, char *err, size_t errlen)
         goto oom;
     double SCd = (double)x->SC;
     double expo = s->sample_distance / s->lut_ref_distance;
-    x->aexp = alpha_exponent(x, expo);
+    x->aexp = alpha_exponent(x, expo, &x->aexp_wanted);
     for (int e = 0; e < s->lut_size; e++) {
         const float *L = s->lut + 4 * (size_t)e;
         /* pow(y, 1) is y exactly (a correctly rounded pow), so d == d0 needs no call */

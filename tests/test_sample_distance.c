@@ -261,6 +261,77 @@ static void test_threads_same(void **st)
     printf("    d = 0.01, f2b: accumulation path bit-identical to the rasterizer path\n");
 }
 
+/* The frame report says when the exponent was cut short (driver.alpha_short_draws,
+** with the exponent and what the distance asked for), which `vxsim` turns into a
+** warning: a 16^3 slab at d = 0.005 with a LUT whose top entry is opaque, against
+** one whose top entry is 0.5. */
+static void draw_short(float top, uint64_t *shortd, uint64_t *e, uint64_t *want)
+{
+    VXcontext *ctx = vxCreateContext("vis48xp", 24, 24, NULL);
+    assert_non_null(ctx);
+    vxMakeCurrent(ctx);
+    enum { N = 16 };
+    static uint8_t vox[N * N * N];
+    for (int i = 0; i < N * N * N; i++)
+        vox[i] = (uint8_t)(i % 7 == 0 ? 255 : 40 + i % 50);
+    VXUblocks bl;
+    assert_int_equal(vxuBuildBlocks(VX_INTENSITY8, N, N, N, vox, NULL, 32, &bl), VX_NO_ERROR);
+    /* The whole table: the exponent looks at every entry, reachable or not. */
+    static float lut[65536 * 4];
+    for (int i = 0; i < 65536; i++) {
+        lut[4 * i] = lut[4 * i + 1] = lut[4 * i + 2] = (float)(i & 255) / 255.0f;
+        lut[4 * i + 3] = (i & 255) == 255 ? top : 0.002f * (float)(i % 50);
+    }
+    vxVolumeSize(N, N, N);
+    vxVolumeFormat(VX_INTENSITY8);
+    vxClassifyField(VX_INTENSITY, 8, 0);
+    vxLookupTable(65536, VX_FLOAT, lut);
+    vxMatrixMode(VX_PROJECTION);
+    vxLoadIdentity();
+    vxOrtho(-2, 18, -2, 18, -40, 40);
+    vxMatrixMode(VX_MODELVIEW);
+    vxLoadIdentity();
+    vxViewport(0, 0, 24, 24);
+    vxSampleDistance(0.005);
+    vxEnable(VX_BLEND);
+    vxDepthMask(VX_FALSE);
+    vxOrdering(VX_FRONT_TO_BACK);
+    vxBlendFunc(VX_ONE_MINUS_DST_ALPHA, VX_ONE);      /* under: the exponent applies */
+    vxBlendEquation(VX_FUNC_ADD);
+    vxClear(VX_COLOR_BUFFER_BIT | VX_DEPTH_BUFFER_BIT);
+    vxDrawVolume(bl.count, (const void *const *)bl.blocks, bl.actions, bl.sizes);
+    vxSwapBuffers();
+    vxFinish();
+    assert_int_equal(vxGetError(), VX_NO_ERROR);
+    VXcounter c;
+    assert_true(vxGetCounterByName(0, "driver.alpha_short_draws", &c));
+    *shortd = c.u;
+    assert_true(vxGetCounterByName(0, "driver.alpha_exponent", &c));
+    *e = c.u;
+    assert_true(vxGetCounterByName(0, "driver.alpha_exponent_wanted", &c));
+    *want = c.u;
+    vxuFreeBlocks(&bl);
+    vxDestroyContext(ctx);
+}
+
+static void test_short_exponent_reported(void **st)
+{
+    (void)st;
+    uint64_t s1, e1, w1, s2, e2, w2;
+    draw_short(1.0f, &s1, &e1, &w1);
+    draw_short(0.5f, &s2, &e2, &w2);
+    printf("    d = 0.005, top LUT alpha 1: exponent %llu of %llu asked, short draws %llu;"
+           " top alpha 0.5: %llu of %llu, short %llu\n", (unsigned long long)e1,
+           (unsigned long long)w1, (unsigned long long)s1, (unsigned long long)e2,
+           (unsigned long long)w2, (unsigned long long)s2);
+    assert_int_equal(w1, 7);        /* floor(log2(1 / 0.005)) */
+    assert_int_equal(e1, 0);
+    assert_int_equal(s1, 1);
+    assert_int_equal(w2, 7);
+    assert_true(e2 >= 1 && e2 <= 7);
+    assert_int_equal(s2, e2 < w2 ? 1 : 0);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -269,6 +340,7 @@ int main(void)
         cmocka_unit_test(test_without_exponent),
         cmocka_unit_test(test_exponent_limits),
         cmocka_unit_test(test_threads_same),
+        cmocka_unit_test(test_short_exponent_reported),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

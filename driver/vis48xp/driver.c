@@ -394,6 +394,12 @@ static VXenum drv_draw_volume(vx_backend *vb, const vx_state *s, const vx_block_
         snprintf(b->msg, sizeof b->msg, "vis48xp: %s", err);
         return e;
     }
+    if (m->run.image) {
+        drv_frame_info *af = info_of(issuing(b));
+        af->alpha_exp = b->work.alpha_exponent;
+        af->alpha_exp_wanted = b->work.alpha_exponent_wanted;
+        af->alpha_short_draws += b->work.alpha_exponent < b->work.alpha_exponent_wanted;
+    }
     int nchips = raster_nchips(m->raster);
     if (b->work.nblocks != g.count || b->work.nchips != nchips) {
         snprintf(b->msg, sizeof b->msg, "vis48xp: the datapath counted %d blocks on %d chips,"

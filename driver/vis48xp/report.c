@@ -152,6 +152,13 @@ void drv_report_frame(stats *s, drv_machine *m, const drv_stream *st, const drv_
                   "tiles of that order (1: untiled)");
     stats_set_u64(s, "driver.apron_bytes", fi->apron_bytes, "B",
                   "apron bytes of the frame's processed blocks, moved with a block when it misses");
+    stats_set_u64(s, "driver.alpha_exponent", (uint64_t)fi->alpha_exp, "bits",
+                  "the last imaged draw's alpha exponent (docs/datapath.md, \"Small sample distances\")");
+    stats_set_u64(s, "driver.alpha_exponent_wanted", (uint64_t)fi->alpha_exp_wanted, "bits",
+                  "the exponent its sample distance asked for (min(alpha_scale_bits, floor(log2(d0/d))))");
+    stats_set_u64(s, "driver.alpha_short_draws", fi->alpha_short_draws, "count",
+                  "imaged draws whose alpha exponent a LUT entry near opacity 1 cut short: below d0 "
+                  "their image may be more than 2 LSB from the reference");
     stats_set_u64(s, "driver.estimated_load_bytes", fi->est_load_bytes, "B",
                   "the traversal's estimate of the bytes the last draw loads per frame in a steady stream");
     stats_set_u64(s, "run.image", fi->image ? 1 : 0, "bool", "1 if the bit-true image was computed");

@@ -33,6 +33,8 @@ typedef struct drv_frame_info {
     int      tiles;                 /* its tiles (1: untiled) */
     uint64_t apron_bytes;           /* apron bytes of the processed blocks (moved on a miss) */
     uint64_t est_load_bytes;        /* the last draw's estimate of the bytes a frame loads */
+    int      alpha_exp, alpha_exp_wanted; /* the last imaged draw's alpha exponent, and asked for */
+    uint64_t alpha_short_draws;     /* imaged draws whose exponent a LUT entry cut short */
     uint64_t triangles;
     uint64_t empty_scans;           /* empty-block lists computed */
     bool     image;                 /* bit-true image computed */

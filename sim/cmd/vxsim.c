@@ -258,6 +258,7 @@ typedef struct run_out {
     vxs_outfile csvf, jsonf, imagef;   /* opened before the run, so a bad path fails first */
     int         nframes;
     double      sim_s, wall_s, voxels;
+    bool        warned_alpha;   /* the small-distance warning, once a run */
 } run_out;
 
 static int out_open(run_out *r, const opts *o)
@@ -361,6 +362,16 @@ static void out_frame(void *arg, VXint frame)
     stats_get_f64(st, "summary.voxels_processed", &vox);
     r->sim_s += sim;
     r->voxels += vox;
+    uint64_t shortd = 0, e = 0, want = 0;
+    if (!r->warned_alpha && stats_get_u64(st, "driver.alpha_short_draws", &shortd) && shortd > 0) {
+        stats_get_u64(st, "driver.alpha_exponent", &e);
+        stats_get_u64(st, "driver.alpha_exponent_wanted", &want);
+        fprintf(stderr, "vxsim: warning: frame %d: a LUT entry near opacity 1 cut the alpha exponent"
+                " short (%llu bits, the sample distance asks for %llu): below the LUT's reference"
+                " distance the image may be more than 2 LSB from the reference (docs/datapath.md,"
+                " \"Small sample distances\")\n", frame, (unsigned long long)e, (unsigned long long)want);
+        r->warned_alpha = true;
+    }
     if (!r->o->quiet && r->o->full) {
         printf("== frame %d\n", frame);
         stats_print_table(st, stdout);
