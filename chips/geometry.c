@@ -751,35 +751,26 @@ static bool batch_begin(geom_path *g, uint64_t ncmds, sim_handler done, void *ct
     *cmds = NULL;
     for (uint64_t i = 0; i < ncmds; i++) {
         geom_cmd *c = cmd_alloc(g);
-        if (!c) {
-            while (*cmds) {
-                geom_cmd *n = (*cmds)->next;
-                cmd_free(g, *cmds);
-                *cmds = n;
-            }
-            b->used = false;
-            b->next_free = g->free_batch;
-            g->free_batch = *bi;
-            goto oom;
-        }
+        if (!c)
+            goto undo;
         c->next = *cmds;
         *cmds = c;
     }
     /* The ticket last: once taken it must be closed, or later items wait forever. */
-    if (!raster_ticket(g->r, &b->ticket)) {
-        while (*cmds) {
-            geom_cmd *n = (*cmds)->next;
-            cmd_free(g, *cmds);
-            *cmds = n;
-        }
-        b->used = false;
-        b->next_free = g->free_batch;
-        g->free_batch = *bi;
-        goto oom;
-    }
+    if (!raster_ticket(g->r, &b->ticket))
+        goto undo;
     g->pending++;
     g->n_batches++;
     return true;
+undo:
+    while (*cmds) {
+        geom_cmd *n = (*cmds)->next;
+        cmd_free(g, *cmds);
+        *cmds = n;
+    }
+    b->used = false;
+    b->next_free = g->free_batch;
+    g->free_batch = *bi;
 oom:
     snprintf(g->err, sizeof g->err, "out of memory");
     return false;

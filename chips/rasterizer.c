@@ -65,6 +65,55 @@ typedef struct raster_waiter {
     void       *ctx;
 } raster_waiter;
 
+/* One-shot wake-ups: `w` the registered, `woken` the spare list a wake-up swaps in,
+** so a waiter that fails again re-registers into a fresh list. */
+typedef struct raster_waitlist {
+    raster_waiter *w, *woken;
+    size_t         n, cap;
+} raster_waitlist;
+
+/* Register (fn, ctx) once; false when out of memory. */
+static bool waitlist_add(raster_waitlist *l, sim_handler fn, void *ctx)
+{
+    for (size_t i = 0; i < l->n; i++)
+        if (l->w[i].fn == fn && l->w[i].ctx == ctx)
+            return true;
+    if (l->n == l->cap) {
+        size_t n = l->cap ? l->cap * 2 : 8;
+        raster_waiter *a = realloc(l->w, n * sizeof *a);
+        if (!a)
+            return false;
+        l->w = a;
+        raster_waiter *b = realloc(l->woken, n * sizeof *b);
+        if (!b)
+            return false;
+        l->woken = b;
+        l->cap = n;
+    }
+    l->w[l->n].fn = fn;
+    l->w[l->n].ctx = ctx;
+    l->n++;
+    return true;
+}
+
+/* Call every registered waiter once (they may register again meanwhile). */
+static void waitlist_fire(raster_waitlist *l, sim_kernel *k)
+{
+    raster_waiter *w = l->w;
+    size_t n = l->n;
+    l->w = l->woken;
+    l->woken = w;
+    l->n = 0;
+    for (size_t i = 0; i < n; i++)
+        w[i].fn(k, w[i].ctx, 0);
+}
+
+static void waitlist_free(raster_waitlist *l)
+{
+    free(l->w);
+    free(l->woken);
+}
+
 struct raster_array {
     sim_kernel   *k;
     raster_params p;
@@ -77,8 +126,7 @@ struct raster_array {
     raster_slot  *slots;
     uint32_t      nslots, free_slot, outstanding;
 
-    raster_waiter *waiters, *woken;
-    size_t        nwaiters, capwaiters;
+    raster_waitlist space;          /* producers waiting for a queue slot */
     sim_event_id  wake_ev;
 
     /* in-order input: tickets [turn, next_ticket) are open or closed ahead of
@@ -86,8 +134,7 @@ struct raster_array {
     uint64_t      turn, next_ticket;
     uint8_t      *closed;
     size_t        capclosed;
-    raster_waiter *turn_waiters, *turn_woken;
-    size_t        nturn, capturn;
+    raster_waitlist turn_wait;      /* producers waiting for their turn */
     sim_event_id  turn_ev;
 
     uint64_t      pixels, frags, clears, setups, batches, refused, refused_order;
@@ -155,11 +202,9 @@ void raster_destroy(raster_array *r)
     if (r->turn_ev)
         sim_cancel(r->k, r->turn_ev);
     free(r->closed);
-    free(r->turn_waiters);
-    free(r->turn_woken);
+    waitlist_free(&r->turn_wait);
     free(r->slots);
-    free(r->waiters);
-    free(r->woken);
+    waitlist_free(&r->space);
     free(r->entries);
     free(r->chips);
     free(r);
@@ -438,13 +483,7 @@ static void turn_wake(sim_kernel *k, void *ctx, uint64_t arg)
     (void)arg;
     raster_array *r = ctx;
     r->turn_ev = 0;
-    raster_waiter *w = r->turn_waiters;
-    size_t n = r->nturn;
-    r->turn_waiters = r->turn_woken;
-    r->turn_woken = w;
-    r->nturn = 0;
-    for (size_t i = 0; i < n; i++)
-        w[i].fn(k, w[i].ctx, 0);
+    waitlist_fire(&r->turn_wait, k);
 }
 
 void raster_ticket_close(raster_array *r, uint64_t t)
@@ -456,7 +495,7 @@ void raster_ticket_close(raster_array *r, uint64_t t)
         return;
     while (r->turn < r->next_ticket && r->closed[r->turn & (r->capclosed - 1)])
         r->turn++;
-    if (r->nturn && !r->turn_ev)
+    if (r->turn_wait.n && !r->turn_ev)
         r->turn_ev = sim_schedule(r->k, 0, 0, turn_wake, r, 0);
 }
 
@@ -464,28 +503,10 @@ bool raster_on_turn(raster_array *r, sim_handler fn, void *ctx)
 {
     if (!r || !fn)
         return false;
-    for (size_t i = 0; i < r->nturn; i++)
-        if (r->turn_waiters[i].fn == fn && r->turn_waiters[i].ctx == ctx)
-            return true;
-    if (r->nturn == r->capturn) {
-        size_t n = r->capturn ? r->capturn * 2 : 8;
-        raster_waiter *a = realloc(r->turn_waiters, n * sizeof *a);
-        if (!a) {
-            snprintf(r->err, sizeof r->err, "raster_on_turn: out of memory");
-            return false;
-        }
-        r->turn_waiters = a;
-        raster_waiter *b = realloc(r->turn_woken, n * sizeof *b);
-        if (!b) {
-            snprintf(r->err, sizeof r->err, "raster_on_turn: out of memory");
-            return false;
-        }
-        r->turn_woken = b;
-        r->capturn = n;
+    if (!waitlist_add(&r->turn_wait, fn, ctx)) {
+        snprintf(r->err, sizeof r->err, "raster_on_turn: out of memory");
+        return false;
     }
-    r->turn_waiters[r->nturn].fn = fn;
-    r->turn_waiters[r->nturn].ctx = ctx;
-    r->nturn++;
     return true;
 }
 
@@ -497,15 +518,8 @@ static void wake(sim_kernel *k, void *ctx, uint64_t arg)
     raster_array *r = ctx;
     r->wake_ev = 0;
     sync_all(r, sim_now(k));
-    /* Swap lists: waiters that fail again re-register into the fresh list. */
-    raster_waiter *w = r->waiters;
-    size_t n = r->nwaiters;
-    r->waiters = r->woken;
-    r->woken = w;
-    r->nwaiters = 0;
-    for (size_t i = 0; i < n; i++)
-        w[i].fn(k, w[i].ctx, 0);
-    if (r->nwaiters && !r->wake_ev)
+    waitlist_fire(&r->space, k);
+    if (r->space.n && !r->wake_ev)
         schedule_wake(r);
 }
 
@@ -527,28 +541,10 @@ bool raster_on_space(raster_array *r, sim_handler fn, void *ctx)
 {
     if (!r || !fn)
         return false;
-    for (size_t i = 0; i < r->nwaiters; i++)
-        if (r->waiters[i].fn == fn && r->waiters[i].ctx == ctx)
-            return true;
-    if (r->nwaiters == r->capwaiters) {
-        size_t n = r->capwaiters ? r->capwaiters * 2 : 8;
-        raster_waiter *a = realloc(r->waiters, n * sizeof *a);
-        if (!a) {
-            snprintf(r->err, sizeof r->err, "raster_on_space: out of memory");
-            return false;
-        }
-        r->waiters = a;
-        raster_waiter *b = realloc(r->woken, n * sizeof *b);
-        if (!b) {
-            snprintf(r->err, sizeof r->err, "raster_on_space: out of memory");
-            return false;
-        }
-        r->woken = b;
-        r->capwaiters = n;
+    if (!waitlist_add(&r->space, fn, ctx)) {
+        snprintf(r->err, sizeof r->err, "raster_on_space: out of memory");
+        return false;
     }
-    r->waiters[r->nwaiters].fn = fn;
-    r->waiters[r->nwaiters].ctx = ctx;
-    r->nwaiters++;
     if (!r->wake_ev)
         schedule_wake(r);
     return true;

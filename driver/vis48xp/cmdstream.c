@@ -875,7 +875,8 @@ static void host_model_report(void *inst, stats *s, sim_time t0, sim_time end)
 }
 
 /* The host CPU; its cause is whatever took most of its time (ties: writing
-** commands, interrupt service, the empty-block scan, draw setup). */
+** commands, interrupt service, the empty-block scan, draw setup). Or, when larger,
+** the exposed interrupt latency the chipsets waited on. */
 static void host_model_utilization(const void *inst, const stats *s, sim_util *out)
 {
     (void)inst;
@@ -888,6 +889,17 @@ static void host_model_utilization(const void *inst, const stats *s, sim_util *o
     if (scan > top) { top = scan; cause = "empty-block scan"; }
     if (setup > top) { cause = "draw setup"; }
     snprintf(out->cause, sizeof out->cause, "host CPU (%s)", cause);
+    /* The interrupt path's latency, which no busy fraction shows: the chipsets wait
+    ** for data while the misses wait for their handler, host and DMA idle. Its
+    ** share is what both cover (the smaller of the two). */
+    double lat = sim_model_stat(s, "host.irq_exposed_frac");
+    double data = sim_model_stat(s, "volchip.stall_data_frac");
+    if (data < lat)
+        lat = data;
+    if (lat > out->busy) {
+        out->busy = lat;
+        snprintf(out->cause, sizeof out->cause, "latency: waiting for interrupt service");
+    }
 }
 
 const sim_model drv_host_model = {

@@ -29,17 +29,6 @@ const char *drv_report_bottleneck(const stats *s, const drv_machine *m, char *bu
             win_rank = slot[i].rank;
         }
     }
-    /* Latency: no resource is busy, the chipsets wait for data and the misses wait
-    ** for their interrupt handler. Its share is what both the chipsets' data stall
-    ** and the exposed latency cover (the smaller of the two). */
-    double lat = sim_model_stat(s, "host.irq_exposed_frac");
-    double data = sim_model_stat(s, "volchip.stall_data_frac");
-    if (data < lat)
-        lat = data;
-    if (lat > win.busy) {
-        win.busy = lat;
-        snprintf(win.cause, sizeof win.cause, "latency: waiting for interrupt service");
-    }
     if (win.busy <= 0) {
         win.busy = 0;
         snprintf(win.cause, sizeof win.cause, "none (idle)");
