@@ -24,6 +24,8 @@
 #include "chips/raster_fb.h"
 #include "chips/volchip_datapath.h"
 #include "driver/vis48xp/cmdstream.h"
+#include "driver/vis48xp/culling.h"
+#include "driver/vis48xp/draw_memo.h"
 #include "driver/vis48xp/empty_blocks.h"
 #include "driver/vis48xp/machine.h"
 #include "driver/vis48xp/report.h"
@@ -66,7 +68,18 @@ typedef struct drv_backend {
     /* timing only, pipelined: the last draw's host run is deferred to the next
     ** call, so it overlaps the next draw's counting (flush_settle) */
     bool             settle_pending;
+    /* the previous timing-only draw's counts, reused when its inputs recur */
+    drv_memo         memo;
+    /* driver.depth_cull: fb's depth is the geometry's alone (clears and
+    ** triangles since the last whole depth clear; no volume wrote depth), the
+    ** same in image and timing-only runs (timing only draws them for it) */
+    bool             depth_exact;
+    uint8_t         *cull;          /* per block: why it is skipped (enum below) */
+    size_t           cull_cap;
 } drv_backend;
+
+/* Why a block gets no command, in the order the reasons are tried. */
+enum { CULL_NONE = 0, CULL_APP, CULL_EMPTY, CULL_FRUSTUM, CULL_DEPTH };
 
 static const vx_backend_ops drv_ops;
 
@@ -271,6 +284,8 @@ static void drv_destroy(vx_backend *vb)
     drv_empty_destroy(b->empty);
     drv_stream_destroy(b->st);
     drv_machine_destroy(b->m);
+    drv_memo_free(&b->memo);
+    free(b->cull);
     free(b->order);
     free(b->ext);
     free(b->lut_copy);
@@ -301,7 +316,11 @@ static VXenum drv_clear(vx_backend *vb, const vx_state *s, VXbitfield mask)
         VXenum e = rfb_clear(b->fb, s, mask, b->msg, sizeof b->msg);
         if (e != VX_NO_ERROR)
             return e;
+    } else if (b->m->drv.depth_cull && rfb_clear(b->fb, s, mask, NULL, 0) != VX_NO_ERROR) {
+        b->depth_exact = false;     /* the image run refuses it: never reached there */
     }
+    if ((mask & VX_DEPTH_BUFFER_BIT) && s->depth_mask)
+        b->depth_exact = true;      /* the whole depth buffer is the clear depth */
     /* The 2D chip's block fill through the rasterizers. */
     sim_frame *f = issuing(b);
     if (!geom_submit_2d(b->m->geom, CHIP2D_FILL, 0, 0, b->w, b->h, on_geom_done, b, f->number)) {
@@ -348,6 +367,50 @@ static uint64_t read_bytes(const vx_block_geom *g, const drv_extent *e, uint64_t
     return (uint64_t)((double)stored * f + 0.5);
 }
 
+/* Why each block gets no command (b->cull, CULL_NONE: it gets one): VX_SKIP, empty
+** under the classification (el), outside the frustum, behind the geometry's
+** depth (driver.frustum_cull, driver.depth_cull; culling.h), the first that
+** applies. False without memory. Depth culling needs the rasterizer path (the
+** accumulation path composites before the depth test) and a depth buffer that
+** holds the geometry's depth alone (depth_exact); a draw that may write depth
+** ends that until the next whole depth clear. */
+static bool cull_blocks(drv_backend *b, const vx_state *s, const vx_block_list *bl,
+                        const vx_block_geom *g, const drv_empty_list *el)
+{
+    const drv_machine *m = b->m;
+    size_t n = (size_t)g->count;
+    if (n > b->cull_cap) {
+        uint8_t *c = realloc(b->cull, n);
+        if (!c)
+            return false;
+        b->cull = c;
+        b->cull_cap = n;
+    }
+    bool frustum = m->drv.frustum_cull;
+    bool depth = m->drv.depth_cull && b->depth_exact && s->depth_test &&
+                 m->vol_p.fragment_path != VOLCHIP_PATH_ACCUMULATION;
+    drv_cull_view v;
+    if (frustum || depth)
+        drv_cull_view_init(&v, s);
+    if (frustum || depth)
+        block_extents(g, b->ext);
+    for (size_t i = 0; i < n; i++) {
+        uint8_t c = CULL_NONE;
+        if (bl->action[i] == VX_SKIP)
+            c = CULL_APP;
+        else if (el && el->empty[i])
+            c = CULL_EMPTY;
+        else if (frustum && drv_cull_frustum(&v, b->ext[i].lo, b->ext[i].dim))
+            c = CULL_FRUSTUM;
+        else if (depth && drv_cull_depth(&v, b->fb, s->depth_func, b->ext[i].lo, b->ext[i].dim))
+            c = CULL_DEPTH;
+        b->cull[i] = c;
+    }
+    if (s->depth_test && s->depth_mask)
+        b->depth_exact = false;     /* this draw's fragments may write depth */
+    return true;
+}
+
 static VXenum drv_draw_volume(vx_backend *vb, const vx_state *s, const vx_block_list *bl)
 {
     drv_backend *b = (drv_backend *)vb;
@@ -375,12 +438,19 @@ static VXenum drv_draw_volume(vx_backend *vb, const vx_state *s, const vx_block_
     opt.interleave = &b->il;
     VXenum e;
     dp_count_job *job = NULL;
+    bool reused = false;
     if (m->run.image) {
+        drv_memo_forget(&b->memo);
         flush_settle(b);
         e = dp_render_volume(b->fb, s, bl, &m->prec, &opt, &b->work, err, sizeof err);
+    } else if ((reused = drv_memo_same(&b->memo, s, bl, &opt))) {
+        /* the previous draw's counts, still in b->work (draw_memo.h) */
+        e = VX_NO_ERROR;
+        flush_settle(b);
     } else {
         /* counting starts on the worker; this thread meanwhile runs the previous
         ** draw's deferred host work and the LUT comparison below */
+        drv_memo_forget(&b->memo);
         e = dp_count_begin(s, bl, &opt, &job, err, sizeof err);
         flush_settle(b);
     }
@@ -388,8 +458,11 @@ static VXenum drv_draw_volume(vx_backend *vb, const vx_state *s, const vx_block_
     ** its transparency hash too. */
     bool lut_unchanged = lut_same(b, s);
     uint64_t lut_hash = lut_unchanged ? b->lut_hash : drv_empty_lut_hash(s->lut, s->lut_size);
-    if (job)
+    if (job) {
         e = dp_count_end(job, &b->work, err, sizeof err);
+        if (e == VX_NO_ERROR)
+            drv_memo_keep(&b->memo, s, bl, &opt);
+    }
     if (e != VX_NO_ERROR) {
         snprintf(b->msg, sizeof b->msg, "vis48xp: %s", err);
         return e;
@@ -421,7 +494,7 @@ static VXenum drv_draw_volume(vx_backend *vb, const vx_state *s, const vx_block_
             scan_ps = sim_time_from_seconds((double)el->scanned_voxels / m->host.scan_voxels_per_s,
                                             NULL);  /* saturated: the kernel reports the overflow */
     }
-    if (!grow_order(b, (size_t)g.count)) {
+    if (!grow_order(b, (size_t)g.count) || !cull_blocks(b, s, bl, &g, el)) {
         snprintf(b->msg, sizeof b->msg, "vis48xp: out of memory for %d blocks", g.count);
         return VX_OUT_OF_MEMORY;
     }
@@ -439,8 +512,8 @@ static VXenum drv_draw_volume(vx_backend *vb, const vx_state *s, const vx_block_
     uint8_t *kind = malloc((size_t)g.count);
     if (kind)
         for (int i = 0; i < g.count; i++)
-            kind[i] = bl->action[i] == VX_SKIP ? DRV_BLOCK_SKIP
-                    : el && el->empty[i] ? DRV_BLOCK_NEIGHBOUR : DRV_BLOCK_PROCESS;
+            kind[i] = b->cull[i] == CULL_APP ? DRV_BLOCK_SKIP
+                    : b->cull[i] != CULL_NONE ? DRV_BLOCK_NEIGHBOUR : DRV_BLOCK_PROCESS;
     tc.kind = kind;
     drv_traversal_info info;
     bool ordered = drv_traversal_order(s, &g, &tc, b->order, &info, err, sizeof err);
@@ -493,15 +566,14 @@ static VXenum drv_draw_volume(vx_backend *vb, const vx_state *s, const vx_block_
         const int *dim = b->ext[bi].dim;
         uint64_t nvox = (uint64_t)dim[0] * dim[1] * dim[2];
         fi->voxels_total += nvox;
-        if (bl->action[bi] == VX_SKIP) {
-            fi->blocks_skipped++;
+        if (b->cull[bi] != CULL_NONE) {
             fi->voxels_skipped += nvox;
-            continue;
-        }
-        if (el && el->empty[bi]) {
-            fi->blocks_empty++;
-            fi->voxels_empty += nvox;
-            fi->voxels_skipped += nvox;
+            switch (b->cull[bi]) {
+            case CULL_APP:     fi->blocks_skipped++; fi->voxels_skipped_app += nvox; break;
+            case CULL_EMPTY:   fi->blocks_empty++;   fi->voxels_empty += nvox;       break;
+            case CULL_FRUSTUM: fi->blocks_frustum++; fi->voxels_frustum += nvox;     break;
+            default:           fi->blocks_depth++;   fi->voxels_depth += nvox;       break;
+            }
             continue;
         }
         const dp_block_work *w = &b->work.blocks[bi];
@@ -553,6 +625,7 @@ static VXenum drv_draw_volume(vx_backend *vb, const vx_state *s, const vx_block_
     }
     fi->volume_draws++;
     fi->empty_scans += scanned;
+    fi->count_reuses += reused;
     f->outstanding++;
     drv_stream_submit(b->st, t, d);
     if (!m->run.image && m->drv.pipeline) {
@@ -577,6 +650,9 @@ static VXenum drv_draw_triangles(vx_backend *vb, const vx_state *s, const vx_tri
         VXenum e = rfb_draw_triangles(b->fb, s, t, &b->il, NULL, NULL, b->msg, sizeof b->msg);
         if (e != VX_NO_ERROR)
             return e;
+    } else if (b->m->drv.depth_cull &&
+               rfb_draw_triangles(b->fb, s, t, &b->il, NULL, NULL, NULL, 0) != VX_NO_ERROR) {
+        b->depth_exact = false;     /* the image run refuses it: never reached there */
     }
     sim_frame *f = issuing(b);
     if (!geom_submit(b->m->geom, s, t, on_geom_done, b, f->number)) {
@@ -712,6 +788,7 @@ vx_backend *drv_backend_create(const char *base, const char *ini_path, int width
         snprintf(err, errlen, "vis48xp: out of memory");
         goto fail;
     }
+    b->depth_exact = true;          /* a new frame buffer: depth 1.0 everywhere */
     reset_windows(b);
     return &b->base;
 fail:
@@ -773,4 +850,9 @@ bool drv_is_backend(const vx_backend *b)
 drv_machine *drv_backend_machine(vx_backend *vb)
 {
     return drv_is_backend(vb) ? ((drv_backend *)vb)->m : NULL;
+}
+
+drv_memo *drv_backend_memo(vx_backend *vb)
+{
+    return drv_is_backend(vb) ? &((drv_backend *)vb)->memo : NULL;
 }

@@ -39,6 +39,13 @@ static const cfg_param driver_table[] = {
       "skip blocks whose voxels all classify to alpha 0; paper s4 (internal empty-block list)" },
     { "empty_lists", CFG_U64, CFG_UNIT_NONE, DOFF(empty_lists), 4, 1, 1024, NULL,
       "empty-block lists kept, one per classification; assumption" },
+    { "frustum_cull", CFG_BOOL, CFG_UNIT_NONE, DOFF(frustum_cull), 0, 0, 1, NULL,
+      "skip (never fetch for its own sake) a block whose sampling box lies outside the view frustum;"
+      " paper s4-5: no such feature (off); on: a host-side test of the block's box, free (assumption)" },
+    { "depth_cull", CFG_BOOL, CFG_UNIT_NONE, DOFF(depth_cull), 0, 0, 1, NULL,
+      "skip a block whose footprint's every pixel holds geometry nearer than the block (depth test"
+      " LESS or LEQUAL, rasterizer path); paper s5: no such feature, the z test is per fragment (off);"
+      " on: a free test against the geometry's depth (assumption)" },
     { "host_page", CFG_U64, CFG_UNIT_BYTES, DOFF(host_page_bytes), 4096, 1, 1u << 30, NULL,
       "alignment of each block in host memory (DMA address of a block); assumption: page-aligned"
       " blocks (PA-RISC 4 KiB pages)" },

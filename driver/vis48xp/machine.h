@@ -51,6 +51,8 @@ typedef struct drv_driver_params {
     int      traversal;             /* drv_trav_policy */
     bool     empty_skip;            /* use the empty-block list */
     uint64_t empty_lists;           /* empty-block lists cached */
+    bool     frustum_cull;          /* skip blocks outside the view frustum (culling.h) */
+    bool     depth_cull;            /* skip blocks behind the geometry's depth (culling.h) */
     uint64_t host_page_bytes;       /* alignment of blocks in host memory (DMA addresses) */
     bool     pipeline;              /* calls return when the host is free, not the board */
 } drv_driver_params;

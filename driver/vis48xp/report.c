@@ -50,15 +50,27 @@ void drv_report_frame(stats *s, drv_machine *m, const drv_stream *st, const drv_
     stats_set_u64(s, "summary.voxels_processed", fi->voxels_processed, "voxels",
                   "voxels of the blocks the volume chips processed");
     stats_set_u64(s, "summary.voxels_skipped", fi->voxels_skipped, "voxels",
-                  "voxels of blocks not processed (VX_SKIP or empty)");
+                  "voxels of blocks not processed (VX_SKIP, empty, outside the frustum, behind depth)");
     stats_set_u64(s, "summary.voxels_empty", fi->voxels_empty, "voxels",
                   "voxels of blocks skipped as empty under the classification");
+    stats_set_u64(s, "summary.voxels_skipped_app", fi->voxels_skipped_app, "voxels",
+                  "of the skipped voxels, those of VX_SKIP blocks");
+    stats_set_u64(s, "summary.voxels_skipped_empty", fi->voxels_empty, "voxels",
+                  "of the skipped voxels, those of empty blocks (= summary.voxels_empty)");
+    stats_set_u64(s, "summary.voxels_skipped_frustum", fi->voxels_frustum, "voxels",
+                  "of the skipped voxels, those of blocks outside the view frustum (driver.frustum_cull)");
+    stats_set_u64(s, "summary.voxels_skipped_depth", fi->voxels_depth, "voxels",
+                  "of the skipped voxels, those of blocks behind the geometry's depth (driver.depth_cull)");
     stats_set_u64(s, "summary.samples", fi->samples, "samples", "samples interpolated");
     stats_set_u64(s, "summary.fragments", fi->fragments, "fragments",
                   "fragments sent to the rasterizers (accumulation path: final pixels)");
     stats_set_u64(s, "summary.blocks_processed", fi->blocks_processed, "blocks", "blocks processed");
     stats_set_u64(s, "summary.blocks_skipped", fi->blocks_skipped, "blocks", "VX_SKIP blocks");
     stats_set_u64(s, "summary.blocks_empty", fi->blocks_empty, "blocks", "blocks skipped as empty");
+    stats_set_u64(s, "summary.blocks_frustum", fi->blocks_frustum, "blocks",
+                  "blocks skipped outside the view frustum");
+    stats_set_u64(s, "summary.blocks_depth", fi->blocks_depth, "blocks",
+                  "blocks skipped behind the geometry's depth");
     stats_set_u64(s, "summary.draws", fi->volume_draws, "count", "vxDrawVolume calls");
     stats_set_u64(s, "summary.triangle_draws", fi->triangle_draws, "count", "vxDrawTriangles calls");
     stats_set_u64(s, "summary.triangles", fi->triangles, "triangles", "triangles drawn");
@@ -151,4 +163,7 @@ void drv_report_frame(stats *s, drv_machine *m, const drv_stream *st, const drv_
     stats_set_u64(s, "driver.estimated_load_bytes", fi->est_load_bytes, "B",
                   "the traversal's estimate of the bytes the last draw loads per frame in a steady stream");
     stats_set_u64(s, "run.image", fi->image ? 1 : 0, "bool", "1 if the bit-true image was computed");
+    stats_set_u64(s, "run.count_reuses", fi->count_reuses, "count",
+                  "timing-only volume draws that reused the previous draw's work counts (a simulator "
+                  "shortcut: inputs identical, figures unchanged)");
 }

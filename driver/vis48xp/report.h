@@ -27,6 +27,10 @@ typedef struct drv_frame_info {
     uint64_t volume_draws, triangle_draws, clears;
     uint64_t voxels_processed, voxels_skipped, voxels_empty, voxels_total;
     uint64_t blocks_processed, blocks_skipped, blocks_empty;
+    /* skipped by reason (voxels_skipped is their sum with voxels_empty) */
+    uint64_t voxels_skipped_app, voxels_frustum, voxels_depth;
+    uint64_t blocks_frustum, blocks_depth;
+    uint64_t count_reuses;          /* timing-only draws that reused the last counts */
     uint64_t samples, fragments;
     uint64_t voxel_bytes;           /* stored bytes of the processed voxels */
     int      traversal;             /* the last draw's order (drv_trav_policy), 0: no draw */
