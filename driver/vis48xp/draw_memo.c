@@ -42,10 +42,11 @@ static void key_of(const vx_state *s, vx_state *k)
 }
 
 bool drv_memo_same(const drv_memo *mm, const vx_state *s, const vx_block_list *bl,
-                   const dp_options *opt)
+                   const dp_options *opt, uint64_t tag)
 {
     size_t n = bl->count > 0 ? (size_t)bl->count : 0;
-    if (mm->off || !mm->valid || mm->count != bl->count || mm->has_size != (bl->size != NULL))
+    if (mm->off || !mm->valid || mm->tag != tag || mm->count != bl->count ||
+        mm->has_size != (bl->size != NULL))
         return false;
     vx_state k;
     key_of(s, &k);
@@ -58,7 +59,8 @@ bool drv_memo_same(const drv_memo *mm, const vx_state *s, const vx_block_list *b
            (!bl->size || memcmp(mm->size, bl->size, n * sizeof *bl->size) == 0);
 }
 
-void drv_memo_keep(drv_memo *mm, const vx_state *s, const vx_block_list *bl, const dp_options *opt)
+void drv_memo_keep(drv_memo *mm, const vx_state *s, const vx_block_list *bl, const dp_options *opt,
+                   uint64_t tag)
 {
     size_t n = bl->count > 0 ? (size_t)bl->count : 0;
     mm->valid = false;
@@ -80,6 +82,7 @@ void drv_memo_keep(drv_memo *mm, const vx_state *s, const vx_block_list *bl, con
     }
     key_of(s, &mm->s);
     memcpy(&mm->opt, opt, sizeof *opt);
+    mm->tag = tag;
     mm->count = bl->count;
     mm->has_size = bl->size != NULL;
     if (n) {

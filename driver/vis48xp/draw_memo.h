@@ -25,6 +25,7 @@ typedef struct drv_memo {
     bool           valid;           /* the fields below describe the counts the caller holds */
     vx_state       s;
     dp_options     opt;
+    uint64_t       tag;
     int            count;
     bool           has_size;
     const void   **ptr;
@@ -33,12 +34,15 @@ typedef struct drv_memo {
     size_t         cap;
 } drv_memo;
 
-/* Are the counts the caller kept with drv_memo_keep those of this draw? */
+/* Are the counts the caller kept with drv_memo_keep those of this draw? tag: anything
+** else the counts depend on that s, bl and opt do not hold (e.g. how they were
+** made: a fidelity level), compared as it is. */
 bool drv_memo_same(const drv_memo *mm, const vx_state *s, const vx_block_list *bl,
-                   const dp_options *opt);
+                   const dp_options *opt, uint64_t tag);
 /* Remember this draw's inputs (its counts are the caller's now); without memory
 ** the memo stays invalid and the next draw recounts. */
-void drv_memo_keep(drv_memo *mm, const vx_state *s, const vx_block_list *bl, const dp_options *opt);
+void drv_memo_keep(drv_memo *mm, const vx_state *s, const vx_block_list *bl, const dp_options *opt,
+                   uint64_t tag);
 void drv_memo_forget(drv_memo *mm);
 void drv_memo_free(drv_memo *mm);
 

@@ -443,7 +443,7 @@ static VXenum drv_draw_volume(vx_backend *vb, const vx_state *s, const vx_block_
         drv_memo_forget(&b->memo);
         flush_settle(b);
         e = dp_render_volume(b->fb, s, bl, &m->prec, &opt, &b->work, err, sizeof err);
-    } else if ((reused = drv_memo_same(&b->memo, s, bl, &opt))) {
+    } else if ((reused = drv_memo_same(&b->memo, s, bl, &opt, 0))) {
         /* the previous draw's counts, still in b->work (draw_memo.h) */
         e = VX_NO_ERROR;
         flush_settle(b);
@@ -461,7 +461,7 @@ static VXenum drv_draw_volume(vx_backend *vb, const vx_state *s, const vx_block_
     if (job) {
         e = dp_count_end(job, &b->work, err, sizeof err);
         if (e == VX_NO_ERROR)
-            drv_memo_keep(&b->memo, s, bl, &opt);
+            drv_memo_keep(&b->memo, s, bl, &opt, 0);
     }
     if (e != VX_NO_ERROR) {
         snprintf(b->msg, sizeof b->msg, "vis48xp: %s", err);

@@ -24,13 +24,16 @@
 #define NB     (N / B)
 #define FRAMES 4
 
-/* Is block (bx,by,bz) occupied? Sparse: a deterministic tenth of the blocks. */
+/* Is block (bx,by,bz) occupied? Sparse: the tenth of the blocks (51 of 512) with
+** the smallest hash of their number, scattered through the volume. */
 static bool occupied(int bx, int by, int bz, bool sparse)
 {
     if (!sparse)
         return true;
-    uint32_t h = (uint32_t)(bx + NB * (by + NB * bz)) * 2654435761u;
-    return (h >> 16) % 10 == 0;
+    uint32_t h = (uint32_t)(bx + NB * (by + NB * bz)) * 2654435761u, below = 0;
+    for (int i = 0; i < NB * NB * NB; i++)
+        below += (uint32_t)i * 2654435761u < h;
+    return below < (NB * NB * NB + 5) / 10;
 }
 
 /* Blobs and noise in the occupied blocks, zeros elsewhere. */
@@ -40,17 +43,18 @@ static uint8_t *make_volume(bool sparse, int *nocc)
     if (!v)
         return NULL;
     uint32_t seed = 777;
+    bool occ[NB * NB * NB];
     *nocc = 0;
     for (int bz = 0; bz < NB; bz++)
         for (int by = 0; by < NB; by++)
             for (int bx = 0; bx < NB; bx++)
-                *nocc += occupied(bx, by, bz, sparse);
+                *nocc += occ[bx + NB * (by + NB * bz)] = occupied(bx, by, bz, sparse);
     for (int k = 0; k < N; k++)
         for (int j = 0; j < N; j++)
             for (int i = 0; i < N; i++) {
                 seed = seed * 1664525u + 1013904223u;
                 int val = 0;
-                if (occupied(i / B, j / B, k / B, sparse)) {
+                if (occ[(i / B) + NB * ((j / B) + NB * (k / B))]) {
                     double x = (i % B - 15.5) / 16.0, y = (j % B - 15.5) / 16.0, z = (k % B - 15.5) / 16.0;
                     val = 60 + (int)(120 * (1 - (x * x + y * y + z * z) / 3)) + (int)(seed >> 28);
                 }
@@ -182,6 +186,33 @@ static double datapath_ms(const VXUblocks *b, bool lighting, bool generic, uint6
     return best;
 }
 
+/* The datapath's counting pass alone over the run's frames (dp_count_work), ms. */
+static double count_ms(const VXUblocks *b)
+{
+    VXcontext *c = vxCreateContext("vis48xp", N, N, NULL);
+    if (!c)
+        return -1;
+    vxMakeCurrent(c);
+    setup_state(true);
+    vx_block_list bl = { b->count, (const void *const *)b->blocks, b->actions, b->sizes };
+    double t = 0;
+    for (int f = 0; f < FRAMES; f++) {
+        view(f);
+        vx_state st = *vx_context_state(c);
+        st.block = B;
+        dp_work w;
+        memset(&w, 0, sizeof w);
+        double t0 = bench_now();
+        if (dp_count_work(&st, &bl, NULL, &w, NULL, 0) != VX_NO_ERROR)
+            t = -1e9;
+        t += bench_now() - t0;
+        dp_work_free(&w);
+    }
+    vxMakeCurrent(NULL);
+    vxDestroyContext(c);
+    return t * 1e3;
+}
+
 int main(void)
 {
     VXUblocks sb, db;
@@ -211,6 +242,8 @@ int main(void)
                r >= 5 ? "" : "  BELOW TARGET");
         below += r < 5;
     }
+    printf("  timing only, the datapath's counting alone: sparse %.1f ms, dense %.1f ms (%d frames)\n",
+           count_ms(&sb), count_ms(&db), FRAMES);
     /* Disabled stages: lighting off against lighting on, and each against the
     ** generic kernels (which run every stage's general form). */
     uint64_t c1, c2, c3, c4;
