@@ -20,6 +20,7 @@
 #include "api/voxelator.h"
 #include "sim/alloc.h"
 #include "traces/trace_format.h"
+#include "driver/vis48xp/draw_memo.h"
 #include "driver/vis48xp/machine.h"
 #include <cjson/cJSON.h>
 
@@ -70,6 +71,9 @@ static VXcontext *make(bool image)
     VXcontext *c = vxCreateContext("vis48xp", W, W, sets);
     assert_non_null(c);
     vxMakeCurrent(c);
+    /* every frame is the same draw: without this, timing-only frames after the
+    ** first would reuse the counts (draw_memo.h) and allocate nothing to fail */
+    drv_backend_memo(vx_context_backend(c))->off = true;
     vxVolumeSize(N, N, N);
     vxMatrixMode(VX_PROJECTION);
     vxOrtho(-48, 48, -48, 48, -200, 200);

@@ -127,7 +127,7 @@ static void run(const char *const *settings, const uint8_t *data, const scene *s
     if (sc->quad) {
         float z = (float)sc->quad_z;
         float pos[12] = { -10, -10, z, 140, -10, z, -10, 140, z, 140, 140, z };
-        float col[12] = { 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1 };
+        float col[16] = { 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1 };
         vxDepthMask(VX_TRUE);
         vxDrawTriangles(VX_TRIANGLE_STRIP, 4, pos, NULL, col);
     }

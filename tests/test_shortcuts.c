@@ -14,9 +14,9 @@
 **   two events and no wall time to speak of.
 ** - The timing path reads no voxel: a timing-only run (empty-block scan off) over
 **   blocks in memory that faults on any access gives the figures of real data.
-** - Disabled stages cost nothing: an unlit draw runs the datapath's unlit loop,
-**   bit-identical to the generic kernels (tests/test_volchip_specialise.c holds
-**   every specialisation to them); the wall times are printed.
+** Disabled stages costing nothing is tests/test_volchip_specialise.c's (every
+** specialised loop bit-identical to the generic kernels) and the wall times are
+** tests/bench/bench_occupancy.c's.
 */
 #include <stdarg.h>
 #include <stddef.h>
@@ -35,7 +35,6 @@
 #include "tests/backend_frames.h"
 #include "api/voxelator.h"
 #include "api/vx_backend.h"
-#include "chips/volchip_datapath.h"
 #include "driver/vis48xp/draw_memo.h"
 #include "driver/vis48xp/machine.h"
 #include "sim/event.h"
@@ -322,72 +321,6 @@ static void test_timing_reads_no_voxels(void **st)
     vxuFreeBlocks(&b);
 }
 
-/* One image draw through the datapath, lit or not, specialised or generic. */
-static double draw_dp(const VXUblocks *b, bool lit, bool generic, raster_fb *fb, int *spec)
-{
-    VXcontext *c = ctx(NULL);
-    if (lit) {
-        vxEnable(VX_LIGHTING);
-        vxEnable(VX_LIGHT0);
-    }
-    look(25);
-    vx_state s = *vx_context_state(c);
-    s.block = 32;
-    vx_block_list bl = { b->count, (const void *const *)b->blocks, b->actions, b->sizes };
-    dp_precision p;
-    dp_precision_default(&p);
-    dp_options o;
-    memset(&o, 0, sizeof o);
-    o.generic_kernels = generic;
-    dp_work w;
-    memset(&w, 0, sizeof w);
-    char err[256];
-    double best = 1e9;
-    for (int rep = 0; rep < 3; rep++) {
-        double t = now_s();
-        assert_int_equal(dp_render_volume(fb, &s, &bl, &p, &o, &w, err, sizeof err), VX_NO_ERROR);
-        t = now_s() - t;
-        best = t < best ? t : best;
-    }
-    *spec = w.classify_spec;
-    dp_work_free(&w);
-    vxMakeCurrent(NULL);
-    vxDestroyContext(c);
-    return best * 1e3;
-}
-
-static void test_disabled_stages(void **st)
-{
-    (void)st;
-    uint8_t *d = make_data();
-    VXUblocks b;
-    assert_int_equal(vxuBuildBlocks(VX_INTENSITY8, N, N, N, d, NULL, 32, &b), VX_NO_ERROR);
-    free(d);
-    dp_precision p;
-    dp_precision_default(&p);
-    char err[256];
-    raster_fb *f[4];
-    for (int i = 0; i < 4; i++) {
-        f[i] = dp_fb_create(&p, W, W, err, sizeof err);
-        assert_non_null(f[i]);
-    }
-    int sp[4];
-    double t_lit = draw_dp(&b, true, false, f[0], &sp[0]), t_lit_g = draw_dp(&b, true, true, f[1], &sp[1]);
-    double t_un = draw_dp(&b, false, false, f[2], &sp[2]), t_un_g = draw_dp(&b, false, true, f[3], &sp[3]);
-    size_t n = (size_t)W * W * 4;
-    bool same_lit = memcmp(f[0]->rgba, f[1]->rgba, n * sizeof *f[0]->rgba) == 0;
-    bool same_un = memcmp(f[2]->rgba, f[3]->rgba, n * sizeof *f[2]->rgba) == 0;
-    printf("  lit: %s %.2f ms, generic %.2f ms, same image %s; unlit: %s %.2f ms, generic %.2f ms,"
-           " same image %s\n", dp_classify_spec_name(sp[0]), t_lit, t_lit_g, same_lit ? "yes" : "NO",
-           dp_classify_spec_name(sp[2]), t_un, t_un_g, same_un ? "yes" : "NO");
-    assert_true(same_lit);
-    assert_true(same_un);
-    assert_true(sp[0] != sp[2]);    /* lighting off selects another loop */
-    for (int i = 0; i < 4; i++)
-        rfb_destroy(f[i]);
-    vxuFreeBlocks(&b);
-}
-
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -395,7 +328,6 @@ int main(void)
         cmocka_unit_test(test_idle_chips_post_no_events),
         cmocka_unit_test(test_idle_time_skipped),
         cmocka_unit_test(test_timing_reads_no_voxels),
-        cmocka_unit_test(test_disabled_stages),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
