@@ -125,6 +125,11 @@ static bool apply_setting(ref_backend *r, const char *set, char *err, size_t err
         r->block = (int)n;
         return true;
     }
+    if (klen == strlen("run.fidelity") && strncmp(set, "run.fidelity", klen) == 0) {
+        snprintf(err, errlen, "reference: no fidelity levels (run.fidelity): the float64 reference"
+                 " computes the image exactly and has no timing; choose a timed machine (vxsim machines)");
+        return false;
+    }
     snprintf(err, errlen, "reference: unknown setting \"%.*s\" (the reference machine knows"
              " only reference.block)", (int)klen, set);
     return false;

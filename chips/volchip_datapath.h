@@ -141,6 +141,13 @@ typedef struct dp_count_job dp_count_job;
 VXenum dp_count_begin(const vx_state *s, const vx_block_list *bl, const dp_options *opt,
                       dp_count_job **job, char *err, size_t errlen);
 VXenum dp_count_end(dp_count_job *job, dp_work *work, char *err, size_t errlen);
+/* The block fidelity's counts (run.fidelity=block; chips/volchip_estimate.c):
+** the same record, each block's samples and fragments estimated in closed form
+** from its footprint and the sampling geometry instead of walking rays. Not
+** equal to dp_count_work's; docs/fidelity.md gives the model and its measured
+** error. Errors as dp_count_work's. */
+VXenum dp_estimate_work(const vx_state *s, const vx_block_list *bl, const dp_options *opt,
+                        dp_work *work, char *err, size_t errlen);
 
 /* ---- exposed pieces, for tests ---- */
 /* Exact trilinear lerp of the model: (a*(2^W - w) + b*w + 2^(W-1)) >> W. */

@@ -23,8 +23,10 @@
 #include "api/vx_blocks.h"
 #include "chips/raster_fb.h"
 #include "chips/volchip_datapath.h"
+#include "driver/vis48xp/analytic.h"
 #include "driver/vis48xp/cmdstream.h"
 #include "driver/vis48xp/empty_blocks.h"
+#include "driver/vis48xp/fidelity.h"
 #include "driver/vis48xp/machine.h"
 #include "driver/vis48xp/report.h"
 #include "driver/vis48xp/traversal.h"
@@ -66,6 +68,10 @@ typedef struct drv_backend {
     /* timing only, pipelined: the last draw's host run is deferred to the next
     ** call, so it overlaps the next draw's counting (flush_settle) */
     bool             settle_pending;
+    /* run.fidelity=analytic: the model that replaces the event simulation, and
+    ** its clock (the end of the last closed frame) */
+    drv_analytic    *an;
+    sim_time         an_clock;
 } drv_backend;
 
 static const vx_backend_ops drv_ops;
@@ -189,6 +195,7 @@ static void frame_opened(void *owner, sim_frame *f)
     drv_backend *b = owner;
     info_of(f)->frame = f->number;
     info_of(f)->image = b->m->run.image;
+    info_of(f)->level = drv_fidelity_frame_level(&b->m->run, f->number);
 }
 
 /* Start every model's measurement window at now. */
@@ -196,7 +203,7 @@ static void reset_windows(void *owner)
 {
     drv_backend *b = owner;
     drv_machine *m = b->m;
-    sim_time now = sim_now(m->k);
+    sim_time now = b->an ? b->an_clock : sim_now(m->k);
     drv_machine_reset(m, now);
     b->window_t0 = now;
 }
@@ -206,6 +213,12 @@ static void frame_report(void *owner, sim_frame *f, stats *s)
     drv_backend *b = owner;
     drv_frame_info *fi = info_of(f);
     fi->t0 = b->window_t0;
+    if (b->an) {
+        fi->end = sim_time_add(fi->t0, drv_an_frame_time(b->an, fi), NULL);
+        b->an_clock = fi->end;
+        drv_an_report(b->an, s, fi);
+        return;
+    }
     fi->end = sim_now(b->m->k);
     drv_report_frame(s, b->m, b->st, fi);
 }
@@ -266,6 +279,7 @@ static void drv_destroy(vx_backend *vb)
         return;
     flush_settle(b);
     sim_ledger_destroy(b->ledger);
+    drv_an_destroy(b->an);
     dp_work_free(&b->work);
     rfb_destroy(b->fb);
     drv_empty_destroy(b->empty);
@@ -304,6 +318,12 @@ static VXenum drv_clear(vx_backend *vb, const vx_state *s, VXbitfield mask)
     }
     /* The 2D chip's block fill through the rasterizers. */
     sim_frame *f = issuing(b);
+    if (b->an) {
+        drv_an_clear(b->an, b->w, b->h);
+        info_of(f)->clears++;
+        info_of(f)->wall_s += wall_now() - t;
+        return VX_NO_ERROR;
+    }
     if (!geom_submit_2d(b->m->geom, CHIP2D_FILL, 0, 0, b->w, b->h, on_geom_done, b, f->number)) {
         snprintf(b->msg, sizeof b->msg, "vis48xp: clear: %s", geom_error(b->m->geom));
         return VX_OUT_OF_MEMORY;
@@ -378,6 +398,9 @@ static VXenum drv_draw_volume(vx_backend *vb, const vx_state *s, const vx_block_
     if (m->run.image) {
         flush_settle(b);
         e = dp_render_volume(b->fb, s, bl, &m->prec, &opt, &b->work, err, sizeof err);
+    } else if (info_of(issuing(b))->level == DRV_FID_BLOCK || b->an) {
+        flush_settle(b);
+        e = dp_estimate_work(s, bl, &opt, &b->work, err, sizeof err);
     } else {
         /* counting starts on the worker; this thread meanwhile runs the previous
         ** draw's deferred host work and the LUT comparison below */
@@ -457,7 +480,7 @@ static VXenum drv_draw_volume(vx_backend *vb, const vx_state *s, const vx_block_
     /* The cache, its slots sized for this format's blocks and their aprons (a
     ** new size flushes it: drain first). */
     uint64_t slot = info.slot_bytes;
-    if (m->tex && m->tex_block_bytes != slot && drv_stream_in_flight(b->st))
+    if (!b->an && m->tex && m->tex_block_bytes != slot && drv_stream_in_flight(b->st))
         sim_run(m->k, SIM_TIME_MAX);
     texchip *t = drv_machine_texchip(m, slot, err, sizeof err);
     if (!t) {
@@ -545,6 +568,15 @@ static VXenum drv_draw_volume(vx_backend *vb, const vx_state *s, const vx_block_
     d->host_setup_ps = sim_time_add(scan_ps, sim_u64_from_double((double)m->host.draw_cycles * 1e12 /
                                                                  (double)m->host.clock_hz, NULL), NULL);
     d->tag = fi->frame;
+    if (b->an) {
+        /* Analytic: the demand goes to the model, nothing to the event simulation. */
+        drv_an_volume(b->an, d);
+        drv_draw_free(d);
+        fi->volume_draws++;
+        fi->empty_scans += scanned;
+        info_of(issuing(b))->wall_s += wall_now() - t_start;
+        return VX_NO_ERROR;
+    }
     /* Its place in the rasterizers' input order, after everything issued before it. */
     if (!raster_ticket(m->raster, &d->ticket)) {
         drv_draw_free(d);
@@ -579,11 +611,15 @@ static VXenum drv_draw_triangles(vx_backend *vb, const vx_state *s, const vx_tri
             return e;
     }
     sim_frame *f = issuing(b);
-    if (!geom_submit(b->m->geom, s, t, on_geom_done, b, f->number)) {
+    if (b->an) {
+        if (!drv_an_triangles(b->an, s, t, b->msg, sizeof b->msg))
+            return VX_INVALID_VALUE;
+    } else if (!geom_submit(b->m->geom, s, t, on_geom_done, b, f->number)) {
         snprintf(b->msg, sizeof b->msg, "vis48xp: geometry: %s", geom_error(b->m->geom));
         return VX_INVALID_VALUE;
     }
-    f->outstanding++;
+    if (!b->an)
+        f->outstanding++;
     info_of(f)->triangle_draws++;
     if (t->count >= 3)
         info_of(f)->triangles += t->mode == VX_TRIANGLE_STRIP ? (uint64_t)(t->count - 2) : (uint64_t)(t->count / 3);
@@ -706,6 +742,11 @@ vx_backend *drv_backend_create(const char *base, const char *ini_path, int width
     b->il.chip_of = chip_of;
     b->il.ctx = b->m->raster;
     drv_stream_on_done(b->st, on_draw_done, b);
+    if (b->m->run.fidelity == DRV_FID_ANALYTIC) {
+        b->an = drv_an_create(b->m, err, errlen);
+        if (!b->an)
+            goto fail;
+    }
     b->ledger = sim_ledger_create(&drv_ledger_ops, b, (size_t)b->m->run.frame_history);
     b->threads = host_threads(b->m->run.threads);
     if (!b->ledger) {

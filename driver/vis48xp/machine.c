@@ -57,6 +57,23 @@ static const cfg_param run_table[] = {
       "closed frames whose reports are kept for the counters (vxGetCounter), most recent first;"
       " 0: every frame (memory grows about 50 KB a frame); a tool that keeps every report takes"
       " each from the frame callback" },
+    { "fidelity", CFG_ENUM, CFG_UNIT_NONE, ROFF(fidelity), DRV_FID_DETAILED, 0, 3, DRV_FID_CHOICES,
+      "how each frame's timing is found (docs/fidelity.md): detailed walks every ray (the"
+      " yardstick); block estimates each block's samples and fragments in closed form, same event"
+      " simulation; analytic has no event simulation (demand over capacity per resource); sampled"
+      " runs a sample of frames detailed and the rest block, with a confidence interval; all but"
+      " detailed need run.image=false" },
+    { "sample_fraction", CFG_F64, CFG_UNIT_NONE, ROFF(sample_fraction), 0.1, 0, 1, NULL,
+      "run.fidelity=sampled: the share of frames run detailed, in (0, 1]; assumption: one frame in"
+      " ten, as SMARTS samples a small share" },
+    { "sampling", CFG_ENUM, CFG_UNIT_NONE, ROFF(sampling), DRV_SAMPLING_SYSTEMATIC, 0, 1,
+      DRV_SAMPLING_CHOICES,
+      "run.fidelity=sampled: systematic (every 1/f-th frame from an offset the seed picks, as SMARTS)"
+      " or random (each frame detailed with probability f, drawn from the seed)" },
+    { "sample_seed", CFG_U64, CFG_UNIT_NONE, ROFF(sample_seed), 1, 0, (double)UINT32_MAX, NULL,
+      "run.fidelity=sampled: the seed that picks the sampled frames (same seed, same frames)" },
+    { "confidence", CFG_F64, CFG_UNIT_NONE, ROFF(confidence), 0.95, 0, 1, NULL,
+      "run.fidelity=sampled: the confidence level of the reported intervals, in (0, 1)" },
 };
 
 const cfg_section drv_driver_section = {
@@ -71,7 +88,35 @@ const cfg_section drv_run_section = {
 
 /* Parameters only: the command stream and the driver read them. */
 const sim_model drv_driver_model = { "driver", &drv_driver_section, NULL, NULL, NULL, NULL };
-const sim_model drv_run_model = { "run", &drv_run_section, NULL, NULL, NULL, NULL };
+/* The open ends of the ranges, and the image the faster levels do not compute. */
+static bool run_relations(const void *params, char *err, size_t errlen)
+{
+    const drv_run_params *r = params;
+    if (!(r->sample_fraction > 0)) {
+        snprintf(err, errlen, "run.sample_fraction = %g: must be in (0, 1] (the share of frames"
+                 " run detailed)", r->sample_fraction);
+        return false;
+    }
+    if (!(r->confidence > 0 && r->confidence < 1)) {
+        snprintf(err, errlen, "run.confidence = %g: must be in (0, 1), e.g. 0.95", r->confidence);
+        return false;
+    }
+    if (r->fidelity != DRV_FID_DETAILED && r->image) {
+        snprintf(err, errlen, "run.fidelity = %s computes no image: set run.image=false (vxsim:"
+                 " --fidelity implies --timing-only), or use run.fidelity=detailed",
+                 drv_fidelity_name(r->fidelity));
+        return false;
+    }
+    return true;
+}
+
+const char *drv_fidelity_name(int fidelity)
+{
+    static const char *const names[] = { "detailed", "block", "analytic", "sampled" };
+    return fidelity >= 0 && fidelity < 4 ? names[fidelity] : "?";
+}
+
+const sim_model drv_run_model = { "run", &drv_run_section, run_relations, NULL, NULL, NULL };
 /* The datapath's bit widths (chips/volchip_datapath.h): parameters only. */
 const sim_model drv_precision_model = { "precision", &dp_precision_section, NULL, NULL, NULL, NULL };
 

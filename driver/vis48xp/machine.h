@@ -56,11 +56,31 @@ typedef struct drv_driver_params {
 } drv_driver_params;
 
 /* [run] */
+/* How a run finds each frame's timing (run.fidelity; docs/fidelity.md). */
+typedef enum {
+    DRV_FID_DETAILED = 0,           /* every ray walked: the yardstick */
+    DRV_FID_BLOCK    = 1,           /* per-block closed-form work, the same event simulation */
+    DRV_FID_ANALYTIC = 2,           /* no event simulation: demand over capacity per resource */
+    DRV_FID_SAMPLED  = 3            /* detailed on a sample of frames, block on the others */
+} drv_fidelity;
+#define DRV_FID_CHOICES "detailed|block|analytic|sampled"
+/* How run.fidelity=sampled picks its frames (run.sampling). */
+typedef enum { DRV_SAMPLING_SYSTEMATIC = 0, DRV_SAMPLING_RANDOM = 1 } drv_sampling;
+#define DRV_SAMPLING_CHOICES "systematic|random"
+
 typedef struct drv_run_params {
     bool     image;                 /* compute the bit-true image */
     uint64_t frame_history;         /* closed frames' reports kept (0: all) */
     uint64_t threads;               /* datapath host threads (0: the cores) */
+    int      fidelity;              /* drv_fidelity */
+    double   sample_fraction;       /* sampled: share of frames run detailed, (0, 1] */
+    int      sampling;              /* drv_sampling */
+    uint64_t sample_seed;           /* sampled: which frames (the offset, or the draw) */
+    double   confidence;            /* sampled: level of the reported interval, (0, 1) */
 } drv_run_params;
+
+/* The level's name ("detailed", ...). */
+const char *drv_fidelity_name(int fidelity);
 
 extern const cfg_section drv_host_section;     /* defined with the host model, cmdstream.c */
 extern const cfg_section drv_driver_section;

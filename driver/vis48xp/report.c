@@ -151,4 +151,8 @@ void drv_report_frame(stats *s, drv_machine *m, const drv_stream *st, const drv_
     stats_set_u64(s, "driver.estimated_load_bytes", fi->est_load_bytes, "B",
                   "the traversal's estimate of the bytes the last draw loads per frame in a steady stream");
     stats_set_u64(s, "run.image", fi->image ? 1 : 0, "bool", "1 if the bit-true image was computed");
+    stats_set_str(s, "run.fidelity", drv_fidelity_name(m->run.fidelity),
+                  "the run's fidelity level (run.fidelity; docs/fidelity.md)");
+    stats_set_str(s, "run.frame_fidelity", drv_fidelity_name(fi->level),
+                  "the level that produced this frame: the run's, or under sampled detailed or block");
 }

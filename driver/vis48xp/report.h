@@ -38,6 +38,8 @@ typedef struct drv_frame_info {
     uint64_t triangles;
     uint64_t empty_scans;           /* empty-block lists computed */
     bool     image;                 /* bit-true image computed */
+    int      level;                 /* the drv_fidelity that produced the frame (sampled: its
+                                       frame's level, detailed or block) */
 } drv_frame_info;
 
 /* Write the frame's figures into s (which should be empty). */

@@ -26,6 +26,8 @@
 typedef struct opts {
     const char *cmd;
     const char *scene, *config, *machine, *image, *stats_path, *csv_path, *trace;
+    const char *fidelity;           /* --fidelity LEVEL, or NULL */
+    char        fidelity_set[64];   /* its "run.fidelity=LEVEL" */
     char        machine_buf[4200];  /* --machine NAME with --config FILE: "NAME:FILE" */
     const char *sets[MAX_SETS + 2];
     int         nsets;
@@ -54,6 +56,8 @@ static void usage(FILE *f)
 "                      names the machine when --machine is not given\n"
 "  --set SEC.KEY=VAL   override one parameter (repeatable), e.g. --set volchip.chipsets=2\n"
 "  --timing-only       skip the bit-true image (same as --set run.image=false)\n"
+"  --fidelity LEVEL    detailed (default), block, analytic or sampled: how each frame's timing is\n"
+"                      found (docs/fidelity.md); all but detailed are timing only\n"
 "options (run only):\n"
 "  --scene NAME        built-in scene (default head; see `vxsim scenes`)\n"
 "  --scale N           divide the scene's volume dimensions by N (quick looks)\n"
@@ -92,6 +96,7 @@ static const opt_info options[] = {
     {"--quiet", 0, C_RUN | C_REPLAY},        {"--full", 0, C_RUN | C_REPLAY},
     {"--compare", 0, C_RUN},                 {"--dump", 0, C_CONFIG},
     {"--timing-only", 0, C_RUN | C_REPLAY | C_CONFIG},
+    {"--fidelity", 1, C_RUN | C_REPLAY | C_CONFIG},
     {"--scene", 1, C_RUN},                   {"--scale", 1, C_RUN},
     {"--config", 1, C_RUN | C_REPLAY | C_CONFIG}, {"--machine", 1, C_RUN | C_REPLAY | C_CONFIG},
     {"--set", 1, C_RUN | C_REPLAY | C_CONFIG},
@@ -191,6 +196,18 @@ static int parse_args(int argc, char **argv, opts *o)
         if (!takes) continue;
         if (!v) return fail("option %s needs a value", a, "");
         if (strcmp(a, "--scene") == 0) o->scene = v;
+        else if (strcmp(a, "--fidelity") == 0) {
+            static const char *const levels[] = {"detailed", "block", "analytic", "sampled"};
+            int lv = 0;
+            while (lv < 4 && strcmp(v, levels[lv]) != 0) lv++;
+            if (lv == 4)
+                return fail("--fidelity %s: unknown level (expected detailed, block, analytic or sampled)", v, "");
+            if (o->nsets + 2 > MAX_SETS) return fail("too many --set options (at most %s)", "256", "");
+            snprintf(o->fidelity_set, sizeof o->fidelity_set, "run.fidelity=%s", v);
+            o->fidelity = v;
+            o->sets[o->nsets++] = o->fidelity_set;
+            if (lv != 0) o->sets[o->nsets++] = "run.image=false";
+        }
         else if (strcmp(a, "--config") == 0) o->config = v;
         else if (strcmp(a, "--machine") == 0) o->machine = v;
         else if (strcmp(a, "--image") == 0) {
@@ -232,6 +249,9 @@ static int parse_args(int argc, char **argv, opts *o)
         i++;
     }
     o->sets[o->nsets] = NULL;
+    if (o->fidelity && strcmp(o->fidelity, "detailed") != 0 && (o->image || o->compare))
+        return fail("%s needs the image, and --fidelity %s computes none (use --fidelity detailed)",
+                    o->image ? "--image" : "--compare", o->fidelity);
     if (o->machine && strcmp(o->machine, "recorded") == 0 && (strcmp(o->cmd, "replay") != 0 || o->config))
         return fail("--machine recorded is for replay, without --config", "", "");
     if (o->machine && o->config) {
