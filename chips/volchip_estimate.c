@@ -185,10 +185,26 @@ static double visible_share(const est_view *v, const unsigned char out[8], const
     return (double)hit / (EST_GRID * EST_GRID * EST_GRID);
 }
 
+/* Share of the face of box [blo, bhi] at coordinate `at` of axis c inside the view. */
+static double face_share(const est_view *v, const double blo[3], const double bhi[3], int c, double at)
+{
+    int a1 = (c + 1) % 3, a2 = (c + 2) % 3, hit = 0;
+    for (int i = 0; i < EST_GRID; i++)
+        for (int j = 0; j < EST_GRID; j++) {
+            double p[3];
+            p[c] = at;
+            p[a1] = blo[a1] + (i + 0.5) / EST_GRID * (bhi[a1] - blo[a1]);
+            p[a2] = blo[a2] + (j + 0.5) / EST_GRID * (bhi[a2] - blo[a2]);
+            hit += inside(v, p);
+        }
+    return (double)hit / (EST_GRID * EST_GRID);
+}
+
 /* Rays whose last sample (in the draw's ordering) lies in the box: those that
-** cross its faces on the sampled box's boundary on the way out. */
-static double exit_rays(const vx_state *s, const double blo[3], const double bhi[3], const double vlo[3],
-                        const double vhi[3], const double dir[3], double vps)
+** cross its faces on the sampled box's boundary on the way out, each face
+** counted for its part inside the view (all of it when the box is inside). */
+static double exit_rays(const est_view *v, const vx_state *s, const double blo[3], const double bhi[3],
+                        const double vlo[3], const double vhi[3], const double dir[3], double vps, bool whole)
 {
     double sign = s->ordering == VX_BACK_TO_FRONT ? -1.0 : 1.0, rays = 0;
     for (int c = 0; c < 3; c++) {
@@ -196,9 +212,9 @@ static double exit_rays(const vx_state *s, const double blo[3], const double bhi
         double area = (bhi[a1] - blo[a1]) * (bhi[a2] - blo[a2]);
         double dn = sign * dir[c];
         if (dn > 0 && bhi[c] >= vhi[c])
-            rays += area * dn;
+            rays += area * dn * (whole ? 1 : face_share(v, blo, bhi, c, bhi[c]));
         else if (dn < 0 && blo[c] <= vlo[c])
-            rays += area * -dn;
+            rays += area * -dn * (whole ? 1 : face_share(v, blo, bhi, c, blo[c]));
     }
     return rays * s->sample_distance / vps;
 }
@@ -304,7 +320,7 @@ VXenum dp_estimate_work(const vx_state *s, const vx_block_list *bl, const dp_opt
         double leave = 0;
         for (int c = 0; c < 3; c++)
             if (blo[c] <= vlo[c] || bhi[c] >= vhi[c]) {
-                leave = exit_rays(s, blo, bhi, vlo, vhi, dir, vps) * share;
+                leave = exit_rays(&v, s, blo, bhi, vlo, vhi, dir, vps, share == 1);
                 break;
             }
         rays += leave;

@@ -44,3 +44,8 @@ void drv_an_report(drv_analytic *a, stats *s, const drv_frame_info *fi)
 {
     (void)a, (void)s, (void)fi;
 }
+
+void drv_an_frame_reset(drv_analytic *a)
+{
+    (void)a;
+}

@@ -39,5 +39,7 @@ void drv_an_volume(drv_analytic *a, const drv_draw *d);
 ** that duration). The frame's demands are cleared by drv_an_report. */
 sim_time drv_an_frame_time(drv_analytic *a, const drv_frame_info *fi);
 void     drv_an_report(drv_analytic *a, stats *s, const drv_frame_info *fi);
+/* Forget the frame's demands without a report (the sampled level's control). */
+void     drv_an_frame_reset(drv_analytic *a);
 
 #endif

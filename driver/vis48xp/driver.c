@@ -72,6 +72,10 @@ typedef struct drv_backend {
     ** its clock (the end of the last closed frame) */
     drv_analytic    *an;
     sim_time         an_clock;
+    /* run.fidelity=sampled: the estimate's figures, and the analytic model fed
+    ** every call beside the event simulation: each frame's control x_i */
+    drv_sampled      sampled;
+    drv_analytic    *an_ctl;
 } drv_backend;
 
 static const vx_backend_ops drv_ops;
@@ -221,6 +225,19 @@ static void frame_report(void *owner, sim_frame *f, stats *s)
     }
     fi->end = sim_now(b->m->k);
     drv_report_frame(s, b->m, b->st, fi);
+    if (b->m->run.fidelity == DRV_FID_SAMPLED) {
+        double secs = (double)(fi->end - fi->t0) / (double)SIM_PS_PER_S;
+        drv_sampled_est est;
+        double x = 1.0;
+        if (b->an_ctl) {
+            x = (double)drv_an_frame_time(b->an_ctl, fi) / (double)SIM_PS_PER_S;
+            drv_an_frame_reset(b->an_ctl);
+        }
+        drv_sampled_add(&b->sampled, fi->level == DRV_FID_DETAILED, x, secs,
+                        (double)fi->voxels_processed);
+        drv_sampled_estimate(&b->sampled, b->m->run.confidence, &est);
+        drv_sampled_report(s, &est, b->m->run.confidence);
+    }
 }
 
 static const sim_ledger_ops drv_ledger_ops = {
@@ -280,6 +297,8 @@ static void drv_destroy(vx_backend *vb)
     flush_settle(b);
     sim_ledger_destroy(b->ledger);
     drv_an_destroy(b->an);
+    drv_an_destroy(b->an_ctl);
+    drv_sampled_free(&b->sampled);
     dp_work_free(&b->work);
     rfb_destroy(b->fb);
     drv_empty_destroy(b->empty);
@@ -324,6 +343,8 @@ static VXenum drv_clear(vx_backend *vb, const vx_state *s, VXbitfield mask)
         info_of(f)->wall_s += wall_now() - t;
         return VX_NO_ERROR;
     }
+    if (b->an_ctl)
+        drv_an_clear(b->an_ctl, b->w, b->h);
     if (!geom_submit_2d(b->m->geom, CHIP2D_FILL, 0, 0, b->w, b->h, on_geom_done, b, f->number)) {
         snprintf(b->msg, sizeof b->msg, "vis48xp: clear: %s", geom_error(b->m->geom));
         return VX_OUT_OF_MEMORY;
@@ -577,6 +598,8 @@ static VXenum drv_draw_volume(vx_backend *vb, const vx_state *s, const vx_block_
         info_of(issuing(b))->wall_s += wall_now() - t_start;
         return VX_NO_ERROR;
     }
+    if (b->an_ctl)
+        drv_an_volume(b->an_ctl, d);
     /* Its place in the rasterizers' input order, after everything issued before it. */
     if (!raster_ticket(m->raster, &d->ticket)) {
         drv_draw_free(d);
@@ -614,7 +637,8 @@ static VXenum drv_draw_triangles(vx_backend *vb, const vx_state *s, const vx_tri
     if (b->an) {
         if (!drv_an_triangles(b->an, s, t, b->msg, sizeof b->msg))
             return VX_INVALID_VALUE;
-    } else if (!geom_submit(b->m->geom, s, t, on_geom_done, b, f->number)) {
+    } else if ((b->an_ctl && !drv_an_triangles(b->an_ctl, s, t, b->msg, sizeof b->msg)) ||
+               !geom_submit(b->m->geom, s, t, on_geom_done, b, f->number)) {
         snprintf(b->msg, sizeof b->msg, "vis48xp: geometry: %s", geom_error(b->m->geom));
         return VX_INVALID_VALUE;
     }
@@ -747,6 +771,8 @@ vx_backend *drv_backend_create(const char *base, const char *ini_path, int width
         if (!b->an)
             goto fail;
     }
+    if (b->m->run.fidelity == DRV_FID_SAMPLED)
+        b->an_ctl = drv_an_create(b->m, err, errlen);   /* NULL: no control (x = 1) */
     b->ledger = sim_ledger_create(&drv_ledger_ops, b, (size_t)b->m->run.frame_history);
     b->threads = host_threads(b->m->run.threads);
     if (!b->ledger) {

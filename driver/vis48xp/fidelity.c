@@ -6,6 +6,8 @@
 #include "driver/vis48xp/fidelity.h"
 
 #include <math.h>
+#include <stdlib.h>
+#include <string.h>
 
 /* SplitMix64's finaliser: a well-mixed 64-bit hash. */
 static uint64_t mix64(uint64_t z)
@@ -37,4 +39,174 @@ int drv_fidelity_frame_level(const drv_run_params *r, uint64_t n)
         detailed = floor((double)(n + 1) * f + u) > floor((double)n * f + u);
     }
     return detailed ? DRV_FID_DETAILED : DRV_FID_BLOCK;
+}
+
+/* ---- the sampled level's estimate ---- */
+
+bool drv_sampled_add(drv_sampled *s, bool detailed, double x, double y, double voxels)
+{
+    bool kept = true;
+    if (detailed && s->n == s->cap) {
+        size_t cap = s->cap ? 2 * s->cap : 64;
+        double *nx = realloc(s->x, cap * sizeof *nx);
+        double *ny = nx ? realloc(s->y, cap * sizeof *ny) : NULL;
+        if (nx)
+            s->x = nx;
+        if (ny) {
+            s->y = ny;
+            s->cap = cap;
+        }
+        kept = nx && ny;
+    }
+    /* Without memory the frame leaves the sample: a smaller sample, still a
+    ** sound estimate of all N frames. */
+    if (detailed && kept) {
+        s->x[s->n] = x;
+        s->y[s->n] = y;
+        s->n++;
+    }
+    s->frames++;
+    s->sum_x_all += x;
+    s->sum_voxels += voxels;
+    return kept;
+}
+
+void drv_sampled_free(drv_sampled *s)
+{
+    free(s->x);
+    free(s->y);
+    memset(s, 0, sizeof *s);
+}
+
+/* The continued fraction of the incomplete beta function (Lentz's method). */
+static double beta_cf(double a, double b, double x)
+{
+    const double tiny = 1e-300;
+    double qab = a + b, qap = a + 1, qam = a - 1, c = 1, d = 1 - qab * x / qap;
+    d = fabs(d) < tiny ? tiny : d;
+    d = 1 / d;
+    double h = d;
+    for (int m = 1; m <= 300; m++) {
+        int m2 = 2 * m;
+        double aa = m * (b - m) * x / ((qam + m2) * (a + m2));
+        d = 1 + aa * d;
+        d = fabs(d) < tiny ? tiny : d;
+        c = 1 + aa / c;
+        c = fabs(c) < tiny ? tiny : c;
+        d = 1 / d;
+        h *= d * c;
+        aa = -(a + m) * (qab + m) * x / ((a + m2) * (qap + m2));
+        d = 1 + aa * d;
+        d = fabs(d) < tiny ? tiny : d;
+        c = 1 + aa / c;
+        c = fabs(c) < tiny ? tiny : c;
+        d = 1 / d;
+        double del = d * c;
+        h *= del;
+        if (fabs(del - 1) < 1e-15)
+            break;
+    }
+    return h;
+}
+
+/* The regularised incomplete beta function I_x(a, b). */
+static double beta_inc(double a, double b, double x)
+{
+    if (x <= 0)
+        return 0;
+    if (x >= 1)
+        return 1;
+    double lbt = lgamma(a + b) - lgamma(a) - lgamma(b) + a * log(x) + b * log(1 - x);
+    double bt = exp(lbt);
+    if (x < (a + 1) / (a + b + 2))
+        return bt * beta_cf(a, b, x) / a;
+    return 1 - bt * beta_cf(b, a, 1 - x) / b;
+}
+
+/* P(T <= t) for Student's t at df degrees of freedom. */
+static double student_cdf(double t, double df)
+{
+    double p = 0.5 * beta_inc(0.5 * df, 0.5, df / (df + t * t));
+    return t > 0 ? 1 - p : p;
+}
+
+double drv_student_t_quantile(double p, double df)
+{
+    if (!(p > 0 && p < 1) || !(df >= 1))
+        return NAN;
+    if (p == 0.5)
+        return 0;
+    double lo = -1, hi = 1;
+    while (student_cdf(lo, df) > p)
+        lo *= 2;
+    while (student_cdf(hi, df) < p)
+        hi *= 2;
+    for (int i = 0; i < 200 && hi - lo > 1e-12 * (1 + fabs(lo)); i++) {
+        double mid = 0.5 * (lo + hi);
+        if (student_cdf(mid, df) < p)
+            lo = mid;
+        else
+            hi = mid;
+    }
+    return 0.5 * (lo + hi);
+}
+
+void drv_sampled_estimate(const drv_sampled *s, double confidence, drv_sampled_est *out)
+{
+    memset(out, 0, sizeof *out);
+    out->frames = s->frames;
+    out->detailed = s->n;
+    if (s->n == 0 || s->frames == 0)
+        return;
+    double sx = 0, sy = 0;
+    for (size_t i = 0; i < s->n; i++) {
+        sx += s->x[i];
+        sy += s->y[i];
+    }
+    double N = (double)s->frames, n = (double)s->n;
+    double R = sx > 0 ? sy / sx : 0;
+    double mean = R * s->sum_x_all / N, half = INFINITY;
+    if (s->n == s->frames) {
+        half = 0;
+    } else if (s->n >= 2) {
+        double ss = 0;
+        for (size_t i = 0; i < s->n; i++) {
+            double e = s->y[i] - R * s->x[i];
+            ss += e * e;
+        }
+        /* The residuals in units of the mean frame time, scaled by the controls'
+        ** mean over the run against the sample's (the ratio estimator's variance). */
+        double scale = sx > 0 ? (s->sum_x_all / N) / (sx / n) : 1;
+        double var = (1 - n / N) / n * ss / (n - 1) * scale * scale;
+        half = drv_student_t_quantile(0.5 + 0.5 * confidence, n - 1) * sqrt(var);
+    }
+    out->mean_s = mean;
+    double v = s->sum_voxels / N;
+    out->vps = mean > 0 ? v / mean : 0;
+    if (!isfinite(half))
+        return;
+    out->interval = true;
+    out->lo_s = mean - half > 0 ? mean - half : 0;
+    out->hi_s = mean + half;
+    out->vps_lo = out->hi_s > 0 ? v / out->hi_s : 0;
+    out->vps_hi = out->lo_s > 0 ? v / out->lo_s : 0;
+}
+
+void drv_sampled_report(stats *s, const drv_sampled_est *e, double confidence)
+{
+    stats_set_u64(s, "sampled.frames", e->frames, "count", "frames of the run so far (N)");
+    stats_set_u64(s, "sampled.frames_detailed", e->detailed, "count",
+                  "of those, frames simulated detailed (the sample, n)");
+    stats_set_f64(s, "sampled.confidence", confidence, "fraction", "the intervals' confidence level");
+    stats_set_f64(s, "sampled.mean_frame_s", e->mean_s, "s",
+                  "estimate of the detailed run's mean frame time over the N frames (ratio estimator)");
+    stats_set_u64(s, "sampled.interval", e->interval ? 1 : 0, "bool",
+                  "1 when there is an interval (at least 2 detailed frames); the ends are 0 otherwise");
+    stats_set_f64(s, "sampled.mean_frame_lo_s", e->lo_s, "s", "its interval's lower end");
+    stats_set_f64(s, "sampled.mean_frame_hi_s", e->hi_s, "s", "its interval's upper end");
+    stats_set_f64(s, "sampled.voxels_per_s", e->vps, "voxels/s",
+                  "estimate of the detailed run's voxels/s: voxels processed / (N x mean frame time)");
+    stats_set_f64(s, "sampled.voxels_per_s_lo", e->vps_lo, "voxels/s", "its interval's lower end");
+    stats_set_f64(s, "sampled.voxels_per_s_hi", e->vps_hi, "voxels/s",
+                  "its interval's upper end (0 when the frame time's lower end is 0)");
 }

@@ -318,8 +318,13 @@ static void print_compact(const stats *st, int frame)
     cJSON *j = stats_to_json(st);
     const cJSON *sum = cJSON_GetObjectItemCaseSensitive(j, "summary");
     const cJSON *bn = cJSON_GetObjectItemCaseSensitive(sum, "bottleneck");
-    printf("== frame %d: %.6f s simulated, %.1f M voxels/s\n", frame, jnum(sum, "sim_time_s"),
-           jnum(sum, "voxels_per_s") / 1e6);
+    const cJSON *lv = cJSON_GetObjectItemCaseSensitive(cJSON_GetObjectItemCaseSensitive(j, "run"),
+                                                       "frame_fidelity");
+    char level[48] = "";
+    if (cJSON_IsString(lv) && strcmp(lv->valuestring, "detailed") != 0)
+        snprintf(level, sizeof level, " (fidelity %s)", lv->valuestring);
+    printf("== frame %d: %.6f s simulated, %.1f M voxels/s%s\n", frame, jnum(sum, "sim_time_s"),
+           jnum(sum, "voxels_per_s") / 1e6, level);
     printf("   bottleneck: %s (busy %.3f)\n", cJSON_IsString(bn) ? bn->valuestring : "?",
            jnum(sum, "bottleneck_busy_frac"));
     printf("   voxels %.0f processed, %.0f skipped (%.0f empty); samples %.0f; fragments %.0f; triangles %.0f\n",
@@ -445,6 +450,25 @@ static int out_close(run_out *r, double wall_s)
     printf("run: %d frame%s, %.6f s simulated, %.1f M voxels/s over the run, %.3f s wall, %.3fx real time\n",
            r->nframes, r->nframes == 1 ? "" : "s", r->sim_s, r->sim_s > 0 ? r->voxels / r->sim_s / 1e6 : 0,
            r->wall_s, r->wall_s > 0 ? r->sim_s / r->wall_s : 0);
+    double sn = 0, sd = 0, conf = 0, mean = 0, lo = 0, hi = 0, vps = 0, vlo = 0, vhi = 0, has = 0;
+    if (last_stats && stats_get_f64(last_stats, "sampled.frames", &sn)) {
+        stats_get_f64(last_stats, "sampled.frames_detailed", &sd);
+        stats_get_f64(last_stats, "sampled.confidence", &conf);
+        stats_get_f64(last_stats, "sampled.interval", &has);
+        stats_get_f64(last_stats, "sampled.mean_frame_s", &mean);
+        stats_get_f64(last_stats, "sampled.mean_frame_lo_s", &lo);
+        stats_get_f64(last_stats, "sampled.mean_frame_hi_s", &hi);
+        stats_get_f64(last_stats, "sampled.voxels_per_s", &vps);
+        stats_get_f64(last_stats, "sampled.voxels_per_s_lo", &vlo);
+        stats_get_f64(last_stats, "sampled.voxels_per_s_hi", &vhi);
+        if (has)
+            printf("sampled: %.0f of %.0f frames detailed; mean frame %.6f s (%.0f%% interval %.6f-%.6f s),"
+                   " %.1f M voxels/s (%.1f-%.1f)\n", sd, sn, mean, 100 * conf, lo, hi, vps / 1e6, vlo / 1e6,
+                   vhi / 1e6);
+        else
+            printf("sampled: %.0f of %.0f frames detailed; mean frame %.6f s, %.1f M voxels/s (no interval:"
+                   " fewer than 2 detailed frames)\n", sd, sn, mean, vps / 1e6);
+    }
     if (r->o->stats_path) {
         cJSON *root = r->last ? cJSON_Duplicate(r->last, 1) : NULL;
         if (!root)
@@ -460,6 +484,7 @@ static int out_close(run_out *r, double wall_s)
         cJSON_AddNumberToObject(run, "voxels_per_s", r->sim_s > 0 ? r->voxels / r->sim_s : 0);
         cJSON_AddNumberToObject(run, "wall_s", r->wall_s);
         cJSON_AddNumberToObject(run, "real_time_factor", r->wall_s > 0 ? r->sim_s / r->wall_s : 0);
+        if (r->o->fidelity) cJSON_AddStringToObject(run, "fidelity", r->o->fidelity);
         cJSON_AddItemToObject(root, "vxsim", run);
         const char *cj = vxGetCurrentContext() ? vxGetConfiguration() : NULL;
         cJSON *c = cj ? cJSON_Parse(cj) : NULL;
