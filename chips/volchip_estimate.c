@@ -111,6 +111,25 @@ static double volume_per_sample(const est_view *v, const double p[3], double dir
     return isfinite(det) ? det : 0;
 }
 
+/* Samples per unit volume averaged over box [blo, bhi] of a perspective view,
+** where the rays spread with distance: the 2 x 2 x 2 Gauss points (exact for
+** cubics along each axis), so a block's density is not its centre's. */
+static double mean_density(const est_view *v, const double blo[3], const double bhi[3])
+{
+    const double g = 0.5 / sqrt(3.0);
+    double sum = 0, dir[3];
+    for (int q = 0; q < 8; q++) {
+        double p[3];
+        for (int c = 0; c < 3; c++)
+            p[c] = 0.5 * (blo[c] + bhi[c]) + ((q >> c & 1) ? g : -g) * (bhi[c] - blo[c]);
+        double vps = volume_per_sample(v, p, dir);
+        if (!(vps > 0))
+            return 0;
+        sum += 1 / vps;
+    }
+    return sum / 8;
+}
+
 /* The object-space bounds of the samples each block along axis c owns: block
 ** i owns [e[i], e[i+1]] (empty when equal), its cells (trilinear) or voxels
 ** (nearest) within the sampled box of api/vx_rays.h. nb + 1 values. */
@@ -308,14 +327,17 @@ VXenum dp_estimate_work(const vx_state *s, const vx_block_list *bl, const dp_opt
         double share = visible_share(&v, co, blo, bhi, ctr);
         if (!(share > 0))
             continue;
-        double vps = ortho_vps;
-        if (ortho)
+        double vps = ortho_vps, density;
+        if (ortho) {
             memcpy(dir, ortho_dir, sizeof dir);
-        else
+            density = vps > 0 ? 1 / vps : 0;
+        } else {
             vps = volume_per_sample(&v, ctr, dir);
-        if (!(vps > 0))
+            density = share == 1 ? mean_density(&v, blo, bhi) : vps > 0 ? 1 / vps : 0;
+        }
+        if (!(vps > 0) || !(density > 0))
             continue;
-        double smp = vol * share / vps;
+        double smp = vol * share * density;
         /* The rays that leave the volume through this block: each ray once. */
         double leave = 0;
         for (int c = 0; c < 3; c++)
