@@ -23,10 +23,12 @@
 #include "api/vx_blocks.h"
 #include "chips/raster_fb.h"
 #include "chips/volchip_datapath.h"
+#include "driver/vis48xp/analytic.h"
 #include "driver/vis48xp/cmdstream.h"
 #include "driver/vis48xp/culling.h"
 #include "driver/vis48xp/draw_memo.h"
 #include "driver/vis48xp/empty_blocks.h"
+#include "driver/vis48xp/fidelity.h"
 #include "driver/vis48xp/machine.h"
 #include "driver/vis48xp/report.h"
 #include "driver/vis48xp/traversal.h"
@@ -76,6 +78,14 @@ typedef struct drv_backend {
     bool             depth_exact;
     uint8_t         *cull;          /* per block: why it is skipped (enum below) */
     size_t           cull_cap;
+    /* run.fidelity=analytic: the model that replaces the event simulation, and
+    ** its clock (the end of the last closed frame) */
+    drv_analytic    *an;
+    sim_time         an_clock;
+    /* run.fidelity=sampled: the estimate's figures, and the analytic model fed
+    ** every call beside the event simulation: each frame's control x_i */
+    drv_sampled      sampled;
+    drv_analytic    *an_ctl;
 } drv_backend;
 
 /* Why a block gets no command, in the order the reasons are tried. */
@@ -202,6 +212,7 @@ static void frame_opened(void *owner, sim_frame *f)
     drv_backend *b = owner;
     info_of(f)->frame = f->number;
     info_of(f)->image = b->m->run.image;
+    info_of(f)->level = drv_fidelity_frame_level(&b->m->run, f->number);
 }
 
 /* Start every model's measurement window at now. */
@@ -209,7 +220,7 @@ static void reset_windows(void *owner)
 {
     drv_backend *b = owner;
     drv_machine *m = b->m;
-    sim_time now = sim_now(m->k);
+    sim_time now = b->an ? b->an_clock : sim_now(m->k);
     drv_machine_reset(m, now);
     b->window_t0 = now;
 }
@@ -219,8 +230,27 @@ static void frame_report(void *owner, sim_frame *f, stats *s)
     drv_backend *b = owner;
     drv_frame_info *fi = info_of(f);
     fi->t0 = b->window_t0;
+    if (b->an) {
+        fi->end = sim_time_add(fi->t0, drv_an_frame_time(b->an, fi), NULL);
+        b->an_clock = fi->end;
+        drv_an_report(b->an, s, fi);
+        return;
+    }
     fi->end = sim_now(b->m->k);
     drv_report_frame(s, b->m, b->st, fi);
+    if (b->m->run.fidelity == DRV_FID_SAMPLED) {
+        double secs = (double)(fi->end - fi->t0) / (double)SIM_PS_PER_S;
+        drv_sampled_est est;
+        double x = 1.0;
+        if (b->an_ctl) {
+            x = (double)drv_an_frame_time(b->an_ctl, fi) / (double)SIM_PS_PER_S;
+            drv_an_frame_reset(b->an_ctl);
+        }
+        drv_sampled_add(&b->sampled, fi->level == DRV_FID_DETAILED, x, secs,
+                        (double)fi->voxels_processed);
+        drv_sampled_estimate(&b->sampled, b->m->run.confidence, &est);
+        drv_sampled_report(s, &est, b->m->run.confidence);
+    }
 }
 
 static const sim_ledger_ops drv_ledger_ops = {
@@ -279,6 +309,9 @@ static void drv_destroy(vx_backend *vb)
         return;
     flush_settle(b);
     sim_ledger_destroy(b->ledger);
+    drv_an_destroy(b->an);
+    drv_an_destroy(b->an_ctl);
+    drv_sampled_free(&b->sampled);
     dp_work_free(&b->work);
     rfb_destroy(b->fb);
     drv_empty_destroy(b->empty);
@@ -323,6 +356,14 @@ static VXenum drv_clear(vx_backend *vb, const vx_state *s, VXbitfield mask)
         b->depth_exact = true;      /* the whole depth buffer is the clear depth */
     /* The 2D chip's block fill through the rasterizers. */
     sim_frame *f = issuing(b);
+    if (b->an) {
+        drv_an_clear(b->an, b->w, b->h);
+        info_of(f)->clears++;
+        info_of(f)->wall_s += wall_now() - t;
+        return VX_NO_ERROR;
+    }
+    if (b->an_ctl)
+        drv_an_clear(b->an_ctl, b->w, b->h);
     if (!geom_submit_2d(b->m->geom, CHIP2D_FILL, 0, 0, b->w, b->h, on_geom_done, b, f->number)) {
         snprintf(b->msg, sizeof b->msg, "vis48xp: clear: %s", geom_error(b->m->geom));
         return VX_OUT_OF_MEMORY;
@@ -443,6 +484,10 @@ static VXenum drv_draw_volume(vx_backend *vb, const vx_state *s, const vx_block_
         drv_memo_forget(&b->memo);
         flush_settle(b);
         e = dp_render_volume(b->fb, s, bl, &m->prec, &opt, &b->work, err, sizeof err);
+    } else if (info_of(issuing(b))->level == DRV_FID_BLOCK || b->an) {
+        drv_memo_forget(&b->memo);  /* b->work now holds estimates, not counts */
+        flush_settle(b);
+        e = dp_estimate_work(s, bl, &opt, &b->work, err, sizeof err);
     } else if ((reused = drv_memo_same(&b->memo, s, bl, &opt, 0))) {
         /* the previous draw's counts, still in b->work (draw_memo.h) */
         e = VX_NO_ERROR;
@@ -530,7 +575,7 @@ static VXenum drv_draw_volume(vx_backend *vb, const vx_state *s, const vx_block_
     /* The cache, its slots sized for this format's blocks and their aprons (a
     ** new size flushes it: drain first). */
     uint64_t slot = info.slot_bytes;
-    if (m->tex && m->tex_block_bytes != slot && drv_stream_in_flight(b->st))
+    if (!b->an && m->tex && m->tex_block_bytes != slot && drv_stream_in_flight(b->st))
         sim_run(m->k, SIM_TIME_MAX);
     texchip *t = drv_machine_texchip(m, slot, err, sizeof err);
     if (!t) {
@@ -617,6 +662,17 @@ static VXenum drv_draw_volume(vx_backend *vb, const vx_state *s, const vx_block_
     d->host_setup_ps = sim_time_add(scan_ps, sim_u64_from_double((double)m->host.draw_cycles * 1e12 /
                                                                  (double)m->host.clock_hz, NULL), NULL);
     d->tag = fi->frame;
+    if (b->an) {
+        /* Analytic: the demand goes to the model, nothing to the event simulation. */
+        drv_an_volume(b->an, d);
+        drv_draw_free(d);
+        fi->volume_draws++;
+        fi->empty_scans += scanned;
+        info_of(issuing(b))->wall_s += wall_now() - t_start;
+        return VX_NO_ERROR;
+    }
+    if (b->an_ctl)
+        drv_an_volume(b->an_ctl, d);
     /* Its place in the rasterizers' input order, after everything issued before it. */
     if (!raster_ticket(m->raster, &d->ticket)) {
         drv_draw_free(d);
@@ -655,11 +711,16 @@ static VXenum drv_draw_triangles(vx_backend *vb, const vx_state *s, const vx_tri
         b->depth_exact = false;     /* the image run refuses it: never reached there */
     }
     sim_frame *f = issuing(b);
-    if (!geom_submit(b->m->geom, s, t, on_geom_done, b, f->number)) {
+    if (b->an) {
+        if (!drv_an_triangles(b->an, s, t, b->msg, sizeof b->msg))
+            return VX_INVALID_VALUE;
+    } else if ((b->an_ctl && !drv_an_triangles(b->an_ctl, s, t, b->msg, sizeof b->msg)) ||
+               !geom_submit(b->m->geom, s, t, on_geom_done, b, f->number)) {
         snprintf(b->msg, sizeof b->msg, "vis48xp: geometry: %s", geom_error(b->m->geom));
         return VX_INVALID_VALUE;
     }
-    f->outstanding++;
+    if (!b->an)
+        f->outstanding++;
     info_of(f)->triangle_draws++;
     if (t->count >= 3)
         info_of(f)->triangles += t->mode == VX_TRIANGLE_STRIP ? (uint64_t)(t->count - 2) : (uint64_t)(t->count / 3);
@@ -782,6 +843,13 @@ vx_backend *drv_backend_create(const char *base, const char *ini_path, int width
     b->il.chip_of = chip_of;
     b->il.ctx = b->m->raster;
     drv_stream_on_done(b->st, on_draw_done, b);
+    if (b->m->run.fidelity == DRV_FID_ANALYTIC) {
+        b->an = drv_an_create(b->m, err, errlen);
+        if (!b->an)
+            goto fail;
+    }
+    if (b->m->run.fidelity == DRV_FID_SAMPLED)
+        b->an_ctl = drv_an_create(b->m, err, errlen);   /* NULL: no control (x = 1) */
     b->ledger = sim_ledger_create(&drv_ledger_ops, b, (size_t)b->m->run.frame_history);
     b->threads = host_threads(b->m->run.threads);
     if (!b->ledger) {

@@ -26,6 +26,8 @@
 typedef struct opts {
     const char *cmd;
     const char *scene, *config, *machine, *image, *stats_path, *csv_path, *trace;
+    const char *fidelity;           /* --fidelity LEVEL, or NULL */
+    char        fidelity_set[64];   /* its "run.fidelity=LEVEL" */
     char        machine_buf[4200];  /* --machine NAME with --config FILE: "NAME:FILE" */
     const char *sets[MAX_SETS + 2];
     int         nsets;
@@ -54,6 +56,8 @@ static void usage(FILE *f)
 "                      names the machine when --machine is not given\n"
 "  --set SEC.KEY=VAL   override one parameter (repeatable), e.g. --set volchip.chipsets=2\n"
 "  --timing-only       skip the bit-true image (same as --set run.image=false)\n"
+"  --fidelity LEVEL    detailed (default), block, analytic or sampled: how each frame's timing is\n"
+"                      found (docs/fidelity.md); all but detailed are timing only\n"
 "options (run only):\n"
 "  --scene NAME        built-in scene (default head; see `vxsim scenes`)\n"
 "  --scale N           divide the scene's volume dimensions by N (quick looks)\n"
@@ -92,6 +96,7 @@ static const opt_info options[] = {
     {"--quiet", 0, C_RUN | C_REPLAY},        {"--full", 0, C_RUN | C_REPLAY},
     {"--compare", 0, C_RUN},                 {"--dump", 0, C_CONFIG},
     {"--timing-only", 0, C_RUN | C_REPLAY | C_CONFIG},
+    {"--fidelity", 1, C_RUN | C_REPLAY | C_CONFIG},
     {"--scene", 1, C_RUN},                   {"--scale", 1, C_RUN},
     {"--config", 1, C_RUN | C_REPLAY | C_CONFIG}, {"--machine", 1, C_RUN | C_REPLAY | C_CONFIG},
     {"--set", 1, C_RUN | C_REPLAY | C_CONFIG},
@@ -191,6 +196,18 @@ static int parse_args(int argc, char **argv, opts *o)
         if (!takes) continue;
         if (!v) return fail("option %s needs a value", a, "");
         if (strcmp(a, "--scene") == 0) o->scene = v;
+        else if (strcmp(a, "--fidelity") == 0) {
+            static const char *const levels[] = {"detailed", "block", "analytic", "sampled"};
+            int lv = 0;
+            while (lv < 4 && strcmp(v, levels[lv]) != 0) lv++;
+            if (lv == 4)
+                return fail("--fidelity %s: unknown level (expected detailed, block, analytic or sampled)", v, "");
+            if (o->nsets + 2 > MAX_SETS) return fail("too many --set options (at most %s)", "256", "");
+            snprintf(o->fidelity_set, sizeof o->fidelity_set, "run.fidelity=%s", v);
+            o->fidelity = v;
+            o->sets[o->nsets++] = o->fidelity_set;
+            if (lv != 0) o->sets[o->nsets++] = "run.image=false";
+        }
         else if (strcmp(a, "--config") == 0) o->config = v;
         else if (strcmp(a, "--machine") == 0) o->machine = v;
         else if (strcmp(a, "--image") == 0) {
@@ -232,6 +249,9 @@ static int parse_args(int argc, char **argv, opts *o)
         i++;
     }
     o->sets[o->nsets] = NULL;
+    if (o->fidelity && strcmp(o->fidelity, "detailed") != 0 && (o->image || o->compare))
+        return fail("%s needs the image, and --fidelity %s computes none (use --fidelity detailed)",
+                    o->image ? "--image" : "--compare", o->fidelity);
     if (o->machine && strcmp(o->machine, "recorded") == 0 && (strcmp(o->cmd, "replay") != 0 || o->config))
         return fail("--machine recorded is for replay, without --config", "", "");
     if (o->machine && o->config) {
@@ -298,8 +318,13 @@ static void print_compact(const stats *st, int frame)
     cJSON *j = stats_to_json(st);
     const cJSON *sum = cJSON_GetObjectItemCaseSensitive(j, "summary");
     const cJSON *bn = cJSON_GetObjectItemCaseSensitive(sum, "bottleneck");
-    printf("== frame %d: %.6f s simulated, %.1f M voxels/s\n", frame, jnum(sum, "sim_time_s"),
-           jnum(sum, "voxels_per_s") / 1e6);
+    const cJSON *lv = cJSON_GetObjectItemCaseSensitive(cJSON_GetObjectItemCaseSensitive(j, "run"),
+                                                       "frame_fidelity");
+    char level[48] = "";
+    if (cJSON_IsString(lv) && strcmp(lv->valuestring, "detailed") != 0)
+        snprintf(level, sizeof level, " (fidelity %s)", lv->valuestring);
+    printf("== frame %d: %.6f s simulated, %.1f M voxels/s%s\n", frame, jnum(sum, "sim_time_s"),
+           jnum(sum, "voxels_per_s") / 1e6, level);
     printf("   bottleneck: %s (busy %.3f)\n", cJSON_IsString(bn) ? bn->valuestring : "?",
            jnum(sum, "bottleneck_busy_frac"));
     printf("   voxels %.0f processed, %.0f skipped (%.0f empty); samples %.0f; fragments %.0f; triangles %.0f\n",
@@ -425,6 +450,25 @@ static int out_close(run_out *r, double wall_s)
     printf("run: %d frame%s, %.6f s simulated, %.1f M voxels/s over the run, %.3f s wall, %.3fx real time\n",
            r->nframes, r->nframes == 1 ? "" : "s", r->sim_s, r->sim_s > 0 ? r->voxels / r->sim_s / 1e6 : 0,
            r->wall_s, r->wall_s > 0 ? r->sim_s / r->wall_s : 0);
+    double sn = 0, sd = 0, conf = 0, mean = 0, lo = 0, hi = 0, vps = 0, vlo = 0, vhi = 0, has = 0;
+    if (last_stats && stats_get_f64(last_stats, "sampled.frames", &sn)) {
+        stats_get_f64(last_stats, "sampled.frames_detailed", &sd);
+        stats_get_f64(last_stats, "sampled.confidence", &conf);
+        stats_get_f64(last_stats, "sampled.interval", &has);
+        stats_get_f64(last_stats, "sampled.mean_frame_s", &mean);
+        stats_get_f64(last_stats, "sampled.mean_frame_lo_s", &lo);
+        stats_get_f64(last_stats, "sampled.mean_frame_hi_s", &hi);
+        stats_get_f64(last_stats, "sampled.voxels_per_s", &vps);
+        stats_get_f64(last_stats, "sampled.voxels_per_s_lo", &vlo);
+        stats_get_f64(last_stats, "sampled.voxels_per_s_hi", &vhi);
+        if (has)
+            printf("sampled: %.0f of %.0f frames detailed; mean frame %.6f s (%.0f%% interval %.6f-%.6f s),"
+                   " %.1f M voxels/s (%.1f-%.1f)\n", sd, sn, mean, 100 * conf, lo, hi, vps / 1e6, vlo / 1e6,
+                   vhi / 1e6);
+        else
+            printf("sampled: %.0f of %.0f frames detailed; mean frame %.6f s, %.1f M voxels/s (no interval:"
+                   " fewer than 2 detailed frames)\n", sd, sn, mean, vps / 1e6);
+    }
     if (r->o->stats_path) {
         cJSON *root = r->last ? cJSON_Duplicate(r->last, 1) : NULL;
         if (!root)
@@ -440,6 +484,7 @@ static int out_close(run_out *r, double wall_s)
         cJSON_AddNumberToObject(run, "voxels_per_s", r->sim_s > 0 ? r->voxels / r->sim_s : 0);
         cJSON_AddNumberToObject(run, "wall_s", r->wall_s);
         cJSON_AddNumberToObject(run, "real_time_factor", r->wall_s > 0 ? r->sim_s / r->wall_s : 0);
+        if (r->o->fidelity) cJSON_AddStringToObject(run, "fidelity", r->o->fidelity);
         cJSON_AddItemToObject(root, "vxsim", run);
         const char *cj = vxGetCurrentContext() ? vxGetConfiguration() : NULL;
         cJSON *c = cj ? cJSON_Parse(cj) : NULL;
