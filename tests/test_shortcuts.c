@@ -135,9 +135,10 @@ static char *frames_json(vx_backend *be, double *reuses)
 
 /* A session of draws: repeats, colour-only changes, and changes of everything
 ** the counts depend on, one at a time. */
-static char *memo_session(const char *path, bool memo_on, double *reuses)
+static char *memo_session(const char *path, const char *fid, bool memo_on, double *reuses)
 {
-    const char *set[] = { "run.image=false", "volchip.chipsets=2", path, NULL };
+    const char *set[] = { "run.image=false", "volchip.chipsets=2", path, fid, "run.sample_fraction=0.5",
+                          NULL };
     VXcontext *c = ctx(set);
     vx_backend *be = vx_context_backend(c);
     drv_memo *mm = drv_backend_memo(be);
@@ -181,17 +182,22 @@ static char *memo_session(const char *path, bool memo_on, double *reuses)
 static void test_memo_bit_identical(void **st)
 {
     (void)st;
-    const char *paths[] = { "volchip.fragment_path=rasterizer", "volchip.fragment_path=accumulation" };
-    for (int p = 0; p < 2; p++) {
+    /* under sampled, block frames (estimates) come between detailed ones (counts) */
+    const char *paths[] = { "volchip.fragment_path=rasterizer", "volchip.fragment_path=accumulation",
+                            "volchip.fragment_path=rasterizer" };
+    const char *fid[] = { "run.fidelity=detailed", "run.fidelity=detailed",
+                          "run.fidelity=sampled", };
+    for (int p = 0; p < 3; p++) {
         double r_on = 0, r_off = 0;
-        char *on = memo_session(paths[p], true, &r_on), *off = memo_session(paths[p], false, &r_off);
-        printf("  %s: 14 frames, 19 draws: counts reused %.0f times with the memo, %.0f without;"
-               " reports identical: %s (%zu bytes)\n", paths[p], r_on, r_off,
+        char *on = memo_session(paths[p], fid[p], true, &r_on);
+        char *off = memo_session(paths[p], fid[p], false, &r_off);
+        printf("  %s, %s: 14 frames, 19 draws: counts reused %.0f times with the memo, %.0f without;"
+               " reports identical: %s (%zu bytes)\n", paths[p], fid[p], r_on, r_off,
                strcmp(on, off) == 0 ? "yes" : "NO", strlen(on));
         assert_string_equal(on, off);
-        /* steps 1-4 (repeat, LUT, lighting, blend), 12, 13 and the second draws of
-        ** steps 0, 3, 6, 9, 12 */
-        assert_true(r_on >= 8);
+        /* detailed: steps 1-4 (repeat, LUT, lighting, blend), 12, 13 and the second
+        ** draws of steps 0, 3, 6, 9, 12; sampled: those within its detailed frames */
+        assert_true(r_on >= (p < 2 ? 8 : 1));
         assert_true(r_off == 0);
         free(on);
         free(off);
