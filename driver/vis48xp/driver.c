@@ -345,14 +345,18 @@ static VXenum drv_clear(vx_backend *vb, const vx_state *s, VXbitfield mask)
     flush_settle(b);
     double t = wall_now();
     b->msg[0] = '\0';
+    bool cleared = true;
     if (b->m->run.image) {
         VXenum e = rfb_clear(b->fb, s, mask, b->msg, sizeof b->msg);
         if (e != VX_NO_ERROR)
             return e;
-    } else if (b->m->drv.depth_cull && rfb_clear(b->fb, s, mask, NULL, 0) != VX_NO_ERROR) {
-        b->depth_exact = false;     /* the image run refuses it: never reached there */
+    } else if (b->m->drv.depth_cull) {
+        /* the image run refuses a clear that fails: never reached there */
+        cleared = rfb_clear(b->fb, s, mask, NULL, 0) == VX_NO_ERROR;
     }
-    if ((mask & VX_DEPTH_BUFFER_BIT) && s->depth_mask)
+    if (!cleared)
+        b->depth_exact = false;
+    else if ((mask & VX_DEPTH_BUFFER_BIT) && s->depth_mask)
         b->depth_exact = true;      /* the whole depth buffer is the clear depth */
     /* The 2D chip's block fill through the rasterizers. */
     sim_frame *f = issuing(b);
