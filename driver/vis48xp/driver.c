@@ -484,18 +484,22 @@ static VXenum drv_draw_volume(vx_backend *vb, const vx_state *s, const vx_block_
     VXenum e;
     dp_count_job *job = NULL;
     bool reused = false;
+    /* The counts' level: block's estimates (block and analytic frames) or the walk. */
+    int level = b->an || info_of(issuing(b))->level == DRV_FID_BLOCK ? DRV_FID_BLOCK : DRV_FID_DETAILED;
     if (m->run.image) {
         drv_memo_forget(&b->memo);
         flush_settle(b);
         e = dp_render_volume(b->fb, s, bl, &m->prec, &opt, &b->work, err, sizeof err);
-    } else if (info_of(issuing(b))->level == DRV_FID_BLOCK || b->an) {
-        drv_memo_forget(&b->memo);  /* b->work now holds estimates, not counts */
-        flush_settle(b);
-        e = dp_estimate_work(s, bl, &opt, &b->work, err, sizeof err);
-    } else if ((reused = drv_memo_same(&b->memo, s, bl, &opt, 0))) {
+    } else if ((reused = drv_memo_same(&b->memo, s, bl, &opt, (uint64_t)level))) {
         /* the previous draw's counts, still in b->work (draw_memo.h) */
         e = VX_NO_ERROR;
         flush_settle(b);
+    } else if (level == DRV_FID_BLOCK) {
+        drv_memo_forget(&b->memo);
+        flush_settle(b);
+        e = dp_estimate_work(s, bl, &opt, &b->work, err, sizeof err);
+        if (e == VX_NO_ERROR)
+            drv_memo_keep(&b->memo, s, bl, &opt, (uint64_t)level);  /* tagged: estimates, not counts */
     } else {
         /* counting starts on the worker; this thread meanwhile runs the previous
         ** draw's deferred host work and the LUT comparison below */
@@ -510,7 +514,7 @@ static VXenum drv_draw_volume(vx_backend *vb, const vx_state *s, const vx_block_
     if (job) {
         e = dp_count_end(job, &b->work, err, sizeof err);
         if (e == VX_NO_ERROR)
-            drv_memo_keep(&b->memo, s, bl, &opt, 0);
+            drv_memo_keep(&b->memo, s, bl, &opt, (uint64_t)level);
     }
     if (e != VX_NO_ERROR) {
         snprintf(b->msg, sizeof b->msg, "vis48xp: %s", err);
