@@ -108,9 +108,9 @@ typedef struct result {
 } result;
 
 /* FRAMES orbiting frames of the volume; the wall time of the frames alone. */
-static int run(const char *mode, const VXUblocks *b, result *out)
+static int run(const char *mode, const char *fidelity, const VXUblocks *b, result *out)
 {
-    const char *set[] = { mode, NULL };
+    const char *set[] = { mode, fidelity, NULL };
     VXcontext *c = vxCreateContext("vis48xp", N, N, set);
     if (!c) {
         fprintf(stderr, "bench_occupancy: %s\n", vxCreateError());
@@ -229,12 +229,13 @@ int main(void)
            " orbiting, shaded\n", socc, NB * NB * NB, 100.0 * socc / (NB * NB * NB), docc, FRAMES);
     printf("  %-16s %12s %12s %8s %14s %14s\n", "mode", "sparse wall s", "dense wall s", "ratio",
            "sparse voxels", "dense voxels");
-    const char *modes[2] = { "run.image=true", "run.image=false" };
-    const char *names[2] = { "bit-true image", "timing only" };
+    const char *modes[3] = { "run.image=true", "run.image=false", "run.image=false" };
+    const char *levels[3] = { "run.fidelity=detailed", "run.fidelity=detailed", "run.fidelity=block" };
+    const char *names[3] = { "bit-true image", "timing only", "timing, block" };
     int below = 0;
-    for (int m = 0; m < 2; m++) {
+    for (int m = 0; m < 3; m++) {
         result s, d;
-        if (run(modes[m], &sb, &s) || run(modes[m], &db, &d))
+        if (run(modes[m], levels[m], &sb, &s) || run(modes[m], levels[m], &db, &d))
             return 1;
         double r = d.wall / s.wall;
         printf("  %-16s %12.3f %12.3f %7.1fx %14llu %14llu   (target >= 5x)%s\n", names[m], s.wall,
