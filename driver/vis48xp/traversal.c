@@ -165,6 +165,16 @@ uint64_t drv_traversal_lru_fetches(const drv_traversal_info *info, const vx_bloc
                                    uint64_t *bytes)
 {
     size_t n = (size_t)g->count;
+    /* Every block that can be referenced fits: nothing is ever evicted, so the
+    ** steady pass fetches nothing (exactly what the walk below would find). */
+    uint64_t can = 0;
+    for (size_t i = 0; i < n; i++)
+        can += !kind || kind[i] != DRV_BLOCK_SKIP;
+    if (can <= capacity) {
+        if (bytes)
+            *bytes = 0;
+        return 0;
+    }
     int32_t *prev = malloc(sizeof *prev * n), *next = malloc(sizeof *next * n);
     uint8_t *in = calloc(n, 1);
     if (!prev || !next || !in) {
