@@ -83,16 +83,22 @@ static inline void du_destroy(vx_backend *b)
     free(d);
 }
 
-static inline void du_caps(vx_backend *b, vx_caps *o)
+/* The capabilities of a test backend: the block edge, a 2^16-entry LUT, volumes up
+** to 4096 on an axis and 2^32 voxels, viewports up to 4096. */
+static inline void test_caps(vx_caps *o, const char *renderer, int block)
 {
-    dual *d = (dual *)b;
     memset(o, 0, sizeof *o);
-    o->renderer = "dual";
-    o->block = d->block;
+    o->renderer = renderer;
+    o->block = block;
     o->lut_size = 65536;
     o->max_volume_dim = 4096;
     o->max_volume_voxels = (int64_t)1 << 32;
     o->max_viewport[0] = o->max_viewport[1] = 4096;
+}
+
+static inline void du_caps(vx_backend *b, vx_caps *o)
+{
+    test_caps(o, "dual", ((dual *)b)->block);
 }
 
 static inline VXenum du_clear(vx_backend *b, const vx_state *s, VXbitfield m)
@@ -199,6 +205,127 @@ static inline bool dual_twin_same(const dual *d)
     size_t n = (size_t)d->fb->w * (size_t)d->fb->h;
     return memcmp(d->fb->rgba, d->twin->rgba, 4 * n * sizeof *d->fb->rgba) == 0 &&
            memcmp(d->fb->depth, d->twin->depth, n * sizeof *d->fb->depth) == 0;
+}
+
+/* ---------------------------------------------------------------- one reference, many precisions
+**
+** A backend that draws every API call once into the float64 reference and into one
+** bit-true frame buffer per precision p[0..n-1] (tests/test_precision_table.c,
+** tests/test_stability.c): one sequence of API calls measures a whole sweep against
+** a single reference image. Read-back reads fb[0]. */
+typedef struct multi {
+    vx_backend    base;
+    vxref_fb     *ref;
+    size_t        n;
+    raster_fb   **fb;
+    dp_precision *p;
+    int           block;
+    long          kmax;         /* as dual's */
+    int           lconst;
+    char          msg[512];
+} multi;
+
+static inline void mu_destroy(vx_backend *b)
+{
+    multi *m = (multi *)b;
+    vxref_fb_destroy(m->ref);
+    for (size_t i = 0; i < m->n; i++)
+        rfb_destroy(m->fb[i]);
+    free(m->fb);
+    free(m->p);
+    free(m);
+}
+
+static inline VXenum mu_clear(vx_backend *b, const vx_state *s, VXbitfield mask)
+{
+    multi *m = (multi *)b;
+    VXenum e = vxref_clear(m->ref, s, mask);
+    for (size_t i = 0; i < m->n && e == VX_NO_ERROR; i++)
+        e = rfb_clear(m->fb[i], s, mask, m->msg, sizeof m->msg);
+    return e;
+}
+
+static inline VXenum mu_volume(vx_backend *b, const vx_state *s, const vx_block_list *bl)
+{
+    multi *m = (multi *)b;
+    long k = ray_samples_max(s);
+    if (k > m->kmax)
+        m->kmax = k;
+    if (light_constants(s) > m->lconst)
+        m->lconst = light_constants(s);
+    VXenum e = vxref_draw_volume(m->ref, s, bl, m->msg, sizeof m->msg);
+    for (size_t i = 0; i < m->n && e == VX_NO_ERROR; i++)
+        e = dp_render_volume(m->fb[i], s, bl, &m->p[i], NULL, NULL, m->msg, sizeof m->msg);
+    return e;
+}
+
+static inline VXenum mu_tris(vx_backend *b, const vx_state *s, const vx_tri_batch *t)
+{
+    multi *m = (multi *)b;
+    VXenum e = vxref_draw_triangles(m->ref, s, t, m->msg, sizeof m->msg);
+    for (size_t i = 0; i < m->n && e == VX_NO_ERROR; i++)
+        e = rfb_draw_triangles(m->fb[i], s, t, NULL, NULL, NULL, m->msg, sizeof m->msg);
+    return e;
+}
+
+static inline VXenum mu_read(vx_backend *b, int x, int y, int w, int h, VXenum f, VXenum t, void *o)
+{
+    rfb_read_pixels(((multi *)b)->fb[0], x, y, w, h, f, t, o);
+    return VX_NO_ERROR;
+}
+
+static inline void mu_caps(vx_backend *b, vx_caps *o)
+{
+    test_caps(o, "multi", ((multi *)b)->block);
+}
+
+static const char *mu_msg(vx_backend *b)
+{
+    return ((multi *)b)->msg;
+}
+
+static const vx_backend_ops mu_ops = {
+    .abi = VX_BACKEND_ABI, .size = sizeof(vx_backend_ops), .name = "multi",
+    .capabilities = VX_BACKEND_CAP_IMAGE, .destroy = mu_destroy, .caps = mu_caps, .clear = mu_clear,
+    .draw_volume = mu_volume, .draw_triangles = mu_tris, .read_pixels = mu_read, .end_frame = du_nop,
+    .finish = du_finish, .last_message = mu_msg
+};
+
+/* A w x h context over the reference and n bit-true frame buffers, one per p[i]
+** (each must pass dp_precision_check); current on return. */
+static inline multi *multi_new(int w, int h, int block, const dp_precision *p, size_t n, VXcontext **ctx)
+{
+    multi *m = calloc(1, sizeof *m);
+    assert_non_null(m);
+    m->base.ops = &mu_ops;
+    m->block = block;
+    m->n = n;
+    m->fb = calloc(n, sizeof *m->fb);
+    m->p = calloc(n, sizeof *m->p);
+    assert_non_null(m->fb);
+    assert_non_null(m->p);
+    m->ref = vxref_fb_create(w, h);
+    assert_non_null(m->ref);
+    for (size_t i = 0; i < n; i++) {
+        char err[256];
+        m->p[i] = p[i];
+        assert_true(dp_precision_check(&m->p[i], err, sizeof err));
+        m->fb[i] = dp_fb_create(&m->p[i], w, h, err, sizeof err);
+        assert_non_null(m->fb[i]);
+    }
+    *ctx = vx_context_create(&m->base, w, h);
+    assert_non_null(*ctx);
+    vxMakeCurrent(*ctx);
+    return m;
+}
+
+/* Two frame buffers hold the same colours, bit for bit (and the same precision). */
+static inline bool fb_same_colour(const raster_fb *a, const raster_fb *b)
+{
+    if (a->color_bits != b->color_bits || a->w != b->w || a->h != b->h)
+        return false;
+    size_t n = (size_t)a->w * a->h;
+    return memcmp(a->rgba, b->rgba, 4 * n * sizeof *a->rgba) == 0;
 }
 
 /* ---------------------------------------------------------------- image metrics and gates

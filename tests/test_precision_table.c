@@ -73,95 +73,6 @@ static const row rows[] = {
 #define NROWS (sizeof rows / sizeof rows[0])
 #define NSCENES_MAX 16
 
-/* ---------------------------------------------------------------- a backend drawing into all */
-
-typedef struct multi {
-    vx_backend   base;
-    vxref_fb    *ref;
-    raster_fb   *fb[NROWS];
-    dp_precision p[NROWS];
-    int          block;
-    long         kmax;
-    int          lconst;
-    char         msg[512];
-} multi;
-
-static void mu_destroy(vx_backend *b)
-{
-    multi *m = (multi *)b;
-    vxref_fb_destroy(m->ref);
-    for (size_t i = 0; i < NROWS; i++)
-        rfb_destroy(m->fb[i]);
-    free(m);
-}
-
-static void mu_caps(vx_backend *b, vx_caps *o)
-{
-    memset(o, 0, sizeof *o);
-    o->renderer = "precision table";
-    o->block = ((multi *)b)->block;
-    o->lut_size = 65536;
-    o->max_volume_dim = 4096;
-    o->max_volume_voxels = (int64_t)1 << 32;
-    o->max_viewport[0] = o->max_viewport[1] = 4096;
-}
-
-static VXenum mu_clear(vx_backend *b, const vx_state *s, VXbitfield mask)
-{
-    multi *m = (multi *)b;
-    VXenum e = vxref_clear(m->ref, s, mask);
-    for (size_t i = 0; i < NROWS && e == VX_NO_ERROR; i++)
-        e = rfb_clear(m->fb[i], s, mask, m->msg, sizeof m->msg);
-    return e;
-}
-
-static VXenum mu_volume(vx_backend *b, const vx_state *s, const vx_block_list *bl)
-{
-    multi *m = (multi *)b;
-    long k = ray_samples_max(s);
-    if (k > m->kmax)
-        m->kmax = k;
-    if (light_constants(s) > m->lconst)
-        m->lconst = light_constants(s);
-    VXenum e = vxref_draw_volume(m->ref, s, bl, m->msg, sizeof m->msg);
-    for (size_t i = 0; i < NROWS && e == VX_NO_ERROR; i++)
-        e = dp_render_volume(m->fb[i], s, bl, &m->p[i], NULL, NULL, m->msg, sizeof m->msg);
-    return e;
-}
-
-static VXenum mu_tris(vx_backend *b, const vx_state *s, const vx_tri_batch *t)
-{
-    multi *m = (multi *)b;
-    VXenum e = vxref_draw_triangles(m->ref, s, t, m->msg, sizeof m->msg);
-    for (size_t i = 0; i < NROWS && e == VX_NO_ERROR; i++)
-        e = rfb_draw_triangles(m->fb[i], s, t, NULL, NULL, NULL, m->msg, sizeof m->msg);
-    return e;
-}
-
-static VXenum mu_read(vx_backend *b, int x, int y, int w, int h, VXenum f, VXenum t, void *o)
-{
-    rfb_read_pixels(((multi *)b)->fb[0], x, y, w, h, f, t, o);
-    return VX_NO_ERROR;
-}
-
-static VXenum mu_nop(vx_backend *b)
-{
-    (void)b;
-    return VX_NO_ERROR;
-}
-
-static const char *mu_msg(vx_backend *b)
-{
-    return ((multi *)b)->msg;
-}
-
-static const vx_backend_ops mu_ops = {
-    .abi = VX_BACKEND_ABI, .size = sizeof(vx_backend_ops), .name = "precision table",
-    .capabilities = VX_BACKEND_CAP_IMAGE, .destroy = mu_destroy, .caps = mu_caps, .clear = mu_clear,
-    .draw_volume = mu_volume, .draw_triangles = mu_tris, .read_pixels = mu_read, .end_frame = mu_nop,
-    .finish = mu_nop, .last_message = mu_msg
-};
-
 /* ---------------------------------------------------------------- measuring */
 
 typedef struct measured {
@@ -171,14 +82,6 @@ typedef struct measured {
     metrics  m[NROWS][NSCENES_MAX];
     bool     changed[NROWS][NSCENES_MAX];   /* the image differs from the default row's */
 } measured;
-
-static bool fb_same(const raster_fb *a, const raster_fb *b)
-{
-    if (a->color_bits != b->color_bits)
-        return false;
-    size_t n = (size_t)a->w * a->h;
-    return memcmp(a->rgba, b->rgba, 4 * n * sizeof *a->rgba) == 0;
-}
 
 static void measure(measured *out, int scale, int size)
 {
@@ -191,24 +94,14 @@ static void measure(measured *out, int scale, int size)
         const vxs_scene_info *inf = vxs_scene_at(si);
         out->scene[si] = inf->name;
         int w = size ? size : inf->width, h = size ? size : inf->height;
-        multi *m = calloc(1, sizeof *m);
-        assert_non_null(m);
-        m->base.ops = &mu_ops;
-        m->block = 32;
-        m->ref = vxref_fb_create(w, h);
-        assert_non_null(m->ref);
+        dp_precision p[NROWS];
         for (size_t i = 0; i < NROWS; i++) {
-            dp_precision_default(&m->p[i]);
+            dp_precision_default(&p[i]);
             if (rows[i].off != (size_t)-1)
-                *(uint64_t *)((char *)&m->p[i] + rows[i].off) = rows[i].value;
-            char err[256];
-            assert_true(dp_precision_check(&m->p[i], err, sizeof err));
-            m->fb[i] = dp_fb_create(&m->p[i], w, h, err, sizeof err);
-            assert_non_null(m->fb[i]);
+                *(uint64_t *)((char *)&p[i] + rows[i].off) = rows[i].value;
         }
-        VXcontext *ctx = vx_context_create(&m->base, w, h);
-        assert_non_null(ctx);
-        vxMakeCurrent(ctx);
+        VXcontext *ctx;
+        multi *m = multi_new(w, h, 32, p, NROWS, &ctx);
         char err[256];
         vxs_scene *sc = vxs_scene_create(inf->name, scale, err, sizeof err);
         assert_non_null(sc);
@@ -216,7 +109,7 @@ static void measure(measured *out, int scale, int size)
         assert_int_equal(vxGetError(), VX_NO_ERROR);
         for (size_t i = 0; i < NROWS; i++) {
             out->m[i][si] = compare_fb(m->ref, m->fb[i], &m->p[i], m->kmax, m->lconst);
-            out->changed[i][si] = !fb_same(m->fb[i], m->fb[0]);
+            out->changed[i][si] = !fb_same_colour(m->fb[i], m->fb[0]);
         }
         vxs_scene_destroy(sc);
         vxMakeCurrent(NULL);
