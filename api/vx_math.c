@@ -183,11 +183,25 @@ double vx_len3(const double a[3])
     return sqrt(vx_dot3(a, a));
 }
 
+/* Where the squares would overflow (|a| beyond 2^511: a normal through a modelview
+** scaled by 1e-300 is 1e300 long) or lose their bits to underflow, the vector is
+** first scaled by a power of two (exact), so the direction is right at any
+** magnitude; elsewhere the plain form, bit for bit as before. The length returned
+** is then |a| computed without overflow (+Inf only beyond DBL_MAX). */
 double vx_normalize3(double a[3])
 {
     double l = vx_len3(a);
-    if (l > 0.0 && isfinite(l)) {
+    if (l > 0x1p-450 && l < 0x1p450) {
         a[0] /= l; a[1] /= l; a[2] /= l;
+        return l;
     }
-    return l;
+    double m = fmax(fabs(a[0]), fmax(fabs(a[1]), fabs(a[2])));
+    if (!(m > 0.0) || !isfinite(m))
+        return m > 0.0 ? m : 0.0;
+    int e;
+    frexp(m, &e);
+    double b[3] = { ldexp(a[0], -e), ldexp(a[1], -e), ldexp(a[2], -e) };
+    double lb = vx_len3(b);            /* in [0.5, 1.74] */
+    a[0] = b[0] / lb; a[1] = b[1] / lb; a[2] = b[2] / lb;
+    return ldexp(lb, e);
 }

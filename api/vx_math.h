@@ -25,7 +25,8 @@ bool   vx_mat_normal_matrix(double n3[9], const double m[16]);
 
 double vx_dot3(const double a[3], const double b[3]);
 double vx_len3(const double a[3]);
-/* Normalise in place; returns the length (0: left as is). */
+/* Normalise in place, at any magnitude (no overflow in the squares); returns the
+** length (0: left as is). */
 double vx_normalize3(double a[3]);
 
 #endif
