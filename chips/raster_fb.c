@@ -7,6 +7,7 @@
 ** >> F: 255*255 >> 8 would be 254). Sums of products are rounded once. Every
 ** result saturates to [0, M].
 */
+#include <float.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -322,18 +323,41 @@ static float dot3f(const float a[3], const float b[3])
     return a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
 }
 
+/* a / |a|, returning |a|. Where the squares would overflow or lose their bits
+** to underflow, the vector is first scaled by a power of two (exact), so the
+** direction is right at any magnitude; elsewhere the plain form, unchanged. The
+** returned length may then be +Inf (a light beyond the float range): its
+** attenuation is then 0, or 1 without distance terms. */
 static float normalize3f(float a[3])
 {
     float l = sqrtf(dot3f(a, a));
-    if (l > 0.0f && isfinite(l)) {
+    if (l > 0x1p-60f && l < 0x1p60f) {
         a[0] /= l; a[1] /= l; a[2] /= l;
+        return l;
     }
-    return l;
+    float m = fmaxf(fabsf(a[0]), fmaxf(fabsf(a[1]), fabsf(a[2])));
+    if (!(m > 0.0f) || !isfinite(m))
+        return m > 0.0f ? m : 0.0f;
+    int e;
+    frexpf(m, &e);
+    float b[3] = { ldexpf(a[0], -e), ldexpf(a[1], -e), ldexpf(a[2], -e) };
+    float lb = sqrtf(dot3f(b, b));      /* in [0.5, 1.74]: no overflow, no underflow */
+    a[0] = b[0] / lb; a[1] = b[1] / lb; a[2] = b[2] / lb;
+    return ldexpf(lb, e);
 }
 
+/* A double of the state as the lighting chip's float: saturated at the float range
+** (an eye-space position beyond +-FLT_MAX, which a modelview can make of a float
+** vertex or light; the conversion would be undefined). */
+static float f32_sat(double x)
+{
+    return x > FLT_MAX ? FLT_MAX : x < -FLT_MAX ? -FLT_MAX : (float)x;
+}
+
+/* [0, 1]; NaN (a sum of opposite overflowed light terms, +Inf - Inf) reads 0. */
 static float clamp01f(float x)
 {
-    return x < 0.0f ? 0.0f : (x > 1.0f ? 1.0f : x);
+    return x > 0.0f ? (x < 1.0f ? x : 1.0f) : 0.0f;
 }
 
 void rfb_light_vertex(const vx_state *s, const double pe[4], const float n[3],
@@ -341,7 +365,7 @@ void rfb_light_vertex(const vx_state *s, const double pe[4], const float n[3],
 {
     float N[3] = { n[0], n[1], n[2] };
     normalize3f(N);
-    float P[3] = { (float)pe[0], (float)pe[1], (float)pe[2] };
+    float P[3] = { f32_sat(pe[0]), f32_sat(pe[1]), f32_sat(pe[2]) };
     float V[3] = { 0.0f, 0.0f, 1.0f };
     if (s->local_viewer) {
         V[0] = -P[0]; V[1] = -P[1]; V[2] = -P[2];
@@ -361,15 +385,33 @@ void rfb_light_vertex(const vx_state *s, const double pe[4], const float n[3],
         float L[3], att = 1.0f;
         if (lt->position[3] == 0.0) {
             for (int a = 0; a < 3; a++)
-                L[a] = (float)lt->position[a];
+                L[a] = f32_sat(lt->position[a]);
             normalize3f(L);
         } else {
-            float w = (float)lt->position[3];
-            for (int a = 0; a < 3; a++)
-                L[a] = (float)lt->position[a] / w - P[a];
-            float dist = normalize3f(L);
-            float den = (float)lt->attenuation[0] + (float)lt->attenuation[1] * dist +
-                        (float)lt->attenuation[2] * dist * dist;
+            /* the light's eye-space point reaches the chip divided by its w (in the
+            ** state's double: a w of 1e38 makes x/w finite where x alone is not) */
+            double q[3], qmax = 0;
+            for (int a = 0; a < 3; a++) {
+                q[a] = lt->position[a] / lt->position[3];
+                qmax = fmax(qmax, fabs(q[a]));
+            }
+            int qe = 0;
+            if (qmax > 0x1p100) {
+                /* beyond the float range (a tiny w): the vertex is lost in the light's
+                ** position, so the chip gets its direction, scaled into range by a power
+                ** of two, and the distance that scale implies */
+                frexp(qmax, &qe);
+                for (int a = 0; a < 3; a++)
+                    L[a] = (float)ldexp(q[a] - pe[a], -qe);
+            } else {
+                for (int a = 0; a < 3; a++)
+                    L[a] = (float)q[a] - P[a];
+            }
+            float dist = ldexpf(normalize3f(L), qe);
+            /* a term whose constant is 0 is 0 at any distance (0 * Inf would be NaN) */
+            float k1 = (float)lt->attenuation[1], k2 = (float)lt->attenuation[2];
+            float den = (float)lt->attenuation[0] + (k1 != 0.0f ? k1 * dist : 0.0f) +
+                        (k2 != 0.0f ? k2 * dist * dist : 0.0f);
             att = den > 0.0f ? 1.0f / den : 1.0f;
         }
         float H[3] = { L[0] + V[0], L[1] + V[1], L[2] + V[2] };
@@ -663,8 +705,16 @@ VXenum rfb_draw_triangles(raster_fb *fb, const vx_state *s, const vx_tri_batch *
     float nmf[9];
     if (!vx_mat_normal_matrix(nm, s->modelview))
         memset(nm, 0, sizeof nm);
+    /* normals are normalised after it, so a power-of-two scale changes nothing; a
+    ** near-singular modelview's (entries beyond the float range) is scaled to 1 */
+    double nmax = 0;
     for (int i = 0; i < 9; i++)
-        nmf[i] = (float)nm[i];
+        nmax = fmax(nmax, fabs(nm[i]));
+    int ne = 0;
+    if (nmax > 0x1p60 || (nmax > 0 && nmax < 0x1p-60))
+        frexp(nmax, &ne);
+    for (int i = 0; i < 9; i++)
+        nmf[i] = (float)ldexp(nm[i], -ne);
     long ntri = tb->mode == VX_TRIANGLES ? tb->count / 3 : (tb->count >= 3 ? tb->count - 2 : 0);
     for (long i = 0; i < ntri; i++) {
         long idx[3];
