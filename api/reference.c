@@ -842,6 +842,11 @@ static void raster_triangle(vxref_fb *fb, const vx_state *s, const int rect[4],
             double l[3] = { e[0] / sum, e[1] / sum, e[2] / sum };
             double c[4];
             double z = l[0] * v0->z + l[1] * v1->z + l[2] * v2->z;
+            /* A covered pixel has every l_i >= 0, so the exact z lies between the
+            ** vertices' depths; the rounding of the sum can step outside (three equal
+            ** depths of 1 give 1 - 2^-53, which passes LESS against a cleared 1), and
+            ** clamping to the range only moves z towards the exact value. */
+            z = fmin(fmax(z, fmin(v0->z, fmin(v1->z, v2->z))), fmax(v0->z, fmax(v1->z, v2->z)));
             for (int ch = 0; ch < 4; ch++)
                 c[ch] = s->shade_model == VX_FLAT ? flat[ch]
                       : l[0] * v0->col[ch] + l[1] * v1->col[ch] + l[2] * v2->col[ch];
