@@ -15,6 +15,7 @@
 #include <stdlib.h>
 #include <string.h>
 #include "api/vx_blocks.h"
+#include "api/vx_math.h"
 
 /* ---- geometry ---- */
 
@@ -609,6 +610,34 @@ bool vx_block_list_check(const vx_block_geom *g, VXenum format, const vx_block_l
     return true;
 }
 
+double vx_box_image_bound(const vx_state *s, const double m[16])
+{
+    int n[3] = { s->nx, s->ny, s->nz };
+    double X[3], worst = 0;
+    for (int a = 0; a < 3; a++)
+        X[a] = fmax((n[a] - 1) * s->spacing[a], s->spacing[a] / 2);
+    for (int r = 0; r < 4; r++) {
+        double b = fabs(m[12 + r]);
+        for (int j = 0; j < 3; j++)
+            b += fabs(m[4 * j + r]) * X[j];
+        worst = fmax(worst, b);
+    }
+    return worst;
+}
+
+bool vx_box_coords_ok(const vx_state *s, char *why, size_t whylen)
+{
+    double mvp[16];
+    vx_mat_mul(mvp, s->projection, s->modelview);
+    double bmv = vx_box_image_bound(s, s->modelview), bmvp = vx_box_image_bound(s, mvp);
+    if (bmv <= VX_BOX_COORD_LIMIT && bmvp <= VX_BOX_COORD_LIMIT)
+        return true;
+    bool mv = !(bmv <= VX_BOX_COORD_LIMIT);
+    snprintf(why, whylen, "the %s maps the volume's box to coordinates up to %g, beyond 2^1000 (they would"
+             " overflow)", mv ? "modelview" : "projection x modelview", mv ? bmv : bmvp);
+    return false;
+}
+
 bool vx_volume_state_check(const vx_state *s, const char *who, char *err, size_t errlen)
 {
     char dummy[1];
@@ -627,6 +656,11 @@ bool vx_volume_state_check(const vx_state *s, const char *who, char *err, size_t
             snprintf(err, errlen, "%s: spacing of axis %d is not finite and > 0", who, a);
             return false;
         }
+    }
+    char why[160];
+    if (!vx_box_coords_ok(s, why, sizeof why)) {
+        snprintf(err, errlen, "%s: %s", who, why);
+        return false;
     }
     if (!s->lut || s->lut_size < 1) {
         snprintf(err, errlen, "%s: no classification LUT (%d entries)", who, s->lut_size);

@@ -35,9 +35,19 @@ bool   vx_format_has_index(VXenum format);
 int    vx_format_bits(VXenum format);               /* 8, 12, 16; 0 if unknown */
 size_t vx_format_raw_bytes(VXenum format, size_t nvoxels); /* 0: unknown or overflow */
 
+/* The largest magnitude a coordinate of m * p can reach over the points p of the
+** volume's box (the cell [-s/2, s/2] on an axis one voxel thick): each row's sum of
+** |m_rj| times the box's extent on axis j, plus |m_r3|; +Inf if it overflows. */
+double vx_box_image_bound(const vx_state *s, const double m[16]);
+/* The limit on it for the modelview and for projection x modelview: eye and clip
+** coordinates of the volume, and what is computed from them, stay finite. */
+#define VX_BOX_COORD_LIMIT 0x1p1000
+/* Both within the limit? If not, false and the reason (no prefix) in why. */
+bool   vx_box_coords_ok(const vx_state *s, char *why, size_t whylen);
 /* The rules every backend relies on for the volume state of a draw: a defined
 ** volume, a known format, finite positive spacings and distances, a LUT, fields
-** that fit it, a block edge. `who` prefixes the message. */
+** that fit it, a block edge, and matrices that keep the box's eye and clip
+** coordinates within VX_BOX_COORD_LIMIT. `who` prefixes the message. */
 bool   vx_volume_state_check(const vx_state *s, const char *who, char *err, size_t errlen);
 
 /* The rules every backend relies on for a block list, checked once more where it

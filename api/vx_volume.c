@@ -188,6 +188,13 @@ void vxDrawVolume(VXsizei nblocks, const void *const *blocks, const VXenum *acti
                  s->sample_distance, per_ray, VX_MAX_SAMPLES_PER_RAY);
         return;
     }
+    /* Eye and clip coordinates of the box must stay finite (a modelview scaled by
+    ** DBL_MAX is finite, the eye position of voxel 2 is not). */
+    char why[160];
+    if (!vx_box_coords_ok(s, why, sizeof why)) {
+        vx_error(c, VX_INVALID_VALUE, fn, "%s", why);
+        return;
+    }
     if (s->field[VX_FIELD_INDEX].width > 0 && !s->has_index) {
         vx_error(c, VX_INVALID_OPERATION, fn, "index field width %d but format 0x%x has no index",
                  s->field[VX_FIELD_INDEX].width, s->format);

@@ -80,8 +80,11 @@ static inline int64_t quant_frac(double v, int64_t one, double sat)
 /* A unit vector's components at normal_bits: floor(v * 2^nb2 + 1/2). */
 static inline void quant_vec(const double v[3], double SN, int64_t out[3])
 {
+    /* a unit vector's components lie in [-1, 1]; clamped, so a vector left
+    ** un-normalised (infinite: a light at a far eye position) saturates and a NaN
+    ** reads 0, where the conversion would be undefined */
     for (int c = 0; c < 3; c++)
-        out[c] = round_d(v[c] * SN);
+        out[c] = round_d((v[c] > 1 ? 1 : v[c] < -1 ? -1 : v[c] == v[c] ? v[c] : 0) * SN);
 }
 
 /* 1/v when v is a power of two (then x/v == x*(1/v) exactly), else 0 */
