@@ -23,6 +23,19 @@
 #include "chips/raster_fb.h"
 #include "chips/volchip_datapath.h"
 
+/* 1 in a sanitizer build (ASan, UBSan under clang, TSan): the slow suites measure
+** smaller scenes there and check their assertions, not the document's figures. */
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+#define UNDER_SANITIZER 1
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer) || __has_feature(thread_sanitizer) || __has_feature(undefined_behavior_sanitizer)
+#define UNDER_SANITIZER 1
+#endif
+#endif
+#ifndef UNDER_SANITIZER
+#define UNDER_SANITIZER 0
+#endif
+
 #define MAX_LSB   2
 #define MIN_PSNR  48.0
 
@@ -371,7 +384,10 @@ static inline bool fb_same_colour(const raster_fb *a, const raster_fb *b)
 **    so the 8-bit mean error estimates E[e] and the 8-bit mean square is E|e| <=
 **    sqrt(E e^2) (E|e| + E e^2 for any e, when |e| can exceed 1). Hence, with
 **    r = RMS_F 255 / (2^F - 1), RMS_8 <= sqrt(r + r^2), and |bias_8| <= the bias
-**    bound times 255 / (2^F - 1) plus 4 RMS_8 / sqrt(N).
+**    bound times 255 / (2^F - 1) plus 4 RMS_8 / sqrt(N). Both are expectations: the
+**    measured mean square over N channels gets its own 4 standard errors,
+**    RMS_8^2 + 4 RMS_8 / sqrt(N) (rms_bound_8; a 32x32 image's few hundred channels
+**    otherwise exceed it by chance, tests/test_stability.c).
 ** 4 standard errors for the sampling term: neighbouring pixels share samples, so the
 ** channels are not independent and the effective N is smaller than the count. */
 #define ALPHA_REUSE 4.0
@@ -484,6 +500,15 @@ static inline double bias_bound_8(const metrics *m, int c)
     return m->g.bias_8[c] + 4 * m->g.rms_8 / sqrt((double)(m->ch_n[c] > 0 ? m->ch_n[c] : 1));
 }
 
+/* The 8-bit RMS bound of channel c with its sampling term: the mean square of the
+** read-back's errors is a mean of N indicators (|e| < 1) of expectation at most
+** rms_8^2 and so of variance at most rms_8^2 / N; 4 standard errors, as the bias. */
+static inline double rms_bound_8(const metrics *m, int c)
+{
+    double n = (double)(m->ch_n[c] > 0 ? m->ch_n[c] : 1);
+    return sqrt(m->g.rms_8 * m->g.rms_8 + 4 * m->g.rms_8 / sqrt(n));
+}
+
 static inline double bias_bound_f(const metrics *m, int c)
 {
     return m->g.bias_f[c] + 4 * m->g.rms_f / sqrt((double)(m->f_n[c] > 0 ? m->f_n[c] : 1));
@@ -497,7 +522,9 @@ static inline void report(const char *name, metrics m)
            " (<= %.3f)  over %ld %ld %ld %ld\n", m.ch_mean[0], m.ch_mean[1], m.ch_mean[2], m.ch_mean[3],
            fmin(fmin(bias_bound_8(&m, 0), bias_bound_8(&m, 1)), fmin(bias_bound_8(&m, 2), bias_bound_8(&m, 3))),
            fmax(fmax(bias_bound_8(&m, 0), bias_bound_8(&m, 1)), fmax(bias_bound_8(&m, 2), bias_bound_8(&m, 3))),
-           m.ch_rms[0], m.ch_rms[1], m.ch_rms[2], m.ch_rms[3], m.g.rms_8, m.ch_n[0], m.ch_n[1], m.ch_n[2],
+           m.ch_rms[0], m.ch_rms[1], m.ch_rms[2], m.ch_rms[3],
+           fmin(fmin(rms_bound_8(&m, 0), rms_bound_8(&m, 1)), fmin(rms_bound_8(&m, 2), rms_bound_8(&m, 3))),
+           m.ch_n[0], m.ch_n[1], m.ch_n[2],
            m.ch_n[3]);
     printf("      %2d-bit R G B A: bias %+.3f %+.3f %+.3f %+.3f (|.| <= %.2f..%.2f)  RMS %.2f %.2f %.2f %.2f"
            " (<= %.2f, K = %ld)  max %.1f %.1f %.1f %.1f\n", m.f_bits, m.f_mean[0], m.f_mean[1], m.f_mean[2],
@@ -512,7 +539,7 @@ static inline void report(const char *name, metrics m)
 static inline bool within_gates(const metrics *m)
 {
     for (int c = 0; c < 4; c++) {
-        if (fabs(m->ch_mean[c]) > bias_bound_8(m, c) || m->ch_rms[c] > m->g.rms_8)
+        if (fabs(m->ch_mean[c]) > bias_bound_8(m, c) || m->ch_rms[c] > rms_bound_8(m, c))
             return false;
         if (fabs(m->f_mean[c]) > bias_bound_f(m, c) || m->f_rms[c] > m->g.rms_f)
             return false;
@@ -527,7 +554,7 @@ static inline void check_bounds(const char *name, metrics m)
     assert_true(m.psnr >= MIN_PSNR);
     for (int c = 0; c < 4; c++) {
         assert_true(fabs(m.ch_mean[c]) <= bias_bound_8(&m, c));
-        assert_true(m.ch_rms[c] <= m.g.rms_8);
+        assert_true(m.ch_rms[c] <= rms_bound_8(&m, c));
         assert_true(fabs(m.f_mean[c]) <= bias_bound_f(&m, c));
         assert_true(m.f_rms[c] <= m.g.rms_f);
     }
@@ -546,6 +573,28 @@ static inline long nonzero_pixels(const dual *d)
     return n;
 }
 
+
+/* The text of the file at path between the end of the line holding `begin` and the
+** start of `end` (a generated table between its markers), in doc (cap bytes), or
+** NULL if either marker is missing. */
+static inline char *doc_between(const char *path, const char *begin, const char *end, char *doc, size_t cap)
+{
+    FILE *f = fopen(path, "r");
+    if (!f)
+        return NULL;
+    size_t n = fread(doc, 1, cap - 1, f);
+    fclose(f);
+    doc[n] = 0;
+    char *b = strstr(doc, begin);
+    if (!b)
+        return NULL;
+    b = strchr(b, '\n');
+    char *e = b ? strstr(b, end) : NULL;
+    if (!e)
+        return NULL;
+    *e = 0;
+    return b + 1;
+}
 
 /* ---------------------------------------------------------------- procedural scenes */
 
@@ -665,11 +714,14 @@ static inline void vol_draw(const vol *v)
     assert_int_equal(vxGetError(), VX_NO_ERROR);
 }
 
-static inline void view(int n, const double sp[3], bool persp, double deg, double tilt)
+/* A view of the box of an nx x ny x nz volume of spacing sp, centred, from angle deg
+** about y and tilt about x: orthographic, or perspective. */
+static inline void view_dims(int nx, int ny, int nz, const double sp[3], bool persp, double deg, double tilt)
 {
+    int n[3] = { nx, ny, nz };
     double c[3], R = 0;
     for (int a = 0; a < 3; a++) {
-        c[a] = (n - 1) * sp[a] / 2.0;
+        c[a] = (n[a] - 1) * sp[a] / 2.0;
         R += c[a] * c[a];
     }
     R = sqrt(R) + 1;
@@ -686,6 +738,11 @@ static inline void view(int n, const double sp[3], bool persp, double deg, doubl
     vxRotated(deg, 0, 1, 0);
     vxTranslated(-c[0], -c[1], -c[2]);
     vxVolumeSpacing(sp[0], sp[1], sp[2]);
+}
+
+static inline void view(int n, const double sp[3], bool persp, double deg, double tilt)
+{
+    view_dims(n, n, n, sp, persp, deg, tilt);
 }
 
 /* index = intensity << 8 | gradient magnitude, as a CT transfer function */
@@ -724,6 +781,24 @@ static inline void lights(float shininess)
     vxEnable(VX_LIGHT0);
     vxEnable(VX_LIGHT0 + 1);
     vxEnable(VX_LIGHTING);
+}
+
+/* The opaque lit geometry of the mixed cases (test_bittrue, test_stability): a tilted
+** quad cutting an n-cube volume through its centre and a triangle in front of part
+** of it, sized for n = 48 and scaled to n. Draws only: the caller sets the state. */
+static inline void mixed_geometry(int n)
+{
+    double c = (n - 1) / 2.0, k = n / 48.0;
+#define MG_P(dx, dy, dz) (float)(c + (dx) * k), (float)(c + (dy) * k), (float)(c + (dz) * k)
+    float quad[12] = { MG_P(-30, -8, -30), MG_P(30, -2, -30), MG_P(-30, 2, 30), MG_P(30, 8, 30) };
+    float tri[9] = { MG_P(-5, 4, 40), MG_P(25, 10, 35), MG_P(5, 30, 20) };
+#undef MG_P
+    float qn[12] = { 0, 1, -0.2f, 0, 1, -0.2f, 0, 1, -0.2f, 0, 1, -0.2f };
+    float qc[16] = { 0.4f, 0.45f, 0.55f, 1, 0.5f, 0.4f, 0.3f, 1, 0.35f, 0.5f, 0.4f, 1, 0.6f, 0.6f, 0.6f, 1 };
+    float tn[9] = { 0, 0, 1, 0.2f, 0, 1, 0, 0.3f, 1 };
+    float tc[12] = { 0.9f, 0.8f, 0.2f, 1, 0.8f, 0.3f, 0.2f, 1, 0.9f, 0.6f, 0.1f, 1 };
+    vxDrawTriangles(VX_TRIANGLE_STRIP, 4, quad, qn, qc);
+    vxDrawTriangles(VX_TRIANGLES, 3, tri, tn, tc);
 }
 
 static inline void compositing(bool f2b)

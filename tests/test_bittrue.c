@@ -253,20 +253,9 @@ static metrics run_mixed(bool f2b, const dp_precision *p)
     view(n, one, false, 30, 25);
     lights(30);
     /* a tilted opaque quad cutting the volume, and a triangle in front of part of it */
-    double c = (n - 1) / 2.0;
-    float quad[12] = { (float)(c - 30), (float)(c - 8), (float)(c - 30), (float)(c + 30), (float)(c - 2),
-                       (float)(c - 30), (float)(c - 30), (float)(c + 2), (float)(c + 30), (float)(c + 30),
-                       (float)(c + 8), (float)(c + 30) };
-    float qn[12] = { 0, 1, -0.2f, 0, 1, -0.2f, 0, 1, -0.2f, 0, 1, -0.2f };
-    float qc[16] = { 0.4f, 0.45f, 0.55f, 1, 0.5f, 0.4f, 0.3f, 1, 0.35f, 0.5f, 0.4f, 1, 0.6f, 0.6f, 0.6f, 1 };
-    float tri[9] = { (float)(c - 5), (float)(c + 4), (float)(c + 40), (float)(c + 25), (float)(c + 10),
-                     (float)(c + 35), (float)(c + 5), (float)(c + 30), (float)(c + 20) };
-    float tn[9] = { 0, 0, 1, 0.2f, 0, 1, 0, 0.3f, 1 };
-    float tc[12] = { 0.9f, 0.8f, 0.2f, 1, 0.8f, 0.3f, 0.2f, 1, 0.9f, 0.6f, 0.1f, 1 };
     vxDisable(VX_BLEND);
     vxDepthMask(VX_TRUE);
-    vxDrawTriangles(VX_TRIANGLE_STRIP, 4, quad, qn, qc);
-    vxDrawTriangles(VX_TRIANGLES, 3, tri, tn, tc);
+    mixed_geometry(n);
     assert_int_equal(vxGetError(), VX_NO_ERROR);
     vxDisable(VX_LIGHTING);
     vxDepthMask(VX_FALSE);
