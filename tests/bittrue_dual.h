@@ -23,6 +23,19 @@
 #include "chips/raster_fb.h"
 #include "chips/volchip_datapath.h"
 
+/* 1 in a sanitizer build (ASan, UBSan under clang, TSan): the slow suites measure
+** smaller scenes there and check their assertions, not the document's figures. */
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+#define UNDER_SANITIZER 1
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer) || __has_feature(thread_sanitizer) || __has_feature(undefined_behavior_sanitizer)
+#define UNDER_SANITIZER 1
+#endif
+#endif
+#ifndef UNDER_SANITIZER
+#define UNDER_SANITIZER 0
+#endif
+
 #define MAX_LSB   2
 #define MIN_PSNR  48.0
 
@@ -83,16 +96,22 @@ static inline void du_destroy(vx_backend *b)
     free(d);
 }
 
-static inline void du_caps(vx_backend *b, vx_caps *o)
+/* The capabilities of a test backend: the block edge, a 2^16-entry LUT, volumes up
+** to 4096 on an axis and 2^32 voxels, viewports up to 4096. */
+static inline void test_caps(vx_caps *o, const char *renderer, int block)
 {
-    dual *d = (dual *)b;
     memset(o, 0, sizeof *o);
-    o->renderer = "dual";
-    o->block = d->block;
+    o->renderer = renderer;
+    o->block = block;
     o->lut_size = 65536;
     o->max_volume_dim = 4096;
     o->max_volume_voxels = (int64_t)1 << 32;
     o->max_viewport[0] = o->max_viewport[1] = 4096;
+}
+
+static inline void du_caps(vx_backend *b, vx_caps *o)
+{
+    test_caps(o, "dual", ((dual *)b)->block);
 }
 
 static inline VXenum du_clear(vx_backend *b, const vx_state *s, VXbitfield m)
@@ -201,6 +220,127 @@ static inline bool dual_twin_same(const dual *d)
            memcmp(d->fb->depth, d->twin->depth, n * sizeof *d->fb->depth) == 0;
 }
 
+/* ---------------------------------------------------------------- one reference, many precisions
+**
+** A backend that draws every API call once into the float64 reference and into one
+** bit-true frame buffer per precision p[0..n-1] (tests/test_precision_table.c,
+** tests/test_stability.c): one sequence of API calls measures a whole sweep against
+** a single reference image. Read-back reads fb[0]. */
+typedef struct multi {
+    vx_backend    base;
+    vxref_fb     *ref;
+    size_t        n;
+    raster_fb   **fb;
+    dp_precision *p;
+    int           block;
+    long          kmax;         /* as dual's */
+    int           lconst;
+    char          msg[512];
+} multi;
+
+static inline void mu_destroy(vx_backend *b)
+{
+    multi *m = (multi *)b;
+    vxref_fb_destroy(m->ref);
+    for (size_t i = 0; i < m->n; i++)
+        rfb_destroy(m->fb[i]);
+    free(m->fb);
+    free(m->p);
+    free(m);
+}
+
+static inline VXenum mu_clear(vx_backend *b, const vx_state *s, VXbitfield mask)
+{
+    multi *m = (multi *)b;
+    VXenum e = vxref_clear(m->ref, s, mask);
+    for (size_t i = 0; i < m->n && e == VX_NO_ERROR; i++)
+        e = rfb_clear(m->fb[i], s, mask, m->msg, sizeof m->msg);
+    return e;
+}
+
+static inline VXenum mu_volume(vx_backend *b, const vx_state *s, const vx_block_list *bl)
+{
+    multi *m = (multi *)b;
+    long k = ray_samples_max(s);
+    if (k > m->kmax)
+        m->kmax = k;
+    if (light_constants(s) > m->lconst)
+        m->lconst = light_constants(s);
+    VXenum e = vxref_draw_volume(m->ref, s, bl, m->msg, sizeof m->msg);
+    for (size_t i = 0; i < m->n && e == VX_NO_ERROR; i++)
+        e = dp_render_volume(m->fb[i], s, bl, &m->p[i], NULL, NULL, m->msg, sizeof m->msg);
+    return e;
+}
+
+static inline VXenum mu_tris(vx_backend *b, const vx_state *s, const vx_tri_batch *t)
+{
+    multi *m = (multi *)b;
+    VXenum e = vxref_draw_triangles(m->ref, s, t, m->msg, sizeof m->msg);
+    for (size_t i = 0; i < m->n && e == VX_NO_ERROR; i++)
+        e = rfb_draw_triangles(m->fb[i], s, t, NULL, NULL, NULL, m->msg, sizeof m->msg);
+    return e;
+}
+
+static inline VXenum mu_read(vx_backend *b, int x, int y, int w, int h, VXenum f, VXenum t, void *o)
+{
+    rfb_read_pixels(((multi *)b)->fb[0], x, y, w, h, f, t, o);
+    return VX_NO_ERROR;
+}
+
+static inline void mu_caps(vx_backend *b, vx_caps *o)
+{
+    test_caps(o, "multi", ((multi *)b)->block);
+}
+
+static const char *mu_msg(vx_backend *b)
+{
+    return ((multi *)b)->msg;
+}
+
+static const vx_backend_ops mu_ops = {
+    .abi = VX_BACKEND_ABI, .size = sizeof(vx_backend_ops), .name = "multi",
+    .capabilities = VX_BACKEND_CAP_IMAGE, .destroy = mu_destroy, .caps = mu_caps, .clear = mu_clear,
+    .draw_volume = mu_volume, .draw_triangles = mu_tris, .read_pixels = mu_read, .end_frame = du_nop,
+    .finish = du_finish, .last_message = mu_msg
+};
+
+/* A w x h context over the reference and n bit-true frame buffers, one per p[i]
+** (each must pass dp_precision_check); current on return. */
+static inline multi *multi_new(int w, int h, int block, const dp_precision *p, size_t n, VXcontext **ctx)
+{
+    multi *m = calloc(1, sizeof *m);
+    assert_non_null(m);
+    m->base.ops = &mu_ops;
+    m->block = block;
+    m->n = n;
+    m->fb = calloc(n, sizeof *m->fb);
+    m->p = calloc(n, sizeof *m->p);
+    assert_non_null(m->fb);
+    assert_non_null(m->p);
+    m->ref = vxref_fb_create(w, h);
+    assert_non_null(m->ref);
+    for (size_t i = 0; i < n; i++) {
+        char err[256];
+        m->p[i] = p[i];
+        assert_true(dp_precision_check(&m->p[i], err, sizeof err));
+        m->fb[i] = dp_fb_create(&m->p[i], w, h, err, sizeof err);
+        assert_non_null(m->fb[i]);
+    }
+    *ctx = vx_context_create(&m->base, w, h);
+    assert_non_null(*ctx);
+    vxMakeCurrent(*ctx);
+    return m;
+}
+
+/* Two frame buffers hold the same colours, bit for bit (and the same precision). */
+static inline bool fb_same_colour(const raster_fb *a, const raster_fb *b)
+{
+    if (a->color_bits != b->color_bits || a->w != b->w || a->h != b->h)
+        return false;
+    size_t n = (size_t)a->w * a->h;
+    return memcmp(a->rgba, b->rgba, 4 * n * sizeof *a->rgba) == 0;
+}
+
 /* ---------------------------------------------------------------- image metrics and gates
 **
 ** Two views of the error, each per channel (R, G, B, A), board minus reference:
@@ -244,7 +384,10 @@ static inline bool dual_twin_same(const dual *d)
 **    so the 8-bit mean error estimates E[e] and the 8-bit mean square is E|e| <=
 **    sqrt(E e^2) (E|e| + E e^2 for any e, when |e| can exceed 1). Hence, with
 **    r = RMS_F 255 / (2^F - 1), RMS_8 <= sqrt(r + r^2), and |bias_8| <= the bias
-**    bound times 255 / (2^F - 1) plus 4 RMS_8 / sqrt(N).
+**    bound times 255 / (2^F - 1) plus 4 RMS_8 / sqrt(N). Both are expectations: the
+**    measured mean square over N channels gets its own 4 standard errors,
+**    RMS_8^2 + 4 RMS_8 / sqrt(N) (rms_bound_8; a 32x32 image's few hundred channels
+**    otherwise exceed it by chance, tests/test_stability.c).
 ** 4 standard errors for the sampling term: neighbouring pixels share samples, so the
 ** channels are not independent and the effective N is smaller than the count. */
 #define ALPHA_REUSE 4.0
@@ -357,6 +500,15 @@ static inline double bias_bound_8(const metrics *m, int c)
     return m->g.bias_8[c] + 4 * m->g.rms_8 / sqrt((double)(m->ch_n[c] > 0 ? m->ch_n[c] : 1));
 }
 
+/* The 8-bit RMS bound of channel c with its sampling term: the mean square of the
+** read-back's errors is a mean of N indicators (|e| < 1) of expectation at most
+** rms_8^2 and so of variance at most rms_8^2 / N; 4 standard errors, as the bias. */
+static inline double rms_bound_8(const metrics *m, int c)
+{
+    double n = (double)(m->ch_n[c] > 0 ? m->ch_n[c] : 1);
+    return sqrt(m->g.rms_8 * m->g.rms_8 + 4 * m->g.rms_8 / sqrt(n));
+}
+
 static inline double bias_bound_f(const metrics *m, int c)
 {
     return m->g.bias_f[c] + 4 * m->g.rms_f / sqrt((double)(m->f_n[c] > 0 ? m->f_n[c] : 1));
@@ -370,7 +522,9 @@ static inline void report(const char *name, metrics m)
            " (<= %.3f)  over %ld %ld %ld %ld\n", m.ch_mean[0], m.ch_mean[1], m.ch_mean[2], m.ch_mean[3],
            fmin(fmin(bias_bound_8(&m, 0), bias_bound_8(&m, 1)), fmin(bias_bound_8(&m, 2), bias_bound_8(&m, 3))),
            fmax(fmax(bias_bound_8(&m, 0), bias_bound_8(&m, 1)), fmax(bias_bound_8(&m, 2), bias_bound_8(&m, 3))),
-           m.ch_rms[0], m.ch_rms[1], m.ch_rms[2], m.ch_rms[3], m.g.rms_8, m.ch_n[0], m.ch_n[1], m.ch_n[2],
+           m.ch_rms[0], m.ch_rms[1], m.ch_rms[2], m.ch_rms[3],
+           fmin(fmin(rms_bound_8(&m, 0), rms_bound_8(&m, 1)), fmin(rms_bound_8(&m, 2), rms_bound_8(&m, 3))),
+           m.ch_n[0], m.ch_n[1], m.ch_n[2],
            m.ch_n[3]);
     printf("      %2d-bit R G B A: bias %+.3f %+.3f %+.3f %+.3f (|.| <= %.2f..%.2f)  RMS %.2f %.2f %.2f %.2f"
            " (<= %.2f, K = %ld)  max %.1f %.1f %.1f %.1f\n", m.f_bits, m.f_mean[0], m.f_mean[1], m.f_mean[2],
@@ -385,7 +539,7 @@ static inline void report(const char *name, metrics m)
 static inline bool within_gates(const metrics *m)
 {
     for (int c = 0; c < 4; c++) {
-        if (fabs(m->ch_mean[c]) > bias_bound_8(m, c) || m->ch_rms[c] > m->g.rms_8)
+        if (fabs(m->ch_mean[c]) > bias_bound_8(m, c) || m->ch_rms[c] > rms_bound_8(m, c))
             return false;
         if (fabs(m->f_mean[c]) > bias_bound_f(m, c) || m->f_rms[c] > m->g.rms_f)
             return false;
@@ -400,7 +554,7 @@ static inline void check_bounds(const char *name, metrics m)
     assert_true(m.psnr >= MIN_PSNR);
     for (int c = 0; c < 4; c++) {
         assert_true(fabs(m.ch_mean[c]) <= bias_bound_8(&m, c));
-        assert_true(m.ch_rms[c] <= m.g.rms_8);
+        assert_true(m.ch_rms[c] <= rms_bound_8(&m, c));
         assert_true(fabs(m.f_mean[c]) <= bias_bound_f(&m, c));
         assert_true(m.f_rms[c] <= m.g.rms_f);
     }
@@ -419,6 +573,28 @@ static inline long nonzero_pixels(const dual *d)
     return n;
 }
 
+
+/* The text of the file at path between the end of the line holding `begin` and the
+** start of `end` (a generated table between its markers), in doc (cap bytes), or
+** NULL if either marker is missing. */
+static inline char *doc_between(const char *path, const char *begin, const char *end, char *doc, size_t cap)
+{
+    FILE *f = fopen(path, "r");
+    if (!f)
+        return NULL;
+    size_t n = fread(doc, 1, cap - 1, f);
+    fclose(f);
+    doc[n] = 0;
+    char *b = strstr(doc, begin);
+    if (!b)
+        return NULL;
+    b = strchr(b, '\n');
+    char *e = b ? strstr(b, end) : NULL;
+    if (!e)
+        return NULL;
+    *e = 0;
+    return b + 1;
+}
 
 /* ---------------------------------------------------------------- procedural scenes */
 
@@ -538,11 +714,14 @@ static inline void vol_draw(const vol *v)
     assert_int_equal(vxGetError(), VX_NO_ERROR);
 }
 
-static inline void view(int n, const double sp[3], bool persp, double deg, double tilt)
+/* A view of the box of an nx x ny x nz volume of spacing sp, centred, from angle deg
+** about y and tilt about x: orthographic, or perspective. */
+static inline void view_dims(int nx, int ny, int nz, const double sp[3], bool persp, double deg, double tilt)
 {
+    int n[3] = { nx, ny, nz };
     double c[3], R = 0;
     for (int a = 0; a < 3; a++) {
-        c[a] = (n - 1) * sp[a] / 2.0;
+        c[a] = (n[a] - 1) * sp[a] / 2.0;
         R += c[a] * c[a];
     }
     R = sqrt(R) + 1;
@@ -559,6 +738,11 @@ static inline void view(int n, const double sp[3], bool persp, double deg, doubl
     vxRotated(deg, 0, 1, 0);
     vxTranslated(-c[0], -c[1], -c[2]);
     vxVolumeSpacing(sp[0], sp[1], sp[2]);
+}
+
+static inline void view(int n, const double sp[3], bool persp, double deg, double tilt)
+{
+    view_dims(n, n, n, sp, persp, deg, tilt);
 }
 
 /* index = intensity << 8 | gradient magnitude, as a CT transfer function */
@@ -597,6 +781,24 @@ static inline void lights(float shininess)
     vxEnable(VX_LIGHT0);
     vxEnable(VX_LIGHT0 + 1);
     vxEnable(VX_LIGHTING);
+}
+
+/* The opaque lit geometry of the mixed cases (test_bittrue, test_stability): a tilted
+** quad cutting an n-cube volume through its centre and a triangle in front of part
+** of it, sized for n = 48 and scaled to n. Draws only: the caller sets the state. */
+static inline void mixed_geometry(int n)
+{
+    double c = (n - 1) / 2.0, k = n / 48.0;
+#define MG_P(dx, dy, dz) (float)(c + (dx) * k), (float)(c + (dy) * k), (float)(c + (dz) * k)
+    float quad[12] = { MG_P(-30, -8, -30), MG_P(30, -2, -30), MG_P(-30, 2, 30), MG_P(30, 8, 30) };
+    float tri[9] = { MG_P(-5, 4, 40), MG_P(25, 10, 35), MG_P(5, 30, 20) };
+#undef MG_P
+    float qn[12] = { 0, 1, -0.2f, 0, 1, -0.2f, 0, 1, -0.2f, 0, 1, -0.2f };
+    float qc[16] = { 0.4f, 0.45f, 0.55f, 1, 0.5f, 0.4f, 0.3f, 1, 0.35f, 0.5f, 0.4f, 1, 0.6f, 0.6f, 0.6f, 1 };
+    float tn[9] = { 0, 0, 1, 0.2f, 0, 1, 0, 0.3f, 1 };
+    float tc[12] = { 0.9f, 0.8f, 0.2f, 1, 0.8f, 0.3f, 0.2f, 1, 0.9f, 0.6f, 0.1f, 1 };
+    vxDrawTriangles(VX_TRIANGLE_STRIP, 4, quad, qn, qc);
+    vxDrawTriangles(VX_TRIANGLES, 3, tri, tn, tc);
 }
 
 static inline void compositing(bool f2b)
