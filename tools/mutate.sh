@@ -28,8 +28,8 @@ trap 'exit 130' INT TERM
 MUTANTS=$(cat <<'EOF'
 readback-trunc~chips/raster_fb.c~s@return (uint8_t)rfb_rdiv((uint64_t)v \* 255u, fb->cmax);@return (uint8_t)(((uint64_t)v * 255u) / fb->cmax);@~the 8-bit read-back truncates instead of rounding (-1/2 LSB)
 lut-colour-0.996~chips/volchip_tables.c~s@q\[ch\] = (uint64_t)floor(v \* SCd + 0.5);@q[ch] = (uint64_t)floor(v * 0.996 * SCd + 0.5);@~LUT colours scaled by 0.996 at download
-opacity-1.003~chips/volchip_tables.c~s@q\[3\] = (uint64_t)floor(a \* SCd + 0.5);@q[3] = (uint64_t)floor(fmin(a * 1.003, 1.0) * SCd + 0.5);@~corrected opacity scaled by 1.003 (saturating at 1)
-blend-trunc~chips/volchip_sample.c~s@uint64_t nr = fr + rdiv_pow2m1(br \* f, F), ng = fg + rdiv_pow2m1(bg \* f, F);@uint64_t nr = fr + (br * f) / M, ng = fg + (bg * f) / M;@~the under/over compositor truncates r and g (rounding bias dropped)
+opacity-1.003~chips/volchip_tables.c~s@q\[3\] = (uint64_t)floor(ldexp(a, x->aexp) \* SCd + 0.5);@q[3] = (uint64_t)floor(ldexp(fmin(a * 1.003, 1.0), x->aexp) * SCd + 0.5);@~corrected opacity scaled by 1.003 (saturating at 1)
+blend-trunc~chips/volchip_sample.c~s@nr = dr + blend_q(sr \* f, F, uc, ae);@nr = dr + blend_q(sr * f, F, 0, ae);@~the under compositor truncates red (rounding bias dropped)
 lerp-trunc~chips/volchip_sample.c~s@rnd = (WS >> 1) | ((WS >> 1) << 32);@rnd = 0;@~the trilinear lerps truncate (rounding bias dropped)
 gradient-1lsb~chips/volchip_row.c~s@double dfv = ftab\[hi\[i\]\] - ftab\[lo\[i\]\];@double dfv = ftab[hi[i]] - ftab[lo[i]] + ftab[1];@~every exact gradient component one voxel LSB high
 assoc-alpha-1lsb~chips/volchip_row.c~s@rdiv_pow2m1((uint64_t)(c\[2\] \* a), F), (uint64_t)a);@rdiv_pow2m1((uint64_t)(c[2] * a), F), (uint64_t)(a > 0 \&\& a < (1 << F) - 1 ? a + 1 : a));@~Q's alpha one LSB of color_bits high (non-zero, below 1)
