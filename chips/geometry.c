@@ -25,7 +25,6 @@ const cfg_section *const geom_sections[GEOM_NSECTIONS] = {
 #define GEOM_MAX_DIM   32768        /* drawable and 2D coordinate range */
 #define GEOM_SLAB      256          /* commands allocated at a time */
 #define GEOM_NO_BATCH  UINT32_MAX
-#define GEOM_2D_BYTES  16           /* rectangle operands of a 2D command */
 
 typedef enum { GEOM_CMD_TRI = 0, GEOM_CMD_2D = 1 } geom_cmd_kind;
 

@@ -37,6 +37,9 @@
 #include "sim/event.h"
 #include "sim/stats.h"
 
+/* Bytes of a 2D command's rectangle operands, DMA'd after its header. */
+#define GEOM_2D_BYTES  16
+
 /* The sections geom_create reads: distributor, chip2d, lightchip, concentrator
 ** (the raster section belongs to whoever creates the raster_array). */
 extern const cfg_section *const geom_sections[];
