@@ -50,43 +50,52 @@ typedef struct an_cache {
     bool           fifo;        /* texchip.policy=fifo: order of loading, not of use */
 } an_cache;
 
-/* ---- what a frame asks of each resource (its report) ---- */
+/* ---- what each frame's window saw of each resource (its report) ----
+** Every figure is a double so one helper adds to any of them: busy times in ps
+** (intervals split at the windows' bounds), counts at the time they happen. */
 
 typedef struct an_frame {
     /* host */
-    double   setup_ps, scan_ps, cmd_ps, irq_ps, wait_ps;
-    uint64_t draws, commands, interrupts, handlers, dma_blocks, dma_bytes, pio_bytes, luts;
+    double setup_ps, scan_ps, cmd_ps, irq_ps, wait_ps;
+    double draws, commands, interrupts, handlers, dma_blocks, dma_bytes, pio_bytes, luts;
     /* bus */
-    double   bus_ps;
-    uint64_t bytes_pio, bytes_dma, trans_pio, trans_dma, tenures, xfers_pio, xfers_dma;
+    double bus_ps;
+    double bytes_pio, bytes_dma, trans_pio, trans_dma, tenures, xfers_pio, xfers_dma;
     /* volume chipsets */
-    double   vol_ps[VOLCHIP_MAX_CHIPSETS], vol_stall_ps[VOLCHIP_MAX_CHIPSETS];
-    uint64_t vol_blocks[VOLCHIP_MAX_CHIPSETS];
-    double   stall_data_ps, stall_raster_ps, stall_order_ps, stall_texram_ps;
-    uint64_t voxels, samples, fragments, decoded, setup_cycles, accum, lut_bound, jobs;
-    double   voxels_win;        /* voxels worked through inside the window */
+    double vol_ps[VOLCHIP_MAX_CHIPSETS], vol_stall_ps[VOLCHIP_MAX_CHIPSETS];
+    double vol_blocks[VOLCHIP_MAX_CHIPSETS];
+    double stall_data_ps, stall_raster_ps, stall_order_ps, stall_texram_ps;
+    double voxels, samples, fragments, decoded, setup_cycles, accum, lut_bound, jobs;
+    double voxels_win;          /* voxels worked through, spread over each block's time */
     /* texture RAM */
-    double   tex_ps;
-    uint64_t hits, misses, loads, bytes_loaded, evictions, reads, bytes_read, tex_items;
+    double tex_ps;
+    double hits, misses, loads, bytes_loaded, evictions, reads, bytes_read, tex_items;
     /* rasterizers */
-    double   ras_ps[RASTER_MAX_CHIPS];
-    uint64_t ras_items[RASTER_MAX_CHIPS];
-    uint64_t pixels, frags, clear_pixels, setups, batches;
+    double ras_ps[RASTER_MAX_CHIPS], ras_items[RASTER_MAX_CHIPS];
+    double pixels, frags, clear_pixels, setups, batches;
     /* geometry path */
-    double   dist_ps, conc_ps, c2d_ps, light_ps[16];
-    uint64_t g_batches, g_cmds, g_tris, g_verts, g_strips, g_pixels, g_dma_bytes;
-    uint64_t dist_items, conc_items, c2d_items, light_items[16];
-    /* the frame's end, on the timeline */
-    double   end;
+    double dist_ps, conc_ps, c2d_ps, light_ps[16], light_items[16];
+    double g_batches, g_cmds, g_tris, g_verts, g_strips, g_pixels, g_dma_bytes;
+    double dist_items, conc_items, c2d_items;
 } an_frame;
+
+/* A frame's window: from the previous frame's close to its own (+inf while the
+** frame is being issued; fixed when it is swapped: its items' last end). */
+typedef struct an_window {
+    double   lo, hi, end;       /* end: its items' last end so far */
+    bool     swapped;
+    an_frame f;
+} an_window;
+
+#define F(field) offsetof(an_frame, field)
 
 struct drv_analytic {
     drv_machine *m;
     an_cache     cache;
     /* The timeline, absolute ps since the run began: when each resource is free. */
-    double       origin;        /* the last frame's close: this frame's window starts here */
+    double       now;           /* the simulated time the host's issuing has reached */
     double       host_t;        /* the host CPU */
-    double       bus_t;         /* the bus (its DMA queue in submission order) */
+    double       bus_t;         /* the bus (its DMA queue, in submission order) */
     double       tex_t;         /* the texture RAM */
     double       geom_t;        /* the geometry path (distributor .. concentrator) */
     double       set_t[VOLCHIP_MAX_CHIPSETS];   /* each chipset */
@@ -104,7 +113,10 @@ struct drv_analytic {
     double       draws_end;     /* every volume draw so far is done */
     size_t       rr;            /* the next chipset, round robin over the command stream */
     int          light_rr;      /* the next lighting chip */
-    an_frame     f;
+    /* the open frames' windows, oldest first; the last is the frame being issued */
+    an_window   *win;
+    size_t       nwin, cap_win;
+    uint64_t     reported;      /* frames reported so far */
     /* unloaded transfer times, by size (the sizes repeat) */
     uint64_t     dma_key, pio_key;
     double       dma_val, pio_val;
@@ -146,23 +158,115 @@ static double pio_ps(drv_analytic *a, uint64_t bytes)
     return a->pio_val;
 }
 
-/* A transfer on the bus: its bytes, transactions and tenures. */
-static void bus_count(drv_analytic *a, gsc_master who, uint64_t bytes, double ps)
+/* ---- the windows: every figure lands in the window of the time it happens ---- */
+
+static double *field(an_window *w, size_t off)
+{
+    return (double *)((char *)&w->f + off);
+}
+
+/* The window holding time t (before the oldest open one: the oldest). */
+static an_window *window_at(drv_analytic *a, double t)
+{
+    for (size_t i = a->nwin; i-- > 1;)
+        if (t >= a->win[i].lo)
+            return &a->win[i];
+    return &a->win[0];
+}
+
+/* v more of the figure at off, at time t. */
+static void acc_at(drv_analytic *a, size_t off, double t, double v)
+{
+    *field(window_at(a, t), off) += v;
+}
+
+/* amount spread evenly over [t0, t1], each window taking its part. */
+static void acc_spread(drv_analytic *a, size_t off, double t0, double t1, double amount)
+{
+    if (!(t1 > t0)) {
+        acc_at(a, off, t1, amount);
+        return;
+    }
+    for (size_t i = 0; i < a->nwin; i++) {
+        an_window *w = &a->win[i];
+        double lo = i == 0 ? -HUGE_VAL : w->lo, hi = i + 1 == a->nwin ? HUGE_VAL : w->hi;
+        double x0 = t0 > lo ? t0 : lo, x1 = t1 < hi ? t1 : hi;
+        if (x1 > x0)
+            *field(w, off) += amount * (x1 - x0) / (t1 - t0);
+    }
+}
+
+/* The resource at off was busy over [t0, t1]. */
+static void acc_busy(drv_analytic *a, size_t off, double t0, double t1)
+{
+    if (t1 > t0)
+        acc_spread(a, off, t0, t1, t1 - t0);
+}
+
+/* An item of the issuing frame ends at t. */
+static void item_end(drv_analytic *a, double t)
+{
+    an_window *w = &a->win[a->nwin - 1];
+    if (t > w->end)
+        w->end = t;
+}
+
+/* A transfer on the bus ending at t: its bytes, transactions and tenures. */
+static void bus_count(drv_analytic *a, gsc_master who, uint64_t bytes, double t)
 {
     const gsc_params *p = &a->m->bus_p;
-    an_frame *f = &a->f;
-    f->bus_ps += ps;
+    double b = (double)bytes;
     if (who == GSC_PIO) {
-        f->bytes_pio += bytes;
-        f->trans_pio += (bytes + p->pio_write_bytes - 1) / p->pio_write_bytes;
-        f->tenures += (bytes + p->pio_tenure_bytes - 1) / p->pio_tenure_bytes;
-        f->xfers_pio++;
+        acc_at(a, F(bytes_pio), t, b);
+        acc_at(a, F(trans_pio), t, ceil_div(b, (double)p->pio_write_bytes));
+        acc_at(a, F(tenures), t, ceil_div(b, (double)p->pio_tenure_bytes));
+        acc_at(a, F(xfers_pio), t, 1);
     } else {
-        f->bytes_dma += bytes;
-        f->trans_dma += (bytes + p->dma_burst_bytes - 1) / p->dma_burst_bytes;
-        f->tenures += (bytes + p->dma_tenure_bytes - 1) / p->dma_tenure_bytes;
-        f->xfers_dma++;
+        acc_at(a, F(bytes_dma), t, b);
+        acc_at(a, F(trans_dma), t, ceil_div(b, (double)p->dma_burst_bytes));
+        acc_at(a, F(tenures), t, ceil_div(b, (double)p->dma_tenure_bytes));
+        acc_at(a, F(xfers_dma), t, 1);
     }
+}
+
+/* A PIO transfer of dt from t: the arbiter gives PIO priority at tenure
+** boundaries, so it does not queue behind the DMA already submitted; the DMA
+** queue moves back by its length. */
+static void pio_take(drv_analytic *a, double t, double dt, uint64_t bytes)
+{
+    a->bus_t = a->bus_t > t ? a->bus_t + dt : t + dt;
+    acc_busy(a, F(bus_ps), t, t + dt);
+    bus_count(a, GSC_PIO, bytes, t + dt);
+}
+
+/* A DMA transfer of bytes, queued at t behind the bus's earlier work: its end. */
+static double dma_take(drv_analytic *a, double t, uint64_t bytes)
+{
+    double b0 = maxd(a->bus_t, t);
+    a->bus_t = b0 + dma_ps(a, bytes);
+    acc_busy(a, F(bus_ps), b0, a->bus_t);
+    bus_count(a, GSC_DMA, bytes, a->bus_t);
+    return a->bus_t;
+}
+
+/* Chip k of the rasterizers takes a batch of dt at t (or when it is free):
+** returns its end. Its ring keeps the last queue_depth ends (back-pressure). */
+static double ras_take(drv_analytic *a, int k, double t, double dt)
+{
+    double *q = a->ras_q + (size_t)k * a->ras_depth;
+    double last = a->ras_n[k] ? q[(a->ras_n[k] - 1) % a->ras_depth] : 0;
+    double end = (t > last ? t : last) + dt;
+    q[a->ras_n[k]++ % a->ras_depth] = end;
+    acc_busy(a, F(ras_ps) + (size_t)k * sizeof(double), end - dt, end);
+    acc_at(a, F(ras_items) + (size_t)k * sizeof(double), end, 1);
+    return end;
+}
+
+/* When chip k has room for one more batch: the end of the batch queue_depth back. */
+static double ras_room(const drv_analytic *a, int k)
+{
+    uint64_t n = a->ras_n[k];
+    return n >= a->ras_depth ? a->ras_q[(size_t)k * a->ras_depth + (n - a->ras_depth) % a->ras_depth] : 0;
 }
 
 /* ---- the cache model ---- */
@@ -266,6 +370,24 @@ static int32_t cache_ref(an_cache *c, const void *ptr, int block, bool *hit, boo
 
 /* ---- life cycle ---- */
 
+/* A new window for the frame now being issued, from lo; false without memory. */
+static bool window_open(drv_analytic *a, double lo)
+{
+    if (a->nwin == a->cap_win) {
+        size_t ncap = a->cap_win ? 2 * a->cap_win : 4;
+        an_window *w = realloc(a->win, sizeof *w * ncap);
+        if (!w)
+            return false;
+        a->win = w;
+        a->cap_win = ncap;
+    }
+    an_window *w = &a->win[a->nwin++];
+    memset(w, 0, sizeof *w);
+    w->lo = w->end = lo;
+    w->hi = HUGE_VAL;
+    return true;
+}
+
 drv_analytic *drv_an_create(drv_machine *m, char *err, size_t errlen)
 {
     drv_analytic *a = calloc(1, sizeof *a);
@@ -279,7 +401,7 @@ drv_analytic *drv_an_create(drv_machine *m, char *err, size_t errlen)
     a->fifo_cap = (size_t)(m->drv.fifo_commands ? m->drv.fifo_commands : 1);
     a->ras_q = calloc((size_t)raster_nchips(m->raster) * a->ras_depth, sizeof *a->ras_q);
     a->fifo = calloc(a->fifo_cap, sizeof *a->fifo);
-    if (!a->ras_q || !a->fifo) {
+    if (!a->ras_q || !a->fifo || !window_open(a, 0)) {
         drv_an_destroy(a);
         snprintf(err, errlen, "vis48xp: out of memory for the analytic model");
         return NULL;
@@ -294,69 +416,24 @@ void drv_an_destroy(drv_analytic *a)
     cache_free(&a->cache);
     free(a->ras_q);
     free(a->fifo);
+    free(a->win);
     free(a);
 }
 
-/* ---- the calls ---- */
+/* ---- the geometry path: clears and triangle batches ---- */
 
 /* An item through the geometry path: DMA of its commands (bus), then the
 ** distributor, one unit (a lighting chip or the 2D chip) and the concentrator,
-** then the rasterizers in API order. Each stage's demand is given whole (D) and
-** for one command (one: the pipeline's fill). Returns the item's end. */
+** then the rasterizers in API order. Each stage's demand whole and for one
+** command (the pipeline's fill); ras[k]: rasterizer chip k's. */
 typedef struct an_geom_item {
-    double dma_ps, dist_ps, unit_ps, conc_ps, ras_ps;       /* demands, the unit the busiest chip's */
-    double dma1, dist1, unit1, conc1, ras1;                 /* one command's */
+    double dma_ps, dist_ps, unit_ps, conc_ps;       /* demands, the unit the busiest chip's */
+    double dma1, dist1, unit1, conc1, ras1;         /* one command's */
+    double ras[RASTER_MAX_CHIPS];
 } an_geom_item;
 
-/* The part of [t0, t1] inside the frame's window (after the last close). */
-static double inwin(const drv_analytic *a, double t0, double t1)
-{
-    double from = t0 > a->origin ? t0 : a->origin;
-    return t1 > from ? t1 - from : 0;
-}
-
-/* The share of [t0, t1] inside the window (1 for an empty interval there). */
-static double share(const drv_analytic *a, double t0, double t1)
-{
-    if (t1 <= t0)
-        return t1 >= a->origin ? 1 : 0;
-    return inwin(a, t0, t1) / (t1 - t0);
-}
-
-/* Chip k of the rasterizers takes a batch of dt at t (or when it is free):
-** returns its end. Its ring keeps the last queue_depth ends (back-pressure). */
-static double ras_take(drv_analytic *a, int k, double t, double dt)
-{
-    double *q = a->ras_q + (size_t)k * a->ras_depth;
-    double last = a->ras_n[k] ? q[(a->ras_n[k] - 1) % a->ras_depth] : 0;
-    double end = (t > last ? t : last) + dt;
-    q[a->ras_n[k]++ % a->ras_depth] = end;
-    return end;
-}
-
-/* When chip k has room for one more batch: the end of the batch queue_depth back. */
-static double ras_room(const drv_analytic *a, int k)
-{
-    uint64_t n = a->ras_n[k];
-    return n >= a->ras_depth ? a->ras_q[(size_t)k * a->ras_depth + (n - a->ras_depth) % a->ras_depth] : 0;
-}
-
-static double ras_free(const drv_analytic *a, int k)
-{
-    return a->ras_n[k] ? a->ras_q[(size_t)k * a->ras_depth + (a->ras_n[k] - 1) % a->ras_depth] : 0;
-}
-
-/* A PIO transfer of dt from t: the arbiter gives PIO priority at tenure
-** boundaries, so it does not queue behind the DMA already submitted; the DMA
-** queue moves back by its length. */
-static void pio_take(drv_analytic *a, double t, double dt)
-{
-    a->bus_t = a->bus_t > t ? a->bus_t + dt : t + dt;
-    a->f.bus_ps += inwin(a, t, t + dt);
-}
-
-/* Returns the share of the item's time inside the window (its demands count that much). */
-static double geom_item(drv_analytic *a, const an_geom_item *g)
+/* Places the item; returns [*t0, *t1], the span its stage demands are spread over. */
+static void geom_item(drv_analytic *a, const an_geom_item *g, double *t0, double *t1)
 {
     drv_machine *m = a->m;
     int nchips = raster_nchips(m->raster);
@@ -368,30 +445,30 @@ static double geom_item(drv_analytic *a, const an_geom_item *g)
     double stagew = maxd(g->dist_ps, maxd(g->unit_ps, g->conc_ps));
     double stage1 = maxd(g->dist1, maxd(g->unit1, g->conc1));
     double fill = g->dma1 + g->dist1 + g->unit1 + g->conc1;
-    double conc_end = g->dma_ps >= stagew ? bus0 + g->dma_ps + fill - g->dma1
-                                           : maxd(geo0 + stagew + fill - stage1, bus0 + g->dma_ps + fill - g->dma1);
-    /* The rasterizers take it in API order, after the previous item's last batch. */
-    double ras0 = maxd(bus0 + fill, a->ras_gate);
-    double free = 0;
-    for (int k = 0; k < nchips; k++)
-        free = maxd(free, ras_free(a, k));
-    double end = maxd(conc_end + g->ras1, maxd(ras0, free) + g->ras_ps);
-    for (int k = 0; k < nchips; k++)
-        ras_take(a, k, end, 0);
+    double conc_end = maxd(bus0 + g->dma_ps + fill - g->dma1, geo0 + stagew + fill - stage1);
     a->bus_t = bus0 + g->dma_ps;
+    acc_busy(a, F(bus_ps), bus0, a->bus_t);
+    /* The rasterizers take it in API order, after the previous item's last batch. */
+    double ras0 = maxd(bus0 + fill, a->ras_gate), end = conc_end + g->ras1;
+    /* its last batch is accepted once the concentrator has it and every chip has room */
+    double accepted = maxd(conc_end, ras0);
+    for (int k = 0; k < nchips; k++)
+        accepted = maxd(accepted, ras_room(a, k));
+    for (int k = 0; k < nchips; k++)
+        end = maxd(end, ras_take(a, k, ras0, g->ras[k]));
     a->geom_t = conc_end;
-    a->ras_gate = end - g->ras1;
-    if (end > a->f.end)
-        a->f.end = end;
+    a->ras_gate = accepted;
+    item_end(a, end);
     if (!m->drv.pipeline)
         a->host_t = maxd(a->host_t, end);
-    return share(a, start, end);
+    a->now = maxd(a->now, a->host_t);
+    *t0 = bus0;
+    *t1 = conc_end;
 }
 
 void drv_an_clear(drv_analytic *a, int width, int height)
 {
     drv_machine *m = a->m;
-    an_frame *f = &a->f;
     const distributor_params *dp = geom_distributor_params(m->geom);
     const chip2d_params *cp = geom_chip2d_params(m->geom);
     const concentrator_params *kp = geom_concentrator_params(m->geom);
@@ -406,27 +483,25 @@ void drv_an_clear(drv_analytic *a, int width, int height)
     g.unit_ps = g.unit1 = cyc_ps((double)chip2d_cycles(cp, CHIP2D_FILL, px), cp->clock_hz);
     g.conc_ps = g.conc1 = cyc_ps((double)concentrator_cycles(kp, 0), kp->clock_hz);
     double cpp = (double)(m->raster_p.clear_pixels_per_cycle ? m->raster_p.clear_pixels_per_cycle : 1);
-    double t[RASTER_MAX_CHIPS];
     for (int c = 0; c < nchips; c++) {
-        t[c] = cyc_ps(ceil_div(pix[c], cpp), m->raster_p.clock_hz);
-        g.ras_ps = maxd(g.ras_ps, t[c]);
+        g.ras[c] = cyc_ps(ceil_div(pix[c], cpp), m->raster_p.clock_hz);
+        g.ras1 = maxd(g.ras1, g.ras[c]);
     }
-    g.ras1 = g.ras_ps;
-    double w = geom_item(a, &g);
-    for (int c = 0; c < nchips; c++) {
-        f->ras_ps[c] += w * t[c];
-        f->ras_items[c] += pix[c] > 0;
-    }
-    bus_count(a, GSC_DMA, bytes, w * g.dma_ps);
-    f->dist_ps += w * g.dist_ps;
-    f->c2d_ps += w * g.unit_ps;
-    f->conc_ps += w * g.conc_ps;
-    f->dist_items++, f->c2d_items++, f->conc_items++;
-    f->clear_pixels += px;
-    f->batches++;
-    f->g_batches++, f->g_cmds++;
-    f->g_pixels += px;
-    f->g_dma_bytes += (uint64_t)llround(w * (double)bytes);
+    double t0, t1;
+    geom_item(a, &g, &t0, &t1);
+    bus_count(a, GSC_DMA, bytes, t0 + g.dma_ps);
+    acc_spread(a, F(dist_ps), t0, t1, g.dist_ps);
+    acc_spread(a, F(c2d_ps), t0, t1, g.unit_ps);
+    acc_spread(a, F(conc_ps), t0, t1, g.conc_ps);
+    acc_at(a, F(dist_items), t1, 1);
+    acc_at(a, F(c2d_items), t1, 1);
+    acc_at(a, F(conc_items), t1, 1);
+    acc_at(a, F(clear_pixels), t1, (double)px);
+    acc_at(a, F(batches), t1, 1);
+    acc_at(a, F(g_batches), t0, 1);
+    acc_at(a, F(g_cmds), t0, 1);
+    acc_at(a, F(g_pixels), t0, (double)px);
+    acc_at(a, F(g_dma_bytes), t0, (double)bytes);
 }
 
 /* The window-space area of a clip-space triangle inside the viewport: the
@@ -477,8 +552,7 @@ static double tri_area(const double v[3][4], const int vp[4], int w, int h)
 bool drv_an_triangles(drv_analytic *a, const vx_state *s, const vx_tri_batch *t, char *err, size_t errlen)
 {
     drv_machine *m = a->m;
-    an_frame *f = &a->f;
-    /* What geom_submit refuses (the same messages). */
+    /* What geom_submit refuses (its messages). */
     bool strip = t->mode == VX_TRIANGLE_STRIP;
     if (!strip && t->mode != VX_TRIANGLES) {
         snprintf(err, errlen, "vis48xp: geometry: geom_submit: unknown mode 0x%04x (want VX_TRIANGLES"
@@ -512,7 +586,8 @@ bool drv_an_triangles(drv_analytic *a, const vx_state *s, const vx_tri_batch *t,
         }
     an_geom_item g;
     memset(&g, 0, sizeof g);
-    double light_d[16] = { 0 }, pixels = 0, prims = 0, gbytes = 0;
+    double light_d[16] = { 0 }, light_n[16] = { 0 }, pixels = 0, prims = 0, bytes_all = 0;
+    double verts_all = 0, strips_all = 0, ras_all = 0;
     for (uint64_t k = 0; k < ncmds; k++) {
         uint64_t t0 = k * chunk, t1 = t0 + chunk < ntri ? t0 + chunk : ntri;
         uint64_t tris = t1 - t0, verts = strip ? tris + 2 : 3 * tris, strips = strip ? 1 : tris;
@@ -540,41 +615,52 @@ bool drv_an_triangles(drv_analytic *a, const vx_state *s, const vx_tri_batch *t,
         int u = a->light_rr;
         a->light_rr = (a->light_rr + 1) % nlight;
         light_d[u] += lit;
-        f->light_items[u]++;
-        g.dma_ps += dma, g.dist_ps += dist, g.conc_ps += conc, g.ras_ps += ras;
+        light_n[u]++;
+        g.dma_ps += dma, g.dist_ps += dist, g.conc_ps += conc;
         if (k == 0)
             g.dma1 = dma, g.dist1 = dist, g.unit1 = lit, g.conc1 = conc;
         g.ras1 = ras;
-        bus_count(a, GSC_DMA, bytes, 0);
-        f->dist_items++, f->conc_items++;
-        f->g_verts += verts, f->g_strips += strips;
-        gbytes += (double)bytes;
+        ras_all += ras;
+        verts_all += (double)verts, strips_all += (double)strips, bytes_all += (double)bytes;
         pixels += cpix;
         prims += cprims;
-        f->batches++;
+    }
+    if (ncmds == 0) {
+        acc_at(a, F(g_batches), a->host_t, 1);
+        return true;
     }
     for (int u = 0; u < nlight; u++)
         g.unit_ps = maxd(g.unit_ps, light_d[u]);
-    double w = ncmds ? geom_item(a, &g) : 0;
-    for (int u = 0; u < nlight; u++)
-        f->light_ps[u] += w * light_d[u];
-    f->bus_ps += w * g.dma_ps;
-    f->g_dma_bytes += (uint64_t)llround(w * gbytes);
-    f->dist_ps += w * g.dist_ps;
-    f->conc_ps += w * g.conc_ps;
-    uint64_t px = (uint64_t)llround(pixels);
-    for (int c = 0; c < nchips; c++) {
-        f->ras_ps[c] += w * g.ras_ps;
-        f->ras_items[c] += ncmds;
+    for (int c = 0; c < nchips; c++)
+        g.ras[c] = ras_all;
+    double t0, t1;
+    geom_item(a, &g, &t0, &t1);
+    for (int u = 0; u < nlight; u++) {
+        acc_spread(a, F(light_ps) + (size_t)u * sizeof(double), t0, t1, light_d[u]);
+        acc_at(a, F(light_items) + (size_t)u * sizeof(double), t1, light_n[u]);
     }
-    f->pixels += px;
-    f->setups += (uint64_t)llround(prims);
-    f->g_batches++;
-    f->g_cmds += ncmds;
-    f->g_tris += ntri;
-    f->g_pixels += px;
+    /* the bus's figures: one transfer per command */
+    double per = bytes_all / (double)ncmds;
+    for (uint64_t k = 0; k < ncmds; k++)
+        bus_count(a, GSC_DMA, (uint64_t)llround(per), t0 + g.dma_ps * (double)(k + 1) / (double)ncmds);
+    acc_spread(a, F(dist_ps), t0, t1, g.dist_ps);
+    acc_spread(a, F(conc_ps), t0, t1, g.conc_ps);
+    acc_spread(a, F(dist_items), t0, t1, (double)ncmds);
+    acc_spread(a, F(conc_items), t0, t1, (double)ncmds);
+    acc_spread(a, F(pixels), t0, t1, round(pixels));
+    acc_spread(a, F(setups), t0, t1, round(prims));
+    acc_spread(a, F(batches), t0, t1, (double)ncmds);
+    acc_at(a, F(g_batches), t0, 1);
+    acc_at(a, F(g_cmds), t0, (double)ncmds);
+    acc_at(a, F(g_tris), t0, (double)ntri);
+    acc_at(a, F(g_verts), t0, verts_all);
+    acc_at(a, F(g_strips), t0, strips_all);
+    acc_at(a, F(g_pixels), t0, round(pixels));
+    acc_spread(a, F(g_dma_bytes), t0, t0 + g.dma_ps, bytes_all);
     return true;
 }
+
+/* ---- the volume path ---- */
 
 /* One block command's way through the board, as a recurrence over the commands
 ** in order (docs/analytic.md, "The volume path"): its entry into the board's
@@ -582,8 +668,7 @@ bool drv_an_triangles(drv_analytic *a, const vx_state *s, const vx_tri_batch *t,
 ** handler run for every miss raised by then, their DMA behind the bus's earlier
 ** transfers), its start on its chipset (data, LUT, the chipset, the rasterizers'
 ** order and room), its end (the slowest pipe, the LUT memory, the texture RAM),
-** its fragments on each rasterizer chip. Each resource's busy time inside the
-** frame's window is added to the frame. Returns the command's last end. */
+** its fragments on each rasterizer chip. */
 typedef struct an_draw_ctx {
     const drv_draw *d;
     double entry;           /* the command's burst is in the queue */
@@ -595,90 +680,75 @@ typedef struct an_draw_ctx {
 static void volume_cmd(drv_analytic *a, an_draw_ctx *x, const drv_cmd *c)
 {
     drv_machine *m = a->m;
-    an_frame *f = &a->f;
     const drv_host_params *hp = &m->host;
     const volchip_params *vp = &m->vol_p;
     const texchip_params *tp = &m->tex_p;
     const raster_params *rp = &m->raster_p;
     double wbytes = (double)(tp->width_bits / 8), tchips = (double)tp->chips;
     double e = x->entry;
-    /* ---- the neighbourhood in the cache ---- */
-    double data = e;
+    /* ---- the neighbourhood in the cache, reserved as the command enters ---- */
+    double data = e, nhit = 0;
     int nmiss = 0;
     int32_t miss[DRV_MAX_NBR];
-    for (int k = 0; k < c->nnbr; k++) {
+    for (int k = 0; k < c->nnbr && a->cache.tex; k++) {
         bool hit = true, ev = false;
-        if (!a->cache.tex)
-            break;
         int32_t v = cache_ref(&a->cache, c->nbr[k].ptr, c->nbr[k].block, &hit, &ev);
         if (hit) {
-            f->hits++;
+            nhit++;
             data = maxd(data, a->cache.slot[v].ready);
             continue;
         }
         miss[nmiss++] = v;
-        f->misses++;
-        f->evictions += ev;
-        a->cache.slot[v].ready = e;   /* set below, once its DMA is placed */
-        (void)k;
+        if (ev)
+            acc_at(a, F(evictions), e, 1);
     }
+    acc_at(a, F(hits), e, nhit);
     if (nmiss) {
-        /* The interrupt: joins the handler run not yet started, else a new run
+        acc_at(a, F(misses), e, nmiss);
+        acc_at(a, F(interrupts), e, 1);
+        /* The interrupt joins the handler run not yet started, else a new run
         ** irq_latency after the later of its raising and the last run's return. */
         double per = (double)hp->irq_block_ps * nmiss;
         if (a->irq_any && a->irq_start >= e) {
+            acc_busy(a, F(irq_ps), a->irq_end, a->irq_end + per);
             a->irq_end += per;
-            f->irq_ps += per * (a->irq_end >= a->origin);
         } else {
             a->irq_any = true;
             a->irq_start = maxd(e, a->irq_end) + (double)hp->irq_latency_ps;
             a->irq_end = a->irq_start + (double)hp->irq_service_ps + per;
-            f->handlers++;
-            f->irq_ps += inwin(a, a->irq_start, a->irq_end);
+            acc_at(a, F(handlers), a->irq_start, 1);
+            acc_busy(a, F(irq_ps), a->irq_start, a->irq_end);
         }
-        f->interrupts++;
-        f->dma_blocks += (uint64_t)nmiss;
-        /* The DMA of each missing block, in order behind the bus's earlier work. */
-        double b0 = maxd(a->bus_t, a->irq_end), t = b0;
+        /* each missing block's DMA, in order behind the bus's earlier work */
         for (int i = 0; i < nmiss; i++) {
             int32_t v = miss[i];
             uint64_t bytes = x->d->dma_bytes[a->cache.slot[v].block];
-            double dt = dma_ps(a, bytes);
-            t += dt;
+            double t = dma_take(a, a->irq_end, bytes);
             a->cache.slot[v].ready = t;
-            if (t >= a->origin) {   /* loaded in this window (docs/analytic.md) */
-                f->loads++;
-                f->bytes_loaded += bytes;
-                bus_count(a, GSC_DMA, bytes, 0);
-            }
-            f->dma_bytes += bytes;
+            acc_at(a, F(dma_blocks), a->irq_end, 1);
+            acc_at(a, F(dma_bytes), a->irq_end, (double)bytes);
+            acc_at(a, F(loads), t, 1);
+            acc_at(a, F(bytes_loaded), t, (double)bytes);
             /* the load port writes every copy, the chips sharing them */
             double ld = cyc_ps(ceil_div(ceil_div((double)bytes * (double)tp->copies, tchips), wbytes), tp->clock_hz);
             double l0 = maxd(a->tex_t, t);
             a->tex_t = l0 + ld;
-            f->tex_ps += inwin(a, l0, a->tex_t);
-            f->tex_items += tp->chips;
+            acc_busy(a, F(tex_ps), l0, a->tex_t);
+            acc_at(a, F(tex_items), a->tex_t, (double)tp->chips);
+            data = maxd(data, t);
         }
-        f->bus_ps += inwin(a, b0, t);
-        a->bus_t = t;
-        data = maxd(data, t);
     }
     /* ---- the chipset's clocks: the slowest pipe, or the LUT memory ---- */
     double cyc = ceil_div((double)c->voxels, (double)vp->voxels_per_clock);
     cyc = maxd(cyc, ceil_div((double)c->samples, (double)vp->samples_per_clock));
-    if (c->compressed) {
+    if (c->compressed)
         cyc = maxd(cyc, ceil_div((double)c->voxels, (double)vp->decode_voxels_per_clock));
-        f->decoded += c->voxels;
-    }
-    if (vp->fragment_path == VOLCHIP_PATH_ACCUMULATION) {
+    if (vp->fragment_path == VOLCHIP_PATH_ACCUMULATION)
         cyc = maxd(cyc, ceil_div((double)c->fragments, (double)vp->accum_pixels_per_clock));
-        f->accum += c->fragments;
-    }
     double lut = (double)lutmem_lookup_ps(&m->lut_p, c->voxels);
-    if (lut > cyc_ps(cyc, vp->clock_hz)) {
+    bool lut_bound = lut > cyc_ps(cyc, vp->clock_hz);
+    if (lut_bound)
         cyc = ceil(lut * (double)vp->clock_hz / PS);
-        f->lut_bound++;
-    }
     /* ---- its start: queued on its chipset, round robin ---- */
     size_t set = a->rr;
     a->rr = (a->rr + 1) % (size_t)vp->chipsets;
@@ -686,110 +756,97 @@ static void volume_cmd(drv_analytic *a, an_draw_ctx *x, const drv_cmd *c)
     bool frags = c->frags && c->fragments;
     double queued = maxd(e, a->set_t[set]);     /* first in its chipset's queue */
     double st = maxd(queued, maxd(data, a->lut_ready));
-    const char *why = "data";
+    size_t why = F(stall_data_ps);
     if (frags) {
         if (x->gate > st) {
             st = x->gate;
-            why = "order";
+            why = F(stall_order_ps);
         }
         for (int k = 0; k < nchips; k++)
             if (c->frags[k] && ras_room(a, k) > st) {
                 st = ras_room(a, k);
-                why = "raster";
+                why = F(stall_raster_ps);
             }
     }
-    if (st > queued) {
-        double w = inwin(a, queued, st);
-        f->vol_stall_ps[set] += w;
-        if (why[0] == 'd')
-            f->stall_data_ps += w;
-        else if (why[0] == 'o')
-            f->stall_order_ps += w;
-        else
-            f->stall_raster_ps += w;
-    }
+    acc_busy(a, why, queued, st);
+    acc_busy(a, F(vol_stall_ps) + set * sizeof(double), queued, st);
     /* set-up, unless pipelined behind the chipset's previous block back to back */
     if (!(vp->setup_overlap && a->set_run[set] && st == a->set_t[set])) {
         cyc += (double)vp->setup_cycles;
-        f->setup_cycles += vp->setup_cycles;
+        acc_at(a, F(setup_cycles), st, (double)vp->setup_cycles);
     }
     double compute = st + cyc_ps(cyc, vp->clock_hz);
     /* block + halo out of the texture RAM, split over the chips */
     double rd = cyc_ps(ceil_div(ceil_div((double)c->read_bytes, tchips), wbytes), tp->clock_hz);
     double r0 = maxd(a->tex_t, st);
     a->tex_t = r0 + rd;
-    f->tex_ps += inwin(a, r0, a->tex_t);
-    f->tex_items += tp->chips;
-    f->reads++;
-    f->bytes_read += c->read_bytes;
+    acc_busy(a, F(tex_ps), r0, a->tex_t);
+    acc_at(a, F(tex_items), a->tex_t, (double)tp->chips);
+    acc_at(a, F(reads), st, 1);
+    acc_at(a, F(bytes_read), st, (double)c->read_bytes);
     double end = maxd(compute, a->tex_t);
-    double wb = inwin(a, st, compute), ws = inwin(a, compute, end);
-    f->vol_ps[set] += wb;
-    f->vol_stall_ps[set] += ws;
-    f->stall_texram_ps += ws;
-    f->vol_blocks[set]++;
-    f->jobs++;
-    f->voxels_win += (double)c->voxels * share(a, st, compute);
+    acc_busy(a, F(vol_ps) + set * sizeof(double), st, compute);
+    acc_busy(a, F(vol_stall_ps) + set * sizeof(double), compute, end);
+    acc_busy(a, F(stall_texram_ps), compute, end);
+    acc_spread(a, F(voxels_win), st, compute, (double)c->voxels);
+    /* counted as the event models count them: at the block's start or end */
+    acc_at(a, F(jobs), st, 1);
+    acc_at(a, F(lut_bound), st, lut_bound);
+    if (c->compressed)
+        acc_at(a, F(decoded), st, (double)c->voxels);
+    if (vp->fragment_path == VOLCHIP_PATH_ACCUMULATION)
+        acc_at(a, F(accum), st, (double)c->fragments);
+    acc_at(a, F(vol_blocks) + set * sizeof(double), end, 1);
+    acc_at(a, F(voxels), end, (double)c->voxels);
+    acc_at(a, F(samples), end, (double)c->samples);
+    acc_at(a, F(fragments), end, (double)c->fragments);
     a->set_t[set] = end;
     a->set_run[set] = true;
     a->fifo[a->ncmd++ % a->fifo_cap] = st;     /* it leaves the queue */
-    f->voxels += c->voxels;
-    f->samples += c->samples;
-    f->fragments += c->fragments;
     x->end = maxd(x->end, end);
     /* ---- its fragments, one batch, on each rasterizer chip ---- */
     if (frags) {
         x->last_frag_start = st;
-        for (int k = 0; k < nchips; k++) {
-            if (!c->frags[k])
-                continue;
-            double dt = cyc_ps((double)c->frags[k] * (double)rp->frag_cycles, rp->clock_hz);
-            double r = ras_take(a, k, st, dt);
-            f->ras_ps[k] += inwin(a, r - dt, r);
-            f->ras_items[k]++;
-            x->end = maxd(x->end, r);
-        }
-        f->batches++;
-        f->frags += c->fragments;
+        double last = st;
+        for (int k = 0; k < nchips; k++)
+            if (c->frags[k])
+                last = maxd(last, ras_take(a, k, st, cyc_ps((double)c->frags[k] * (double)rp->frag_cycles, rp->clock_hz)));
+        x->end = maxd(x->end, last);
+        acc_at(a, F(batches), st, 1);
+        acc_at(a, F(frags), last, (double)c->fragments);
     }
 }
 
 void drv_an_volume(drv_analytic *a, const drv_draw *d)
 {
     drv_machine *m = a->m;
-    an_frame *f = &a->f;
     const drv_host_params *hp = &m->host;
     /* the cache: the machine's texture chips (a new slot size flushed them) */
     if (m->tex && a->cache.tex != m->tex && !cache_reset(&a->cache, m->tex, m->tex_p.policy == TEX_FIFO))
         return;     /* out of memory: the draw costs nothing */
     /* ---- the host's prefix: setup (and scan), the state by PIO ---- */
     double h0 = a->host_t, t = h0 + (double)d->host_setup_ps;
-    f->setup_ps += inwin(a, h0, t);
-    f->scan_ps += (double)d->host_scan_ps * share(a, h0, t);
-    f->draws++;
+    acc_busy(a, F(setup_ps), h0, t);
+    acc_spread(a, F(scan_ps), h0, t, (double)d->host_scan_ps);
+    acc_at(a, F(draws), h0, 1);
     if (d->state_bytes) {
         double dt = pio_ps(a, d->state_bytes);
-        pio_take(a, t, dt);
-        f->cmd_ps += inwin(a, t, t + dt);
+        pio_take(a, t, dt, d->state_bytes);
+        acc_busy(a, F(cmd_ps), t, t + dt);
+        acc_at(a, F(pio_bytes), t, (double)d->state_bytes);
         t += dt;
-        bus_count(a, GSC_PIO, d->state_bytes, 0);
-        f->pio_bytes += d->state_bytes;
     }
     /* ---- the LUT: one memory, so the host waits until the earlier draws are done ---- */
+    double end = t;
     if (d->lut_bytes) {
         double w0 = t;
         t = maxd(t, a->draws_end);
-        f->wait_ps += inwin(a, w0, t);
-        double dt = dma_ps(a, d->lut_bytes), b0 = maxd(a->bus_t, t);
-        a->bus_t = b0 + dt;
-        a->lut_ready = a->bus_t;
-        f->bus_ps += inwin(a, b0, a->bus_t);
-        bus_count(a, GSC_DMA, d->lut_bytes, 0);
-        f->luts++;
+        acc_busy(a, F(wait_ps), w0, t);
+        a->lut_ready = dma_take(a, t, d->lut_bytes);
+        acc_at(a, F(luts), t, 1);
+        end = a->lut_ready;
     }
-    an_draw_ctx x = { d, t, a->ras_gate, t, -1 };
-    if (d->lut_bytes)
-        x.end = maxd(x.end, a->lut_ready);
+    an_draw_ctx x = { d, t, a->ras_gate, end, -1 };
     /* ---- the commands, in PIO bursts of cmd_batch as the queue has room ---- */
     uint64_t batch = m->drv.cmd_batch ? m->drv.cmd_batch : 1;
     size_t n = d->ncmds;
@@ -800,21 +857,20 @@ void drv_an_volume(drv_analytic *a, const drv_draw *d)
         uint64_t last = a->ncmd + k - 1;
         double room = last >= a->fifo_cap ? a->fifo[(last - a->fifo_cap) % a->fifo_cap] : 0;
         if (room > t) {
-            f->wait_ps += inwin(a, t, room);
+            acc_busy(a, F(wait_ps), t, room);
             t = room;
         }
         double build = cyc_ps((double)(hp->cmd_cycles * k), hp->clock_hz);
         double pio = pio_ps(a, k * m->drv.cmd_bytes);
-        pio_take(a, t + build, pio);
-        f->cmd_ps += inwin(a, t, t + build + pio);
-        bus_count(a, GSC_PIO, k * m->drv.cmd_bytes, 0);
+        pio_take(a, t + build, pio, k * m->drv.cmd_bytes);
+        acc_busy(a, F(cmd_ps), t, t + build + pio);
         t += build + pio;
+        acc_at(a, F(commands), t, (double)k);
+        acc_at(a, F(pio_bytes), t, (double)(k * m->drv.cmd_bytes));
         x.entry = t;
         for (size_t j = 0; j < k; j++)
             volume_cmd(a, &x, &d->cmds[i + j]);
     }
-    f->commands += n;
-    f->pio_bytes += n * m->drv.cmd_bytes;
     /* the draw's rasterizer ticket closes with its last batch (at once without any) */
     if (x.last_frag_start >= 0)
         a->ras_gate = maxd(a->ras_gate, x.last_frag_start);
@@ -822,17 +878,47 @@ void drv_an_volume(drv_analytic *a, const drv_draw *d)
     a->draws_end = maxd(a->draws_end, x.end);
     if (!m->drv.pipeline)
         a->host_t = maxd(a->host_t, x.end);
-    if (x.end > f->end)
-        f->end = x.end;
+    /* the host's issuing moves simulated time on (the event run's host run) */
+    a->now = maxd(a->now, a->host_t);
+    item_end(a, x.end);
 }
 
-/* ---- the frame ---- */
+/* ---- the frames ---- */
+
+bool drv_an_swap(drv_analytic *a)
+{
+    an_window *w = &a->win[a->nwin - 1];
+    w->swapped = true;
+    w->hi = w->end > w->lo ? w->end : w->lo;
+    if (window_open(a, w->hi))
+        return true;
+    w->swapped = false;     /* the frame stays open: later calls add to it */
+    w->hi = HUGE_VAL;
+    return false;
+}
+
+uint64_t drv_an_closable(drv_analytic *a, bool all)
+{
+    if (all)
+        a->now = maxd(a->now, a->draws_end);
+    uint64_t n = a->reported;
+    for (size_t i = 0; i + 1 < a->nwin && a->win[i].swapped && (all || a->win[i].hi <= a->now); i++)
+        n++;
+    return n;
+}
 
 sim_time drv_an_frame_time(drv_analytic *a, const drv_frame_info *fi)
 {
     (void)fi;
-    double d = a->f.end - a->origin;
-    return d > 0 ? sim_u64_from_double(round(d), NULL) : 0;
+    const an_window *w = &a->win[0];
+    double d = round(w->hi) - round(w->lo);
+    return d > 0 ? sim_u64_from_double(d, NULL) : 0;
+}
+
+/* A count, rounded. */
+static uint64_t U(double x)
+{
+    return x > 0 ? (uint64_t)llround(x) : 0;
 }
 
 /* A component's figures, chips.NAME.*, from its busy and stalled time. */
@@ -860,7 +946,7 @@ static double frac(double x, double span)
 void drv_an_report(drv_analytic *a, stats *s, const drv_frame_info *fi)
 {
     drv_machine *m = a->m;
-    an_frame *f = &a->f;
+    an_frame *f = &a->win[0].f;
     double span = (double)(fi->end > fi->t0 ? fi->end - fi->t0 : 0);
     double secs = span / PS;
     /* Every key of the event simulation's report, the models idle; then the
@@ -868,36 +954,36 @@ void drv_an_report(drv_analytic *a, stats *s, const drv_frame_info *fi)
     drv_report_frame(s, m, m->stream, fi);
     char key[80];
     /* bus */
-    stats_set_u64(s, "bus.bytes", f->bytes_pio + f->bytes_dma, "B", "bytes that crossed the bus");
-    stats_set_u64(s, "bus.bytes_pio", f->bytes_pio, "B", "bytes moved by this master");
-    stats_set_u64(s, "bus.bytes_dma", f->bytes_dma, "B", "bytes moved by this master");
-    stats_set_u64(s, "bus.transactions", f->trans_pio + f->trans_dma, "count", "bus transactions (bursts, PIO reads/writes)");
-    stats_set_u64(s, "bus.transactions_pio", f->trans_pio, "count", "bus transactions of this master");
-    stats_set_u64(s, "bus.transactions_dma", f->trans_dma, "count", "bus transactions of this master");
-    stats_set_u64(s, "bus.transfers_pio", f->xfers_pio, "count", "transfers of this master completed");
-    stats_set_u64(s, "bus.transfers_dma", f->xfers_dma, "count", "transfers of this master completed");
-    stats_set_u64(s, "bus.tenures", f->tenures, "count", "bus tenures granted and ended");
+    stats_set_u64(s, "bus.bytes", U(f->bytes_pio + f->bytes_dma), "B", "bytes that crossed the bus");
+    stats_set_u64(s, "bus.bytes_pio", U(f->bytes_pio), "B", "bytes moved by this master");
+    stats_set_u64(s, "bus.bytes_dma", U(f->bytes_dma), "B", "bytes moved by this master");
+    stats_set_u64(s, "bus.transactions", U(f->trans_pio + f->trans_dma), "count", "bus transactions (bursts, PIO reads/writes)");
+    stats_set_u64(s, "bus.transactions_pio", U(f->trans_pio), "count", "bus transactions of this master");
+    stats_set_u64(s, "bus.transactions_dma", U(f->trans_dma), "count", "bus transactions of this master");
+    stats_set_u64(s, "bus.transfers_pio", U(f->xfers_pio), "count", "transfers of this master completed");
+    stats_set_u64(s, "bus.transfers_dma", U(f->xfers_dma), "count", "transfers of this master completed");
+    stats_set_u64(s, "bus.tenures", U(f->tenures), "count", "bus tenures granted and ended");
     double bu = frac(f->bus_ps, span);
     stats_set_f64(s, "bus.utilization", bu, "fraction", "fraction of time the bus was in a tenure");
     stats_set_f64(s, "bus.mb_per_s", secs > 0 ? (double)(f->bytes_pio + f->bytes_dma) / secs / 1e6 : 0, "MB/s",
                   "sustained rate over the window (MB = 1e6 B)");
     stats_set_f64(s, "bus.busy_frac", bu, "fraction", "fraction of the run spent busy");
     stats_set_f64(s, "bus.idle_frac", 1 - bu, "fraction", "fraction of the run spent idle");
-    stats_set_u64(s, "bus.work_items", f->trans_pio + f->trans_dma, "count", "transactions completed");
+    stats_set_u64(s, "bus.work_items", U(f->trans_pio + f->trans_dma), "count", "transactions completed");
     /* host */
     double hbusy = f->setup_ps + f->cmd_ps + f->irq_ps;
     component(s, "host", hbusy, f->wait_ps, 0, span);
-    stats_set_u64(s, "host.draws", f->draws, "count", "volume draws issued");
-    stats_set_u64(s, "host.commands", f->commands, "count", "block commands written by PIO");
-    stats_set_u64(s, "host.interrupts", f->interrupts, "count", "cache-miss interrupts raised");
-    stats_set_u64(s, "host.irq_handlers", f->handlers, "count",
+    stats_set_u64(s, "host.draws", U(f->draws), "count", "volume draws issued");
+    stats_set_u64(s, "host.commands", U(f->commands), "count", "block commands written by PIO");
+    stats_set_u64(s, "host.interrupts", U(f->interrupts), "count", "cache-miss interrupts raised");
+    stats_set_u64(s, "host.irq_handlers", U(f->handlers), "count",
                   "interrupt handler runs (each programs DMA for every miss raised by then)");
     stats_set_f64(s, "host.blocks_per_handler", f->handlers ? (double)f->dma_blocks / (double)f->handlers : 0,
                   "blocks", "blocks transferred per handler run (the paper's transfer of at least 27 blocks at once)");
-    stats_set_u64(s, "host.dma_blocks", f->dma_blocks, "blocks", "blocks programmed for DMA");
-    stats_set_u64(s, "host.dma_bytes", f->dma_bytes, "B", "block bytes programmed for DMA");
-    stats_set_u64(s, "host.pio_bytes", f->pio_bytes, "B", "bytes written by PIO (state and commands)");
-    stats_set_u64(s, "host.lut_downloads", f->luts, "count", "classification LUT downloads (the LUT changed)");
+    stats_set_u64(s, "host.dma_blocks", U(f->dma_blocks), "blocks", "blocks programmed for DMA");
+    stats_set_u64(s, "host.dma_bytes", U(f->dma_bytes), "B", "block bytes programmed for DMA");
+    stats_set_u64(s, "host.pio_bytes", U(f->pio_bytes), "B", "bytes written by PIO (state and commands)");
+    stats_set_u64(s, "host.lut_downloads", U(f->luts), "count", "classification LUT downloads (the LUT changed)");
     stats_set_f64(s, "host.irq_s", f->irq_ps / PS, "s", "CPU time in interrupt handlers");
     stats_set_f64(s, "host.command_s", f->cmd_ps / PS, "s", "CPU time building and writing commands and state");
     stats_set_f64(s, "host.setup_s", f->setup_ps / PS, "s", "CPU time in per-draw setup, empty-block scans included");
@@ -908,43 +994,43 @@ void drv_an_report(drv_analytic *a, stats *s, const drv_frame_info *fi)
     for (uint64_t c = 0; c < m->tex_p.chips; c++) {
         snprintf(key, sizeof key, "texchip%llu", (unsigned long long)c);
         if (m->tex)
-            component(s, key, f->tex_ps, 0, f->tex_items / m->tex_p.chips, span);
+            component(s, key, f->tex_ps, 0, U(f->tex_items / (double)m->tex_p.chips), span);
     }
     stats_set_u64(s, "texchip.resident_blocks", (uint64_t)a->cache.used, "blocks", "blocks resident at the end");
-    stats_set_u64(s, "texchip.hits", f->hits, "blocks", "block references found in the cache");
-    stats_set_u64(s, "texchip.misses", f->misses, "blocks", "block references that had to be loaded");
+    stats_set_u64(s, "texchip.hits", U(f->hits), "blocks", "block references found in the cache");
+    stats_set_u64(s, "texchip.misses", U(f->misses), "blocks", "block references that had to be loaded");
     stats_set_f64(s, "texchip.miss_rate", f->hits + f->misses ? (double)f->misses / (double)(f->hits + f->misses) : 0,
                   "fraction", "misses / (hits + misses)");
-    stats_set_u64(s, "texchip.loads", f->loads, "blocks", "blocks written through the load port");
-    stats_set_u64(s, "texchip.bytes_loaded", f->bytes_loaded, "B", "bytes written through the load port");
-    stats_set_u64(s, "texchip.evictions", f->evictions, "blocks", "blocks replaced");
-    stats_set_u64(s, "texchip.bytes_read", f->bytes_read, "B", "bytes read by the volume chips");
+    stats_set_u64(s, "texchip.loads", U(f->loads), "blocks", "blocks written through the load port");
+    stats_set_u64(s, "texchip.bytes_loaded", U(f->bytes_loaded), "B", "bytes written through the load port");
+    stats_set_u64(s, "texchip.evictions", U(f->evictions), "blocks", "blocks replaced");
+    stats_set_u64(s, "texchip.bytes_read", U(f->bytes_read), "B", "bytes read by the volume chips");
     stats_set_f64(s, "texchip.busy_frac_max", m->tex ? frac(f->tex_ps, span) : 0, "fraction",
                   "busy fraction of the busiest texture chip's RAM");
     /* volume chipsets */
     uint64_t nsets = m->vol_p.chipsets;
     double vsum = 0, vmax = 0, per = span * (double)nsets;
-    uint64_t blocks = 0;
+    double blocks = 0;
     for (uint64_t c = 0; c < nsets; c++) {
         snprintf(key, sizeof key, "volchip%llu", (unsigned long long)c);
-        component(s, key, f->vol_ps[c], f->vol_stall_ps[c], f->vol_blocks[c], span);
+        component(s, key, f->vol_ps[c], f->vol_stall_ps[c], U(f->vol_blocks[c]), span);
         vsum += frac(f->vol_ps[c], span);
         vmax = maxd(vmax, frac(f->vol_ps[c], span));
         blocks += f->vol_blocks[c];
     }
-    stats_set_u64(s, "volchip.blocks", blocks, "blocks", "blocks processed");
-    stats_set_u64(s, "volchip.voxels", f->voxels, "voxels", "voxels classified and shaded");
+    stats_set_u64(s, "volchip.blocks", U(blocks), "blocks", "blocks processed");
+    stats_set_u64(s, "volchip.voxels", U(f->voxels), "voxels", "voxels classified and shaded");
     stats_set_f64(s, "volchip.voxels_in_window", f->voxels_win, "voxels",
                   "voxels the chipsets worked through during the window, each block's spread over its "
                   "datapath time (the rate the window saw; volchip.voxels counts blocks finished)");
-    stats_set_u64(s, "volchip.samples", f->samples, "samples", "samples interpolated");
-    stats_set_u64(s, "volchip.fragments", f->fragments, "fragments",
+    stats_set_u64(s, "volchip.samples", U(f->samples), "samples", "samples interpolated");
+    stats_set_u64(s, "volchip.fragments", U(f->fragments), "fragments",
                   "fragments sent to the rasterizers (accumulation path: final pixels)");
-    stats_set_u64(s, "volchip.decoded_voxels", f->decoded, "voxels",
+    stats_set_u64(s, "volchip.decoded_voxels", U(f->decoded), "voxels",
                   "voxels of compressed blocks decoded (blocks started in the window)");
-    stats_set_u64(s, "volchip.setup_cycles", f->setup_cycles, "cycles",
+    stats_set_u64(s, "volchip.setup_cycles", U(f->setup_cycles), "cycles",
                   "block set-up clocks charged, summed over chipsets (not hidden behind a previous block)");
-    stats_set_u64(s, "volchip.accum_pixels", f->accum, "pixels",
+    stats_set_u64(s, "volchip.accum_pixels", U(f->accum), "pixels",
                   "accumulation path: pixels read out of the accumulation buffer (blocks started)");
     stats_set_f64(s, "volchip.busy_frac_max", vmax, "fraction", "busy fraction of the busiest chipset");
     stats_set_f64(s, "volchip.busy_frac_mean", nsets ? vsum / (double)nsets : 0, "fraction",
@@ -965,7 +1051,7 @@ void drv_an_report(drv_analytic *a, stats *s, const drv_frame_info *fi)
     double rsum = 0, rmax = 0;
     for (int c = 0; c < nr; c++) {
         snprintf(key, sizeof key, "raster%d", c);
-        component(s, key, f->ras_ps[c], 0, f->ras_items[c], span);
+        component(s, key, f->ras_ps[c], 0, U(f->ras_items[c]), span);
         rsum += f->ras_ps[c];
         rmax = maxd(rmax, f->ras_ps[c]);
     }
@@ -974,41 +1060,41 @@ void drv_an_report(drv_analytic *a, stats *s, const drv_frame_info *fi)
     stats_set_f64(s, "raster.busy_frac_max", frac(rmax, span), "fraction", "busy fraction of the busiest rasterizer chip");
     stats_set_f64(s, "raster.busy_frac_mean", nr ? frac(rsum / nr, span) : 0, "fraction",
                   "mean busy fraction of the rasterizer chips");
-    stats_set_u64(s, "raster.pixels", f->pixels, "pixels", "Gouraud z-buffered pixels written");
-    stats_set_u64(s, "raster.fragments", f->frags, "fragments", "volume fragments z-tested and blended");
-    stats_set_u64(s, "raster.clear_pixels", f->clear_pixels, "pixels", "pixels cleared");
-    stats_set_u64(s, "raster.setups", f->setups, "setups", "triangle set-ups (one per chip a triangle touches)");
-    stats_set_u64(s, "raster.batches", f->batches, "batches", "batches accepted");
+    stats_set_u64(s, "raster.pixels", U(f->pixels), "pixels", "Gouraud z-buffered pixels written");
+    stats_set_u64(s, "raster.fragments", U(f->frags), "fragments", "volume fragments z-tested and blended");
+    stats_set_u64(s, "raster.clear_pixels", U(f->clear_pixels), "pixels", "pixels cleared");
+    stats_set_u64(s, "raster.setups", U(f->setups), "setups", "triangle set-ups (one per chip a triangle touches)");
+    stats_set_u64(s, "raster.batches", U(f->batches), "batches", "batches accepted");
     /* geometry path */
-    component(s, "distributor", f->dist_ps, 0, f->dist_items, span);
+    component(s, "distributor", f->dist_ps, 0, U(f->dist_items), span);
     const lightchip_params *lp = geom_lightchip_params(m->geom);
     for (uint64_t u = 0; u < lp->count && u < 16; u++) {
         snprintf(key, sizeof key, "light%llu", (unsigned long long)u);
-        component(s, key, f->light_ps[u], 0, f->light_items[u], span);
+        component(s, key, f->light_ps[u], 0, U(f->light_items[u]), span);
     }
-    component(s, "chip2d", f->c2d_ps, 0, f->c2d_items, span);
-    component(s, "concentrator", f->conc_ps, 0, f->conc_items, span);
-    stats_set_u64(s, "geom.batches", f->g_batches, "batches", "triangle batches and 2D commands submitted");
-    stats_set_u64(s, "geom.commands", f->g_cmds, "commands", "commands dealt to the lighting chips and the 2D chip");
-    stats_set_u64(s, "geom.triangles", f->g_tris, "triangles", "triangles submitted");
-    stats_set_u64(s, "geom.vertices", f->g_verts, "vertices", "vertices processed by the lighting chips (strip cuts repeat 2)");
-    stats_set_u64(s, "geom.strips", f->g_strips, "strips", "strips (independent triangles count one each) set up by the lighting chips");
-    stats_set_u64(s, "geom.pixels", f->g_pixels, "pixels", "pixels covered by the submitted work");
-    stats_set_u64(s, "geom.dma_bytes", f->g_dma_bytes, "B", "command and vertex bytes DMA'd to the board");
+    component(s, "chip2d", f->c2d_ps, 0, U(f->c2d_items), span);
+    component(s, "concentrator", f->conc_ps, 0, U(f->conc_items), span);
+    stats_set_u64(s, "geom.batches", U(f->g_batches), "batches", "triangle batches and 2D commands submitted");
+    stats_set_u64(s, "geom.commands", U(f->g_cmds), "commands", "commands dealt to the lighting chips and the 2D chip");
+    stats_set_u64(s, "geom.triangles", U(f->g_tris), "triangles", "triangles submitted");
+    stats_set_u64(s, "geom.vertices", U(f->g_verts), "vertices", "vertices processed by the lighting chips (strip cuts repeat 2)");
+    stats_set_u64(s, "geom.strips", U(f->g_strips), "strips", "strips (independent triangles count one each) set up by the lighting chips");
+    stats_set_u64(s, "geom.pixels", U(f->g_pixels), "pixels", "pixels covered by the submitted work");
+    stats_set_u64(s, "geom.dma_bytes", U(f->g_dma_bytes), "B", "command and vertex bytes DMA'd to the board");
     stats_set_f64(s, "geom.triangles_per_s", secs > 0 ? (double)f->g_tris / secs : 0, "1/s",
                   "triangles rasterized per second of simulated time in the window");
     stats_set_f64(s, "geom.vertices_per_s", secs > 0 ? (double)f->g_verts / secs : 0, "1/s",
                   "lighting-chip vertices completed per second of simulated time");
     /* the summary's figures from those */
-    stats_set_u64(s, "summary.cache.hits", f->hits, "blocks",
+    stats_set_u64(s, "summary.cache.hits", U(f->hits), "blocks",
                   "block references (27 per block command) found resident or already loading");
-    stats_set_u64(s, "summary.cache.misses", f->misses, "blocks", "block references that had to be loaded");
+    stats_set_u64(s, "summary.cache.misses", U(f->misses), "blocks", "block references that had to be loaded");
     stats_set_f64(s, "summary.cache.miss_rate", f->hits + f->misses ? (double)f->misses / (double)(f->hits + f->misses) : 0,
                   "fraction", "misses / (hits + misses)");
-    stats_set_u64(s, "summary.cache.bytes_loaded", f->bytes_loaded, "B",
+    stats_set_u64(s, "summary.cache.bytes_loaded", U(f->bytes_loaded), "B",
                   "bytes DMA'd into the texture RAM through the load port");
-    stats_set_u64(s, "summary.cache.interrupts", f->interrupts, "count", "cache-miss interrupts");
-    stats_set_u64(s, "summary.bus.bytes", f->bytes_pio + f->bytes_dma, "B", "bytes over the GSC bus");
+    stats_set_u64(s, "summary.cache.interrupts", U(f->interrupts), "count", "cache-miss interrupts");
+    stats_set_u64(s, "summary.bus.bytes", U(f->bytes_pio + f->bytes_dma), "B", "bytes over the GSC bus");
     stats_set_f64(s, "summary.bus.utilization", bu, "fraction", "fraction of the frame the bus was in a tenure");
     stats_set_f64(s, "summary.voxels_per_s", secs > 0 ? f->voxels_win / secs : 0, "voxels/s",
                   "voxels the volume chips processed in the frame's window per simulated second");
@@ -1032,8 +1118,8 @@ void drv_an_report(drv_analytic *a, stats *s, const drv_frame_info *fi)
                   "busiest rasterizer chip's work / mean chip work");
     stats_set_f64(s, "host.real_time_factor", fi->wall_s > 0 ? secs / fi->wall_s : 0, "ratio",
                   "simulated seconds per wall-clock second (> 1: faster than the real machine)");
-    /* The next frame: its window starts at this close, its demands cleared. */
-    a->origin += span;
-    memset(f, 0, sizeof *f);
-    f->end = a->origin;
+    /* The window is reported: the next frame's is the oldest now. */
+    memmove(a->win, a->win + 1, sizeof *a->win * (a->nwin - 1));
+    a->nwin--;
+    a->reported++;
 }

@@ -34,9 +34,16 @@ bool drv_an_triangles(drv_analytic *a, const vx_state *s, const vx_tri_batch *t,
 ** lut_bytes, state_bytes, host_setup_ps); not kept after the call. */
 void drv_an_volume(drv_analytic *a, const drv_draw *d);
 
-/* The frame closes: its simulated duration, from the demands added since the
-** previous close; then its report (fi->t0 and fi->end set by the caller from
-** that duration). The frame's demands are cleared by drv_an_report. */
+/* Frames close as the event simulation closes them: once swapped and once the
+** simulated time the host's issuing has reached (or, with all, the end of
+** everything issued) has passed their last work. drv_an_swap: the issuing frame
+** is swapped (false without memory: it stays open, later calls add to it).
+** drv_an_closable: how many frames, counted from frame 0, may close now. */
+bool     drv_an_swap(drv_analytic *a);
+uint64_t drv_an_closable(drv_analytic *a, bool all);
+/* The oldest unreported frame closes: its simulated duration (from the previous
+** close to its last work), then its report (fi->t0 and fi->end set by the caller
+** from that duration), which moves the model on to the next frame. */
 sim_time drv_an_frame_time(drv_analytic *a, const drv_frame_info *fi);
 void     drv_an_report(drv_analytic *a, stats *s, const drv_frame_info *fi);
 

@@ -72,6 +72,7 @@ typedef struct drv_backend {
     ** its clock (the end of the last closed frame) */
     drv_analytic    *an;
     sim_time         an_clock;
+    uint64_t         an_closed;         /* frames the model has let close */
 } drv_backend;
 
 static const vx_backend_ops drv_ops;
@@ -196,6 +197,16 @@ static void frame_opened(void *owner, sim_frame *f)
     info_of(f)->frame = f->number;
     info_of(f)->image = b->m->run.image;
     info_of(f)->level = drv_fidelity_frame_level(&b->m->run, f->number);
+    if (b->an)
+        f->outstanding = 1;     /* released when the model says the frame is done */
+}
+
+/* Analytic: close the frames the model's timeline has passed (all: everything). */
+static void an_settle(drv_backend *b, bool all)
+{
+    uint64_t n = drv_an_closable(b->an, all);
+    while (b->an_closed < n)
+        sim_ledger_item_done(b->ledger, b->an_closed++);
 }
 
 /* Start every model's measurement window at now. */
@@ -320,6 +331,7 @@ static VXenum drv_clear(vx_backend *vb, const vx_state *s, VXbitfield mask)
     sim_frame *f = issuing(b);
     if (b->an) {
         drv_an_clear(b->an, b->w, b->h);
+        an_settle(b, false);
         info_of(f)->clears++;
         info_of(f)->wall_s += wall_now() - t;
         return VX_NO_ERROR;
@@ -574,6 +586,7 @@ static VXenum drv_draw_volume(vx_backend *vb, const vx_state *s, const vx_block_
         drv_draw_free(d);
         fi->volume_draws++;
         fi->empty_scans += scanned;
+        an_settle(b, false);
         info_of(issuing(b))->wall_s += wall_now() - t_start;
         return VX_NO_ERROR;
     }
@@ -614,6 +627,7 @@ static VXenum drv_draw_triangles(vx_backend *vb, const vx_state *s, const vx_tri
     if (b->an) {
         if (!drv_an_triangles(b->an, s, t, b->msg, sizeof b->msg))
             return VX_INVALID_VALUE;
+        an_settle(b, false);
     } else if (!geom_submit(b->m->geom, s, t, on_geom_done, b, f->number)) {
         snprintf(b->msg, sizeof b->msg, "vis48xp: geometry: %s", geom_error(b->m->geom));
         return VX_INVALID_VALUE;
@@ -646,10 +660,16 @@ static VXenum drv_end_frame(vx_backend *vb)
     double t0 = wall_now();
     info_of(issuing(b))->wall_s += wall_now() - t0;
     /* Out of memory: the frame stays open; later calls keep adding to it. */
+    if (b->an && !drv_an_swap(b->an)) {
+        snprintf(b->msg, sizeof b->msg, "vis48xp: out of memory for the next frame");
+        return VX_OUT_OF_MEMORY;
+    }
     if (!sim_ledger_swap(b->ledger)) {
         snprintf(b->msg, sizeof b->msg, "vis48xp: out of memory for the next frame");
         return VX_OUT_OF_MEMORY;
     }
+    if (b->an)
+        an_settle(b, false);
     return VX_NO_ERROR;
 }
 
@@ -660,6 +680,8 @@ static VXenum drv_finish(vx_backend *vb)
     drv_backend *b = (drv_backend *)vb;
     flush_settle(b);
     sim_run(b->m->k, SIM_TIME_MAX);
+    if (b->an)
+        an_settle(b, true);
     sim_ledger_try_close(b->ledger);
     char err[sizeof b->msg - 16];
     if (!drv_stream_check_idle(b->st, err, sizeof err)) {
