@@ -907,10 +907,25 @@ uint64_t drv_an_closable(drv_analytic *a, bool all)
     return n;
 }
 
+/* The oldest window is done with (reported, or forgotten): the next is the oldest.
+** The frame being issued is never dropped: its window is swapped first. */
+static void window_pop(drv_analytic *a)
+{
+    if (a->nwin == 1 && !drv_an_swap(a))
+        memset(&a->win[0].f, 0, sizeof a->win[0].f);    /* out of memory: keep it, emptied */
+    if (a->nwin > 1) {
+        memmove(a->win, a->win + 1, sizeof *a->win * (a->nwin - 1));
+        a->nwin--;
+    }
+    a->reported++;
+}
+
 sim_time drv_an_frame_time(drv_analytic *a, const drv_frame_info *fi)
 {
     (void)fi;
-    const an_window *w = &a->win[0];
+    an_window *w = &a->win[0];
+    if (!w->swapped && a->nwin == 1)
+        w->hi = w->end > w->lo ? w->end : w->lo;    /* asked before its swap: its work so far */
     double d = round(w->hi) - round(w->lo);
     return d > 0 ? sim_u64_from_double(d, NULL) : 0;
 }
@@ -1118,8 +1133,10 @@ void drv_an_report(drv_analytic *a, stats *s, const drv_frame_info *fi)
                   "busiest rasterizer chip's work / mean chip work");
     stats_set_f64(s, "host.real_time_factor", fi->wall_s > 0 ? secs / fi->wall_s : 0, "ratio",
                   "simulated seconds per wall-clock second (> 1: faster than the real machine)");
-    /* The window is reported: the next frame's is the oldest now. */
-    memmove(a->win, a->win + 1, sizeof *a->win * (a->nwin - 1));
-    a->nwin--;
-    a->reported++;
+    window_pop(a);
+}
+
+void drv_an_frame_reset(drv_analytic *a)
+{
+    window_pop(a);
 }

@@ -46,5 +46,9 @@ uint64_t drv_an_closable(drv_analytic *a, bool all);
 ** from that duration), which moves the model on to the next frame. */
 sim_time drv_an_frame_time(drv_analytic *a, const drv_frame_info *fi);
 void     drv_an_report(drv_analytic *a, stats *s, const drv_frame_info *fi);
+/* Forget the oldest frame without a report (a model fed beside the event
+** simulation as a control: call drv_an_swap at each vxSwapBuffers, then
+** drv_an_frame_time and this at each frame's close). */
+void     drv_an_frame_reset(drv_analytic *a);
 
 #endif
