@@ -1111,26 +1111,7 @@ void drv_an_report(drv_analytic *a, stats *s, const drv_frame_info *fi)
     stats_set_u64(s, "summary.cache.interrupts", U(f->interrupts), "count", "cache-miss interrupts");
     stats_set_u64(s, "summary.bus.bytes", U(f->bytes_pio + f->bytes_dma), "B", "bytes over the GSC bus");
     stats_set_f64(s, "summary.bus.utilization", bu, "fraction", "fraction of the frame the bus was in a tenure");
-    stats_set_f64(s, "summary.voxels_per_s", secs > 0 ? f->voxels_win / secs : 0, "voxels/s",
-                  "voxels the volume chips processed in the frame's window per simulated second");
-    double bpv = fi->voxels_processed ? (double)fi->voxel_bytes / (double)fi->voxels_processed : 0;
-    double need = f->voxels_win * bpv, served = 0;
-    if (need > 0) {
-        served = 1 - (double)f->bytes_loaded / need;
-        served = served < 0 ? 0 : served;
-    }
-    stats_set_f64(s, "summary.cache.served_frac", served, "fraction",
-                  "share of the window's processed voxel bytes that did not cross the bus in the window "
-                  "(served by blocks already resident): 1 - bytes_loaded / (voxels x bytes per voxel)");
-    char buf[192];
-    double busy = 0;
-    drv_report_bottleneck(s, m, buf, sizeof buf, &busy);
-    stats_set_str(s, "summary.bottleneck", buf,
-                  "the resource with the highest busy fraction and why it is busy, or the latency "
-                  "the chipsets waited on (docs/stats.md)");
-    stats_set_f64(s, "summary.bottleneck_busy_frac", busy, "fraction", "that resource's busy fraction");
-    stats_set_f64(s, "summary.raster_imbalance", rsum > 0 ? rmax * nr / rsum : 1, "ratio",
-                  "busiest rasterizer chip's work / mean chip work");
+    drv_report_summary(s, m, fi, f->voxels_win, U(f->bytes_loaded));
     stats_set_f64(s, "host.real_time_factor", fi->wall_s > 0 ? secs / fi->wall_s : 0, "ratio",
                   "simulated seconds per wall-clock second (> 1: faster than the real machine)");
     window_pop(a);

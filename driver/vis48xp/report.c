@@ -39,6 +39,42 @@ const char *drv_report_bottleneck(const stats *s, const drv_machine *m, char *bu
     return buf;
 }
 
+/* The summary's figures that follow from the models' (written after them): the
+** window's voxels/s from done voxels, what the bus alone could feed, the share the
+** cache served given bytes_loaded, the bottleneck, the rasterizers' imbalance. */
+void drv_report_summary(stats *s, const drv_machine *m, const drv_frame_info *fi, double done,
+                        uint64_t bytes_loaded)
+{
+    sim_time span = fi->end > fi->t0 ? fi->end - fi->t0 : 0;
+    double secs = (double)span / (double)SIM_PS_PER_S;
+    stats_set_f64(s, "summary.voxels_per_s", secs > 0 ? done / secs : 0, "voxels/s",
+                  "voxels the volume chips processed in the frame's window per simulated second");
+    /* What the bus alone could feed, and how much of the window's work the cache served. */
+    double bpv = fi->voxels_processed ? (double)fi->voxel_bytes / (double)fi->voxels_processed : 0;
+    double peak = sim_model_stat(s, "bus.peak_mb_per_s") * 1e6;
+    stats_set_f64(s, "summary.bus_voxels_per_s", bpv > 0 ? peak / bpv : 0, "voxels/s",
+                  "voxels/s the GSC bus alone could feed at its peak rate (bytes per voxel of this frame's "
+                  "volumes); a higher summary.voxels_per_s is served by blocks already in the cache");
+    double need = done * bpv, served = 0;
+    if (need > 0) {
+        served = 1 - (double)bytes_loaded / need;
+        served = served < 0 ? 0 : served;
+    }
+    stats_set_f64(s, "summary.cache.served_frac", served, "fraction",
+                  "share of the window's processed voxel bytes that did not cross the bus in the window "
+                  "(served by blocks already resident): 1 - bytes_loaded / (voxels x bytes per voxel)");
+
+    char buf[192];
+    double busy = 0;
+    drv_report_bottleneck(s, m, buf, sizeof buf, &busy);
+    stats_set_str(s, "summary.bottleneck", buf,
+                  "the resource with the highest busy fraction and why it is busy, or the latency "
+                  "the chipsets waited on (docs/stats.md)");
+    stats_set_f64(s, "summary.bottleneck_busy_frac", busy, "fraction", "that resource's busy fraction");
+    stats_set_f64(s, "summary.raster_imbalance", sim_model_stat(s, "raster.imbalance"), "ratio",
+                  "busiest rasterizer chip's work / mean chip work");
+}
+
 void drv_report_frame(stats *s, drv_machine *m, const drv_stream *st, const drv_frame_info *fi)
 {
     sim_time span = fi->end > fi->t0 ? fi->end - fi->t0 : 0;
@@ -104,32 +140,7 @@ void drv_report_frame(stats *s, drv_machine *m, const drv_stream *st, const drv_
     ** datapath time, so no frame reads above the chipsets' peak (a pipelined frame's
     ** own blocks may start in the window before). */
     double done = m->vol ? sim_model_stat(s, "volchip.voxels_in_window") : (double)fi->voxels_processed;
-    stats_set_f64(s, "summary.voxels_per_s", secs > 0 ? done / secs : 0, "voxels/s",
-                  "voxels the volume chips processed in the frame's window per simulated second");
-    /* What the bus alone could feed, and how much of the window's work the cache served. */
-    double bpv = fi->voxels_processed ? (double)fi->voxel_bytes / (double)fi->voxels_processed : 0;
-    double peak = sim_model_stat(s, "bus.peak_mb_per_s") * 1e6;
-    stats_set_f64(s, "summary.bus_voxels_per_s", bpv > 0 ? peak / bpv : 0, "voxels/s",
-                  "voxels/s the GSC bus alone could feed at its peak rate (bytes per voxel of this frame's "
-                  "volumes); a higher summary.voxels_per_s is served by blocks already in the cache");
-    double need = done * bpv, served = 0;
-    if (need > 0) {
-        served = 1 - (double)tc.bytes_loaded / need;
-        served = served < 0 ? 0 : served;
-    }
-    stats_set_f64(s, "summary.cache.served_frac", served, "fraction",
-                  "share of the window's processed voxel bytes that did not cross the bus in the window "
-                  "(served by blocks already resident): 1 - bytes_loaded / (voxels x bytes per voxel)");
-
-    char buf[192];
-    double busy = 0;
-    drv_report_bottleneck(s, m, buf, sizeof buf, &busy);
-    stats_set_str(s, "summary.bottleneck", buf,
-                  "the resource with the highest busy fraction and why it is busy, or the latency "
-                  "the chipsets waited on (docs/stats.md)");
-    stats_set_f64(s, "summary.bottleneck_busy_frac", busy, "fraction", "that resource's busy fraction");
-    stats_set_f64(s, "summary.raster_imbalance", sim_model_stat(s, "raster.imbalance"), "ratio",
-                  "busiest rasterizer chip's work / mean chip work");
+    drv_report_summary(s, m, fi, done, tc.bytes_loaded);
     stats_set_f64(s, "host.wall_s", fi->wall_s, "s", "host wall-clock time the simulator spent on the frame");
     stats_set_f64(s, "host.real_time_factor", fi->wall_s > 0 ? secs / fi->wall_s : 0, "ratio",
                   "simulated seconds per wall-clock second (> 1: faster than the real machine)");

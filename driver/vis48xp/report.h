@@ -45,6 +45,14 @@ typedef struct drv_frame_info {
 /* Write the frame's figures into s (which should be empty). */
 void drv_report_frame(stats *s, drv_machine *m, const drv_stream *st, const drv_frame_info *fi);
 
+/* The summary's figures that follow from the models' figures already in s, written
+** last: summary.voxels_per_s (done voxels in the window), bus_voxels_per_s,
+** cache.served_frac (given the window's bytes_loaded), bottleneck,
+** bottleneck_busy_frac, raster_imbalance. drv_report_frame calls it; so does a
+** fidelity that writes the models' figures itself. */
+void drv_report_summary(stats *s, const drv_machine *m, const drv_frame_info *fi, double done,
+                        uint64_t bytes_loaded);
+
 /* The bottleneck rule alone, over the figures already in s (for tests): returns
 ** a static or s-owned string; *busy gets the winner's busy fraction. */
 const char *drv_report_bottleneck(const stats *s, const drv_machine *m, char *buf, size_t buflen,
