@@ -96,7 +96,11 @@ struct drv_analytic {
     double       now;           /* the simulated time the host's issuing has reached */
     double       host_t;        /* the host CPU */
     double       bus_t;         /* the bus (its DMA queue, in submission order) */
-    double       tex_t;         /* the texture RAM */
+    double       tex_t;         /* the texture RAM's reads */
+    double       ld_clock;      /* the load port's writes into it */
+    double       ld_backlog;    /* the loads passed by reads so far are written by then */
+    double      *ld_t, *ld_d;   /* loads not yet passed by a read: arrival, end (a queue) */
+    size_t       ld_head, ld_n, ld_cap;
     double       geom_t;        /* the geometry path (distributor .. concentrator) */
     double       set_t[VOLCHIP_MAX_CHIPSETS];   /* each chipset */
     bool         set_run[VOLCHIP_MAX_CHIPSETS]; /* it has run a block (set-up overlap) */
@@ -112,6 +116,11 @@ struct drv_analytic {
     double       lut_ready;     /* the LUT the chipsets need is loaded */
     double       draws_end;     /* every volume draw so far is done */
     size_t       rr;            /* the next chipset, round robin over the command stream */
+    /* the draw's commands waiting in their chipsets' queues (struct an_pend) */
+    struct an_pend *pend;
+    bool        *placed;        /* per command of the draw: started */
+    size_t       npend, cap_pend;
+    int32_t      q_head[VOLCHIP_MAX_CHIPSETS], q_tail[VOLCHIP_MAX_CHIPSETS];
     int          light_rr;      /* the next lighting chip */
     /* the open frames' windows, oldest first; the last is the frame being issued */
     an_window   *win;
@@ -417,6 +426,10 @@ void drv_an_destroy(drv_analytic *a)
     free(a->ras_q);
     free(a->fifo);
     free(a->win);
+    free(a->pend);
+    free(a->placed);
+    free(a->ld_t);
+    free(a->ld_d);
     free(a);
 }
 
@@ -675,15 +688,71 @@ typedef struct an_draw_ctx {
     double gate;            /* the earlier items' rasterizer work has gone in */
     double end;             /* the draw's last end so far */
     double last_frag_start; /* the last command with fragments started */
+    uint64_t g0;            /* the global index of the draw's first command */
 } an_draw_ctx;
 
-static void volume_cmd(drv_analytic *a, an_draw_ctx *x, const drv_cmd *c)
+/* A command in its chipset's queue, not started yet. */
+typedef struct an_pend {
+    const drv_cmd *c;
+    double         e, data;     /* entered the queue; its neighbourhood resident */
+    uint64_t       g;           /* its global index (the queue's room) */
+    int32_t        next;        /* the next in the same chipset's queue, or -1 */
+} an_pend;
+
+/* The texture RAM serves the load port and the chipsets' reads. Loads are placed
+** in command order (their DMA ends, nondecreasing) on the load clock, reads in
+** start order on the read clock; a read waits for every load that arrived before
+** it (the queue keeps each load's arrival and end until a read passes it), a load
+** does not wait for reads placed after it (docs/analytic.md). */
+static void load_push(drv_analytic *a, double t, double dt)
+{
+    double l0 = maxd(a->ld_clock, t);
+    a->ld_clock = l0 + dt;
+    acc_busy(a, F(tex_ps), l0, a->ld_clock);
+    acc_at(a, F(tex_items), a->ld_clock, (double)a->m->tex_p.chips);
+    if (a->ld_n == a->ld_cap) {
+        size_t ncap = a->ld_cap ? 2 * a->ld_cap : 256;
+        double *nt = malloc(sizeof *nt * ncap), *nd = malloc(sizeof *nd * ncap);
+        if (!nt || !nd) {
+            free(nt);
+            free(nd);
+            a->ld_backlog = maxd(a->ld_backlog, a->ld_clock);   /* out of memory: passed at once */
+            return;
+        }
+        for (size_t i = 0; i < a->ld_n; i++) {
+            nt[i] = a->ld_t[(a->ld_head + i) % a->ld_cap];
+            nd[i] = a->ld_d[(a->ld_head + i) % a->ld_cap];
+        }
+        free(a->ld_t);
+        free(a->ld_d);
+        a->ld_t = nt;
+        a->ld_d = nd;
+        a->ld_head = 0;
+        a->ld_cap = ncap;
+    }
+    size_t i = (a->ld_head + a->ld_n++) % a->ld_cap;
+    a->ld_t[i] = t;
+    a->ld_d[i] = a->ld_clock;
+}
+
+/* When the loads that arrived by t are written. */
+static double loads_by(drv_analytic *a, double t)
+{
+    while (a->ld_n && a->ld_t[a->ld_head] <= t) {
+        a->ld_backlog = maxd(a->ld_backlog, a->ld_d[a->ld_head]);
+        a->ld_head = (a->ld_head + 1) % a->ld_cap;
+        a->ld_n--;
+    }
+    return a->ld_backlog;
+}
+
+/* The command enters the board's queue at x->entry: its neighbourhood is reserved
+** (misses, the interrupt, the DMA), and it joins its chipset's queue. */
+static void cmd_enter(drv_analytic *a, an_draw_ctx *x, const drv_cmd *c)
 {
     drv_machine *m = a->m;
     const drv_host_params *hp = &m->host;
-    const volchip_params *vp = &m->vol_p;
     const texchip_params *tp = &m->tex_p;
-    const raster_params *rp = &m->raster_p;
     double wbytes = (double)(tp->width_bits / 8), tchips = (double)tp->chips;
     double e = x->entry;
     /* ---- the neighbourhood in the cache, reserved as the command enters ---- */
@@ -731,13 +800,33 @@ static void volume_cmd(drv_analytic *a, an_draw_ctx *x, const drv_cmd *c)
             acc_at(a, F(bytes_loaded), t, (double)bytes);
             /* the load port writes every copy, the chips sharing them */
             double ld = cyc_ps(ceil_div(ceil_div((double)bytes * (double)tp->copies, tchips), wbytes), tp->clock_hz);
-            double l0 = maxd(a->tex_t, t);
-            a->tex_t = l0 + ld;
-            acc_busy(a, F(tex_ps), l0, a->tex_t);
-            acc_at(a, F(tex_items), a->tex_t, (double)tp->chips);
+            load_push(a, t, ld);
             data = maxd(data, t);
         }
     }
+    size_t set = a->rr;
+    a->rr = (a->rr + 1) % (size_t)m->vol_p.chipsets;
+    int32_t i = (int32_t)a->npend++;
+    a->pend[i] = (an_pend){ c, e, data, a->ncmd++, -1 };
+    if (a->q_tail[set] >= 0)
+        a->pend[a->q_tail[set]].next = i;
+    else
+        a->q_head[set] = i;
+    a->q_tail[set] = i;
+}
+
+/* The chipset's queue head p starts: at its earliest (its inputs, the chipset, the
+** rasterizers' order and room), then computes, reads the texture RAM, and sends
+** its fragments. */
+static void cmd_place(drv_analytic *a, an_draw_ctx *x, size_t set, const an_pend *p)
+{
+    drv_machine *m = a->m;
+    const volchip_params *vp = &m->vol_p;
+    const texchip_params *tp = &m->tex_p;
+    const raster_params *rp = &m->raster_p;
+    double wbytes = (double)(tp->width_bits / 8), tchips = (double)tp->chips;
+    const drv_cmd *c = p->c;
+    double e = p->e, data = p->data;
     /* ---- the chipset's clocks: the slowest pipe, or the LUT memory ---- */
     double cyc = ceil_div((double)c->voxels, (double)vp->voxels_per_clock);
     cyc = maxd(cyc, ceil_div((double)c->samples, (double)vp->samples_per_clock));
@@ -750,8 +839,6 @@ static void volume_cmd(drv_analytic *a, an_draw_ctx *x, const drv_cmd *c)
     if (lut_bound)
         cyc = ceil(lut * (double)vp->clock_hz / PS);
     /* ---- its start: queued on its chipset, round robin ---- */
-    size_t set = a->rr;
-    a->rr = (a->rr + 1) % (size_t)vp->chipsets;
     int nchips = raster_nchips(m->raster);
     bool frags = c->frags && c->fragments;
     double queued = maxd(e, a->set_t[set]);     /* first in its chipset's queue */
@@ -778,7 +865,7 @@ static void volume_cmd(drv_analytic *a, an_draw_ctx *x, const drv_cmd *c)
     double compute = st + cyc_ps(cyc, vp->clock_hz);
     /* block + halo out of the texture RAM, split over the chips */
     double rd = cyc_ps(ceil_div(ceil_div((double)c->read_bytes, tchips), wbytes), tp->clock_hz);
-    double r0 = maxd(a->tex_t, st);
+    double r0 = maxd(maxd(a->tex_t, st), loads_by(a, st));
     a->tex_t = r0 + rd;
     acc_busy(a, F(tex_ps), r0, a->tex_t);
     acc_at(a, F(tex_items), a->tex_t, (double)tp->chips);
@@ -802,11 +889,12 @@ static void volume_cmd(drv_analytic *a, an_draw_ctx *x, const drv_cmd *c)
     acc_at(a, F(fragments), end, (double)c->fragments);
     a->set_t[set] = end;
     a->set_run[set] = true;
-    a->fifo[a->ncmd++ % a->fifo_cap] = st;     /* it leaves the queue */
+    a->fifo[p->g % a->fifo_cap] = st;      /* it leaves the queue */
+    a->placed[p->g - x->g0] = true;
     x->end = maxd(x->end, end);
     /* ---- its fragments, one batch, on each rasterizer chip ---- */
     if (frags) {
-        x->last_frag_start = st;
+        x->last_frag_start = maxd(x->last_frag_start, st);
         double last = st;
         for (int k = 0; k < nchips; k++)
             if (c->frags[k])
@@ -817,12 +905,71 @@ static void volume_cmd(drv_analytic *a, an_draw_ctx *x, const drv_cmd *c)
     }
 }
 
+/* The earliest chipset set's queue head p can start, before the rasterizers' room. */
+static double head_ready(const drv_analytic *a, const an_draw_ctx *x, size_t set, const an_pend *p)
+{
+    double t = maxd(maxd(p->e, a->set_t[set]), maxd(p->data, a->lut_ready));
+    if (p->c->frags && p->c->fragments && x->gate > t)
+        t = x->gate;
+    return t;
+}
+
+/* Start the chipsets' queue heads in the order they can start (so the
+** rasterizers take their batches in time order, as in the event run), while the
+** earliest can start by bound (later commands enter the queue after it); or,
+** with until set, until command `until` (global index) has started. */
+static void start_heads(drv_analytic *a, an_draw_ctx *x, double bound, bool until_set, uint64_t until)
+{
+    size_t nsets = (size_t)a->m->vol_p.chipsets;
+    while (!(until_set && a->placed[until - x->g0])) {
+        size_t best = nsets;
+        double bt = 0;
+        uint64_t bg = 0;
+        for (size_t k = 0; k < nsets; k++) {
+            int32_t h = a->q_head[k];
+            if (h < 0)
+                continue;
+            double t = head_ready(a, x, k, &a->pend[h]);
+            if (best == nsets || t < bt || (t == bt && a->pend[h].g < bg)) {
+                best = k;
+                bt = t;
+                bg = a->pend[h].g;
+            }
+        }
+        if (best == nsets || (!until_set && bt > bound))
+            return;
+        int32_t h = a->q_head[best];
+        a->q_head[best] = a->pend[h].next;
+        if (a->q_head[best] < 0)
+            a->q_tail[best] = -1;
+        cmd_place(a, x, best, &a->pend[h]);
+    }
+}
+
+/* Room for the draw's n commands; false without memory. */
+static bool pend_room(drv_analytic *a, size_t n)
+{
+    if (n <= a->cap_pend)
+        return true;
+    an_pend *p = realloc(a->pend, sizeof *p * n);
+    if (!p)
+        return false;
+    a->pend = p;
+    bool *b = realloc(a->placed, sizeof *b * n);
+    if (!b)
+        return false;
+    a->placed = b;
+    a->cap_pend = n;
+    return true;
+}
+
 void drv_an_volume(drv_analytic *a, const drv_draw *d)
 {
     drv_machine *m = a->m;
     const drv_host_params *hp = &m->host;
     /* the cache: the machine's texture chips (a new slot size flushed them) */
-    if (m->tex && a->cache.tex != m->tex && !cache_reset(&a->cache, m->tex, m->tex_p.policy == TEX_FIFO))
+    if ((m->tex && a->cache.tex != m->tex && !cache_reset(&a->cache, m->tex, m->tex_p.policy == TEX_FIFO)) ||
+        !pend_room(a, d->ncmds))
         return;     /* out of memory: the draw costs nothing */
     /* ---- the host's prefix: setup (and scan), the state by PIO ---- */
     double h0 = a->host_t, t = h0 + (double)d->host_setup_ps;
@@ -846,7 +993,11 @@ void drv_an_volume(drv_analytic *a, const drv_draw *d)
         acc_at(a, F(luts), t, 1);
         end = a->lut_ready;
     }
-    an_draw_ctx x = { d, t, a->ras_gate, end, -1 };
+    an_draw_ctx x = { d, t, a->ras_gate, end, -1, a->ncmd };
+    a->npend = 0;
+    memset(a->placed, 0, sizeof *a->placed * d->ncmds);
+    for (size_t k = 0; k < VOLCHIP_MAX_CHIPSETS; k++)
+        a->q_head[k] = a->q_tail[k] = -1;
     /* ---- the commands, in PIO bursts of cmd_batch as the queue has room ---- */
     uint64_t batch = m->drv.cmd_batch ? m->drv.cmd_batch : 1;
     size_t n = d->ncmds;
@@ -855,7 +1006,13 @@ void drv_an_volume(drv_analytic *a, const drv_draw *d)
         /* room: the burst's last command enters once the command fifo_commands
         ** before it has left the queue */
         uint64_t last = a->ncmd + k - 1;
-        double room = last >= a->fifo_cap ? a->fifo[(last - a->fifo_cap) % a->fifo_cap] : 0;
+        double room = 0;
+        if (last >= a->fifo_cap) {
+            uint64_t g = last - a->fifo_cap;
+            if (g >= x.g0)
+                start_heads(a, &x, 0, true, g);
+            room = a->fifo[g % a->fifo_cap];
+        }
         if (room > t) {
             acc_busy(a, F(wait_ps), t, room);
             t = room;
@@ -869,8 +1026,10 @@ void drv_an_volume(drv_analytic *a, const drv_draw *d)
         acc_at(a, F(pio_bytes), t, (double)(k * m->drv.cmd_bytes));
         x.entry = t;
         for (size_t j = 0; j < k; j++)
-            volume_cmd(a, &x, &d->cmds[i + j]);
+            cmd_enter(a, &x, &d->cmds[i + j]);
+        start_heads(a, &x, t, false, 0);
     }
+    start_heads(a, &x, HUGE_VAL, false, 0);
     /* the draw's rasterizer ticket closes with its last batch (at once without any) */
     if (x.last_frag_start >= 0)
         a->ras_gate = maxd(a->ras_gate, x.last_frag_start);
