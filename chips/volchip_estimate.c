@@ -130,6 +130,105 @@ static double mean_density(const est_view *v, const double blo[3], const double 
     return sum / 8;
 }
 
+/* ---- orthographic views along an axis: the lattice is separable there ----
+** When a lattice step (the pixel column, the row or the ray's k) moves along
+** one object axis alone and the other two steps do not move along it (a view
+** down an axis, or turned about one), the count of a block factors along that
+** axis: its columns (rows, k) are an integer count, which the mean over the
+** lattice's offsets misses by up to half a step per face (0.4% for a 128^3
+** volume seen down an axis at 256 x 256). Along such an axis the estimate is
+** scaled by the exact count over the continuous one. */
+typedef struct est_sep {
+    int    n;                   /* separable steps */
+    int    axis[3];             /* the object axis of each */
+    double a[3], step[3];       /* its coordinate at t = 0 (a pixel centre, k = 0) and per step */
+    long   tmin[3], tmax[3];    /* the drawn columns or rows; k from 0 to the far plane */
+} est_sep;
+
+/* The one component of v that is not (relatively) zero, or -1. */
+static int sole_axis(const double v[3])
+{
+    double m = fmax(fabs(v[0]), fmax(fabs(v[1]), fabs(v[2])));
+    int axis = -1, n = 0;
+    for (int c = 0; c < 3; c++)
+        if (fabs(v[c]) > 1e-9 * m) {
+            axis = c;
+            n++;
+        }
+    return n == 1 && m > 0 ? axis : -1;
+}
+
+static bool negligible(const double v[3], int c)
+{
+    double m = fmax(fabs(v[0]), fmax(fabs(v[1]), fabs(v[2])));
+    return fabs(v[c]) <= 1e-9 * m;
+}
+
+static void separable(const est_view *v, const int r[4], est_sep *sp)
+{
+    sp->n = 0;
+    double a00[3], a10[3], a01[3], dir[3], d2[3], f[3];
+    if (!lattice(v, 0.5, 0.5, 0, a00, dir) || !lattice(v, 1.5, 0.5, 0, a10, d2) ||
+        !lattice(v, 0.5, 1.5, 0, a01, d2) || !unproject(v, 0.5, 0.5, 1.0, f))
+        return;
+    double u[3][3];
+    for (int c = 0; c < 3; c++) {
+        u[0][c] = a10[c] - a00[c];
+        u[1][c] = a01[c] - a00[c];
+        u[2][c] = v->d * dir[c];
+    }
+    double len = sqrt((f[0] - a00[0]) * (f[0] - a00[0]) + (f[1] - a00[1]) * (f[1] - a00[1]) +
+                      (f[2] - a00[2]) * (f[2] - a00[2]));
+    double kl = len / v->d;
+    const long tmin[3] = { r[0], r[1], 0 }, tmax[3] = { r[2] - 1, r[3] - 1, kl < 1e15 ? (long)kl : -1 };
+    for (int q = 0; q < 3; q++) {
+        int c = sole_axis(u[q]);
+        if (c < 0 || !negligible(u[(q + 1) % 3], c) || !negligible(u[(q + 2) % 3], c) || tmax[q] < tmin[q])
+            continue;
+        int i = sp->n++;
+        sp->axis[i] = c;
+        sp->a[i] = a00[c];
+        sp->step[i] = u[q][c];
+        sp->tmin[i] = tmin[q];
+        sp->tmax[i] = tmax[q];
+    }
+}
+
+/* The continuous measure, in steps, of [lo, hi] inside [tmin - 1/2, tmax + 1/2]:
+** what the mean count gives the block along the axis. */
+static double span1d(double a, double step, double lo, double hi, long tmin, long tmax)
+{
+    double t0 = (lo - a) / step, t1 = (hi - a) / step;
+    if (t0 > t1) {
+        double t = t0;
+        t0 = t1;
+        t1 = t;
+    }
+    t0 = fmax(t0, (double)tmin - 0.5);
+    t1 = fmin(t1, (double)tmax + 0.5);
+    return t1 > t0 ? t1 - t0 : 0;
+}
+
+/* Integers t in [tmin, tmax] with lo <= a + t step < hi (<= hi when closed). */
+static long count1d(double a, double step, double lo, double hi, bool closed, long tmin, long tmax)
+{
+    double t0, t1;
+    if (step > 0) {
+        t0 = ceil((lo - a) / step);
+        t1 = closed ? floor((hi - a) / step) : ceil((hi - a) / step) - 1;
+    } else if (step < 0) {
+        t1 = floor((lo - a) / step);
+        t0 = closed ? ceil((hi - a) / step) : floor((hi - a) / step) + 1;
+    } else {
+        return a >= lo && (closed ? a <= hi : a < hi) ? tmax - tmin + 1 : 0;
+    }
+    if (t0 < (double)tmin)
+        t0 = (double)tmin;
+    if (t1 > (double)tmax)
+        t1 = (double)tmax;
+    return t1 >= t0 ? (long)(t1 - t0) + 1 : 0;
+}
+
 /* The object-space bounds of the samples each block along axis c owns: block
 ** i owns [e[i], e[i+1]] (empty when equal), its cells (trilinear) or voxels
 ** (nearest) within the sampled box of api/vx_rays.h. nb + 1 values. */
@@ -301,6 +400,10 @@ VXenum dp_estimate_work(const vx_state *s, const vx_block_list *bl, const dp_opt
         double mid[3] = { 0.5 * (vlo[0] + vhi[0]), 0.5 * (vlo[1] + vhi[1]), 0.5 * (vlo[2] + vhi[2]) };
         ortho_vps = volume_per_sample(&v, mid, ortho_dir);
     }
+    est_sep sep;
+    sep.n = 0;
+    if (ok && ortho)
+        separable(&v, r, &sep);
     double rays = 0;
     VXenum res = VX_NO_ERROR;
     for (int b = 0; b < g.count && res == VX_NO_ERROR; b++) {
@@ -338,6 +441,12 @@ VXenum dp_estimate_work(const vx_state *s, const vx_block_list *bl, const dp_opt
         if (!(vps > 0) || !(density > 0))
             continue;
         double smp = vol * share * density;
+        for (int q = 0; q < sep.n; q++) {
+            int c = sep.axis[q];
+            double cont = span1d(sep.a[q], sep.step[q], blo[c], bhi[c], sep.tmin[q], sep.tmax[q]);
+            long whole = count1d(sep.a[q], sep.step[q], blo[c], bhi[c], bhi[c] >= vhi[c], sep.tmin[q], sep.tmax[q]);
+            smp = cont > 0 ? smp * (double)whole / cont : 0;
+        }
         /* The rays that leave the volume through this block: each ray once. */
         double leave = 0;
         for (int c = 0; c < 3; c++)

@@ -82,10 +82,12 @@ typedef struct drv_backend {
     ** its clock (the end of the last closed frame) */
     drv_analytic    *an;
     sim_time         an_clock;
+    uint64_t         an_closed;         /* frames the model has let close */
     /* run.fidelity=sampled: the estimate's figures, and the analytic model fed
     ** every call beside the event simulation: each frame's control x_i */
     drv_sampled      sampled;
     drv_analytic    *an_ctl;
+    dp_work          work_ctl;          /* the control's counts on a detailed frame */
 } drv_backend;
 
 /* Why a block gets no command, in the order the reasons are tried. */
@@ -213,6 +215,16 @@ static void frame_opened(void *owner, sim_frame *f)
     info_of(f)->frame = f->number;
     info_of(f)->image = b->m->run.image;
     info_of(f)->level = drv_fidelity_frame_level(&b->m->run, f->number);
+    if (b->an)
+        f->outstanding = 1;     /* released when the model says the frame is done */
+}
+
+/* Analytic: close the frames the model's timeline has passed (all: everything). */
+static void an_settle(drv_backend *b, bool all)
+{
+    uint64_t n = drv_an_closable(b->an, all);
+    while (b->an_closed < n)
+        sim_ledger_item_done(b->ledger, b->an_closed++);
 }
 
 /* Start every model's measurement window at now. */
@@ -241,15 +253,14 @@ static void frame_report(void *owner, sim_frame *f, stats *s)
     if (b->m->run.fidelity == DRV_FID_SAMPLED) {
         double secs = (double)(fi->end - fi->t0) / (double)SIM_PS_PER_S;
         drv_sampled_est est;
-        double x = 1.0;
-        if (b->an_ctl) {
-            x = (double)drv_an_frame_time(b->an_ctl, fi) / (double)SIM_PS_PER_S;
-            drv_an_frame_reset(b->an_ctl);
-        }
-        drv_sampled_add(&b->sampled, fi->level == DRV_FID_DETAILED, x, secs,
+        double x = (double)drv_an_frame_time(b->an_ctl, fi) / (double)SIM_PS_PER_S;
+        drv_an_frame_reset(b->an_ctl);
+        drv_sampled_add(&b->sampled, fi->level == DRV_FID_DETAILED, fi->frame == 0, x, secs,
                         (double)fi->voxels_processed);
         drv_sampled_estimate(&b->sampled, b->m->run.confidence, &est);
         drv_sampled_report(s, &est, b->m->run.confidence);
+        stats_set_f64(s, "sampled.control_s", x, "s",
+                      "this frame's time under the analytic model fed beside the event simulation (the control x_i)");
     }
 }
 
@@ -311,6 +322,7 @@ static void drv_destroy(vx_backend *vb)
     sim_ledger_destroy(b->ledger);
     drv_an_destroy(b->an);
     drv_an_destroy(b->an_ctl);
+    dp_work_free(&b->work_ctl);
     drv_sampled_free(&b->sampled);
     dp_work_free(&b->work);
     rfb_destroy(b->fb);
@@ -362,6 +374,7 @@ static VXenum drv_clear(vx_backend *vb, const vx_state *s, VXbitfield mask)
     sim_frame *f = issuing(b);
     if (b->an) {
         drv_an_clear(b->an, b->w, b->h);
+        an_settle(b, false);
         info_of(f)->clears++;
         info_of(f)->wall_s += wall_now() - t;
         return VX_NO_ERROR;
@@ -454,6 +467,21 @@ static bool cull_blocks(drv_backend *b, const vx_state *s, const vx_block_list *
     if (s->depth_test && s->depth_mask)
         b->depth_exact = false;     /* this draw's fragments may write depth */
     return true;
+}
+
+/* Each command's samples and fragments from the counts w (by its block). */
+static void cmds_set_counts(drv_draw *d, const dp_work *w, int nchips)
+{
+    for (size_t i = 0; i < d->ncmds; i++) {
+        drv_cmd *c = &d->cmds[i];
+        const dp_block_work *bw = &w->blocks[c->block];
+        uint32_t *fr = d->frags + i * (size_t)nchips;      /* c->frags, as the loop above set it */
+        c->samples = bw->samples;
+        memcpy(fr, bw->frags_per_chip, sizeof *fr * (size_t)nchips);
+        c->fragments = 0;
+        for (int k = 0; k < nchips; k++)
+            c->fragments += fr[k];
+    }
 }
 
 static VXenum drv_draw_volume(vx_backend *vb, const vx_state *s, const vx_block_list *bl)
@@ -676,11 +704,27 @@ static VXenum drv_draw_volume(vx_backend *vb, const vx_state *s, const vx_block_
         drv_draw_free(d);
         fi->volume_draws++;
         fi->empty_scans += scanned;
+        an_settle(b, false);
         info_of(issuing(b))->wall_s += wall_now() - t_start;
         return VX_NO_ERROR;
     }
-    if (b->an_ctl)
-        drv_an_volume(b->an_ctl, d);
+    if (b->an_ctl) {
+        /* The control is one function of every frame: block's estimates, also on
+        ** the frames of the sample (whose commands carry the walk's counts). */
+        if (level == DRV_FID_DETAILED) {
+            e = dp_estimate_work(s, bl, &opt, &b->work_ctl, err, sizeof err);
+            if (e != VX_NO_ERROR) {
+                drv_draw_free(d);
+                snprintf(b->msg, sizeof b->msg, "vis48xp: %s", err);
+                return e;
+            }
+            cmds_set_counts(d, &b->work_ctl, nchips);
+            drv_an_volume(b->an_ctl, d);
+            cmds_set_counts(d, &b->work, nchips);
+        } else {
+            drv_an_volume(b->an_ctl, d);
+        }
+    }
     /* Its place in the rasterizers' input order, after everything issued before it. */
     if (!raster_ticket(m->raster, &d->ticket)) {
         drv_draw_free(d);
@@ -722,6 +766,7 @@ static VXenum drv_draw_triangles(vx_backend *vb, const vx_state *s, const vx_tri
     if (b->an) {
         if (!drv_an_triangles(b->an, s, t, b->msg, sizeof b->msg))
             return VX_INVALID_VALUE;
+        an_settle(b, false);
     } else if ((b->an_ctl && !drv_an_triangles(b->an_ctl, s, t, b->msg, sizeof b->msg)) ||
                !geom_submit(b->m->geom, s, t, on_geom_done, b, f->number)) {
         snprintf(b->msg, sizeof b->msg, "vis48xp: geometry: %s", geom_error(b->m->geom));
@@ -755,10 +800,16 @@ static VXenum drv_end_frame(vx_backend *vb)
     double t0 = wall_now();
     info_of(issuing(b))->wall_s += wall_now() - t0;
     /* Out of memory: the frame stays open; later calls keep adding to it. */
+    if ((b->an && !drv_an_swap(b->an)) || (b->an_ctl && !drv_an_swap(b->an_ctl))) {
+        snprintf(b->msg, sizeof b->msg, "vis48xp: out of memory for the next frame");
+        return VX_OUT_OF_MEMORY;
+    }
     if (!sim_ledger_swap(b->ledger)) {
         snprintf(b->msg, sizeof b->msg, "vis48xp: out of memory for the next frame");
         return VX_OUT_OF_MEMORY;
     }
+    if (b->an)
+        an_settle(b, false);
     return VX_NO_ERROR;
 }
 
@@ -769,6 +820,8 @@ static VXenum drv_finish(vx_backend *vb)
     drv_backend *b = (drv_backend *)vb;
     flush_settle(b);
     sim_run(b->m->k, SIM_TIME_MAX);
+    if (b->an)
+        an_settle(b, true);
     sim_ledger_try_close(b->ledger);
     char err[sizeof b->msg - 16];
     if (!drv_stream_check_idle(b->st, err, sizeof err)) {
@@ -856,8 +909,11 @@ vx_backend *drv_backend_create(const char *base, const char *ini_path, int width
         if (!b->an)
             goto fail;
     }
-    if (b->m->run.fidelity == DRV_FID_SAMPLED)
-        b->an_ctl = drv_an_create(b->m, err, errlen);   /* NULL: no control (x = 1) */
+    if (b->m->run.fidelity == DRV_FID_SAMPLED) {
+        b->an_ctl = drv_an_create(b->m, err, errlen);
+        if (!b->an_ctl)
+            goto fail;
+    }
     b->ledger = sim_ledger_create(&drv_ledger_ops, b, (size_t)b->m->run.frame_history);
     b->threads = host_threads(b->m->run.threads);
     if (!b->ledger) {

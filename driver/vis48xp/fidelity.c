@@ -28,6 +28,8 @@ int drv_fidelity_frame_level(const drv_run_params *r, uint64_t n)
 {
     if (r->fidelity != DRV_FID_SAMPLED)
         return r->fidelity;
+    if (n == 0)
+        return DRV_FID_DETAILED;    /* the take-all stratum: the cold first frame */
     double f = r->sample_fraction;
     bool detailed;
     if (r->sampling == DRV_SAMPLING_RANDOM) {
@@ -43,32 +45,33 @@ int drv_fidelity_frame_level(const drv_run_params *r, uint64_t n)
 
 /* ---- the sampled level's estimate ---- */
 
-bool drv_sampled_add(drv_sampled *s, bool detailed, double x, double y, double voxels)
+bool drv_sampled_add(drv_sampled *s, bool detailed, bool certain, double x, double y, double voxels)
 {
-    bool kept = true;
-    if (detailed && s->n == s->cap) {
+    s->frames++;
+    s->sum_voxels += voxels;
+    if (certain) {
+        s->certain++;
+        s->sum_y_certain += y;
+        return true;
+    }
+    s->sum_x_rest += x;
+    if (!detailed)
+        return true;
+    if (s->n == s->cap) {
         size_t cap = s->cap ? 2 * s->cap : 64;
         double *nx = realloc(s->x, cap * sizeof *nx);
         double *ny = nx ? realloc(s->y, cap * sizeof *ny) : NULL;
         if (nx)
             s->x = nx;
-        if (ny) {
-            s->y = ny;
-            s->cap = cap;
-        }
-        kept = nx && ny;
+        if (!ny)
+            return false;   /* the frame leaves the sample: a smaller one, still sound */
+        s->y = ny;
+        s->cap = cap;
     }
-    /* Without memory the frame leaves the sample: a smaller sample, still a
-    ** sound estimate of all N frames. */
-    if (detailed && kept) {
-        s->x[s->n] = x;
-        s->y[s->n] = y;
-        s->n++;
-    }
-    s->frames++;
-    s->sum_x_all += x;
-    s->sum_voxels += voxels;
-    return kept;
+    s->x[s->n] = x;
+    s->y[s->n] = y;
+    s->n++;
+    return true;
 }
 
 void drv_sampled_free(drv_sampled *s)
@@ -155,30 +158,34 @@ void drv_sampled_estimate(const drv_sampled *s, double confidence, drv_sampled_e
 {
     memset(out, 0, sizeof *out);
     out->frames = s->frames;
-    out->detailed = s->n;
-    if (s->n == 0 || s->frames == 0)
+    out->detailed = s->certain + s->n;
+    if (s->frames == 0)
         return;
+    double N = (double)s->frames, NB = (double)(s->frames - s->certain), n = (double)s->n;
     double sx = 0, sy = 0;
     for (size_t i = 0; i < s->n; i++) {
         sx += s->x[i];
         sy += s->y[i];
     }
-    double N = (double)s->frames, n = (double)s->n;
-    double R = sx > 0 ? sy / sx : 0;
-    double mean = R * s->sum_x_all / N, half = INFINITY;
-    if (s->n == s->frames) {
+    double half = INFINITY, mean;
+    if (NB == 0 || n == NB) {
+        mean = (s->sum_y_certain + sy) / N;             /* every frame detailed */
         half = 0;
-    } else if (s->n >= 2) {
-        double ss = 0;
-        for (size_t i = 0; i < s->n; i++) {
-            double e = s->y[i] - R * s->x[i];
-            ss += e * e;
+    } else if (s->n == 0) {
+        mean = s->sum_y_certain / (double)(s->certain ? s->certain : 1);  /* no ratio yet */
+    } else {
+        double R = sx > 0 ? sy / sx : 0;
+        mean = (s->sum_y_certain + R * s->sum_x_rest) / N;
+        if (s->n >= 2) {
+            double ss = 0;
+            for (size_t i = 0; i < s->n; i++) {
+                double e = s->y[i] - R * s->x[i];
+                ss += e * e;
+            }
+            double scale = sx > 0 ? (s->sum_x_rest / NB) / (sx / n) : 1;
+            double var = (NB / N) * (NB / N) * (1 - n / NB) / n * ss / (n - 1) * scale * scale;
+            half = drv_student_t_quantile(0.5 + 0.5 * confidence, n - 1) * sqrt(var);
         }
-        /* The residuals in units of the mean frame time, scaled by the controls'
-        ** mean over the run against the sample's (the ratio estimator's variance). */
-        double scale = sx > 0 ? (s->sum_x_all / N) / (sx / n) : 1;
-        double var = (1 - n / N) / n * ss / (n - 1) * scale * scale;
-        half = drv_student_t_quantile(0.5 + 0.5 * confidence, n - 1) * sqrt(var);
     }
     out->mean_s = mean;
     double v = s->sum_voxels / N;

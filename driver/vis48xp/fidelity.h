@@ -13,40 +13,45 @@
 #include "sim/stats.h"
 
 /* The level frame n runs at: the run's own, or under sampled detailed for the
-** frames of the sample (run.sampling, run.sample_fraction, run.sample_seed)
-** and block for the others. */
+** first frame and the frames of the sample (run.sampling, run.sample_fraction,
+** run.sample_seed) and block for the others. */
 int drv_fidelity_frame_level(const drv_run_params *r, uint64_t n);
 
 #endif
 
 /* ---- run.fidelity=sampled: the estimate of the run's mean frame time ----
-** Frames of the sample (n of the N so far) are simulated detailed: y_i; every
-** frame also has a control x_i (the analytic model's time for it, or 1 where
-** there is none). The ratio estimator (Cochran, Sampling Techniques, 6.3)
-**   mean = R xbar_N,  R = sum y_i / sum x_i over the sample,
-**   var  = (1 - n/N) / n * sum (y_i - R x_i)^2 / (n - 1)
-** with Student's t at n - 1 degrees of freedom: with x = 1 it is SMARTS's
-** sample mean and its interval (docs/fidelity.md). */
+** The first frame (an empty cache, an idle pipeline: unlike any other) is a
+** stratum of its own and always detailed (a take-all stratum); of the others,
+** the n of the sample are detailed: y_i. Every frame also has a control x_i
+** (its time under the analytic model fed beside the event simulation). Over
+** the N_B frames after the first, the ratio estimator (Cochran, Sampling
+** Techniques, 6.3 and 5A for the strata):
+**   mean = (y_first + R X_B) / N,  R = sum y_i / sum x_i over the sample,
+**   var  = (N_B / N)^2 (1 - n/N_B) / n * sum (y_i - R x_i)^2 / (n - 1) * (xbar_B / xbar_n)^2
+** with Student's t at n - 1 degrees of freedom (docs/fidelity.md). */
 typedef struct drv_sampled {
     uint64_t frames;                /* N */
-    double   sum_x_all;             /* over every frame */
+    uint64_t certain;               /* frames of the take-all stratum (the first) */
+    double   sum_y_certain;         /* their detailed times */
+    double   sum_x_rest;            /* the controls of every other frame (X_B) */
     double   sum_voxels;            /* voxels processed, every frame */
     double  *x, *y;                 /* the sample's controls and detailed times */
     size_t   n, cap;
 } drv_sampled;
 
 typedef struct drv_sampled_est {
-    uint64_t frames, detailed;      /* N, n */
-    bool     interval;              /* false: fewer than 2 detailed frames, no interval */
+    uint64_t frames, detailed;      /* N, and the frames run detailed (the first and the sample) */
+    bool     interval;              /* false: fewer than 2 detailed frames in the sample, no interval */
     double   mean_s, lo_s, hi_s;    /* the mean frame time and its interval (lo = hi = mean
-                                       when n = N; both 0 without an interval) */
+                                       when every frame was detailed; both 0 without an interval) */
     double   vps, vps_lo, vps_hi;   /* voxels/s over the run: voxels / (N mean); its interval */
 } drv_sampled_est;
 
-/* Add frame i's figures: x its control, y its simulated time (used when
-** detailed), voxels its processed voxels. False when out of memory: the frame
-** then counts in N but not in the sample. */
-bool drv_sampled_add(drv_sampled *s, bool detailed, double x, double y, double voxels);
+/* Add the next frame's figures: whether it ran detailed, whether it is of the
+** take-all stratum, x its control, y its simulated time, voxels its processed
+** voxels. False when out of memory: the frame then counts in N but not in the
+** sample. */
+bool drv_sampled_add(drv_sampled *s, bool detailed, bool certain, double x, double y, double voxels);
 void drv_sampled_estimate(const drv_sampled *s, double confidence, drv_sampled_est *out);
 void drv_sampled_free(drv_sampled *s);
 /* Student's t quantile: P(T <= t) = p at df degrees of freedom (df >= 1, 0 < p < 1). */
