@@ -347,17 +347,19 @@ static void test_student_t(void **state)
 ** its interval is too narrow (docs/fidelity.md). The test holds the measured
 ** figure to 90, which a broken interval (e.g. the plain sample mean, 23 of 100
 ** on this orbit's cold first frame) does not reach. */
-#if SCALE > 1
-#define COV_SCALE 4
-#define COV_FRAMES 120
-#else
+/* Under the sanitizers (10x slower) the same orbit with 10 seeds: memory and
+** behaviour checked, the coverage figure is the optimised build's. */
 #define COV_SCALE 2
 #define COV_FRAMES 200
+#if SCALE > 1
+#define COV_SEEDS 10
+#else
+#define COV_SEEDS 100
 #endif
 static void test_sampled_coverage(void **state)
 {
     (void)state;
-    enum { SEEDS = 100 };
+    enum { SEEDS = COV_SEEDS };
     const char *name = "head";
     vxs_scene *sc = make_scene(name, COV_SCALE);
     static frames_rec d, r;
@@ -390,8 +392,10 @@ static void test_sampled_coverage(void **state)
            " detailed mean %.7f s in %d of %d seeds; estimate error mean %.4f%%, max %.4f%%; mean width %.4f%%\n",
            COV_FRAMES, COV_SCALE, mean, covered, intervals, 100 * err_sum / intervals, 100 * err_max,
            100 * width_sum / intervals);
-    assert_true(intervals >= 95);
-    assert_true(covered >= 0.90 * intervals);
+    assert_true(intervals >= SEEDS * 95 / 100);
+    assert_true(err_max < 1e-3);
+    if (SEEDS >= 100)
+        assert_true(covered >= 0.90 * intervals);
 }
 
 static void expect_refused(const char *set, const char *names)
