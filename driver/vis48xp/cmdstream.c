@@ -245,7 +245,7 @@ drv_draw *drv_stream_draw_alloc(drv_stream *s, size_t ncmds, int nblocks, int nc
 }
 
 /* A completed draw: kept as the spare (the larger of two), else freed. */
-static void recycle(drv_stream *s, drv_draw *d)
+void drv_stream_draw_recycle(drv_stream *s, drv_draw *d)
 {
     if (s->spare && s->spare->cap_cmds >= d->cap_cmds && s->spare->cap_frags >= d->cap_frags &&
         s->spare->cap_blocks >= d->cap_blocks) {
@@ -275,7 +275,7 @@ static void check_complete(drv_stream *s, drv_draw *d)
         s->tail = prev;
     s->nflight--;
     uint64_t tag = d->tag;
-    recycle(s, d);
+    drv_stream_draw_recycle(s, d);
     if (s->done_fn)
         s->done_fn(s->done_ctx, tag);
     host_run(s);        /* a LUT download may have been waiting for this */

@@ -95,6 +95,9 @@ void        drv_stream_destroy(drv_stream *s);
 ** are about the same size, so this saves allocating and faulting in ~0.5 MB a
 ** draw. NULL when out of memory. */
 drv_draw *drv_stream_draw_alloc(drv_stream *s, size_t ncmds, int nblocks, int nchips);
+/* A draw from drv_stream_draw_alloc that was not submitted (the analytic level's,
+** one that failed): kept as the spare for the next, or freed. */
+void      drv_stream_draw_recycle(drv_stream *s, drv_draw *d);
 /* Called once per draw when its last fragment is blended (the draw is freed after). */
 void        drv_stream_on_done(drv_stream *s, void (*fn)(void *ctx, uint64_t tag), void *ctx);
 

@@ -701,7 +701,7 @@ static VXenum drv_draw_volume(vx_backend *vb, const vx_state *s, const vx_block_
     if (b->an) {
         /* Analytic: the demand goes to the model, nothing to the event simulation. */
         drv_an_volume(b->an, d);
-        drv_draw_free(d);
+        drv_stream_draw_recycle(b->st, d);     /* its arrays serve the next draw */
         fi->volume_draws++;
         fi->empty_scans += scanned;
         an_settle(b, false);

@@ -208,7 +208,7 @@ void drv_sampled_report(stats *s, const drv_sampled_est *e, double confidence)
     stats_set_f64(s, "sampled.mean_frame_s", e->mean_s, "s",
                   "estimate of the detailed run's mean frame time over the N frames (ratio estimator)");
     stats_set_u64(s, "sampled.interval", e->interval ? 1 : 0, "bool",
-                  "1 when there is an interval (at least 2 detailed frames); the ends are 0 otherwise");
+                  "1 when there is an interval (at least 2 detailed frames after the first); the ends are 0 otherwise");
     stats_set_f64(s, "sampled.mean_frame_lo_s", e->lo_s, "s", "its interval's lower end");
     stats_set_f64(s, "sampled.mean_frame_hi_s", e->hi_s, "s", "its interval's upper end");
     stats_set_f64(s, "sampled.voxels_per_s", e->vps, "voxels/s",

@@ -467,7 +467,7 @@ static int out_close(run_out *r, double wall_s)
                    vhi / 1e6);
         else
             printf("sampled: %.0f of %.0f frames detailed; mean frame %.6f s, %.1f M voxels/s (no interval:"
-                   " fewer than 2 detailed frames)\n", sd, sn, mean, vps / 1e6);
+                   " fewer than 2 detailed frames after the first)\n", sd, sn, mean, vps / 1e6);
     }
     if (r->o->stats_path) {
         cJSON *root = r->last ? cJSON_Duplicate(r->last, 1) : NULL;
