@@ -25,16 +25,7 @@
 
 /* 1 in a sanitizer build (ASan, UBSan under clang, TSan): the slow suites measure
 ** smaller scenes there and check their assertions, not the document's figures. */
-#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
-#define UNDER_SANITIZER 1
-#elif defined(__has_feature)
-#if __has_feature(address_sanitizer) || __has_feature(thread_sanitizer) || __has_feature(undefined_behavior_sanitizer)
-#define UNDER_SANITIZER 1
-#endif
-#endif
-#ifndef UNDER_SANITIZER
-#define UNDER_SANITIZER 0
-#endif
+#include "tests/under_sanitizer.h"
 
 #define MAX_LSB   2
 #define MIN_PSNR  48.0

@@ -27,16 +27,8 @@
 
 /* Full size in the optimised build; half-size scenes under the sanitizers (10x
 ** slower). The traces replay as recorded. */
-#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
-#define SCALE 2
-#elif defined(__has_feature)
-#if __has_feature(address_sanitizer) || __has_feature(undefined_behavior_sanitizer)
-#define SCALE 2
-#endif
-#endif
-#ifndef SCALE
-#define SCALE 1
-#endif
+#include "tests/under_sanitizer.h"
+#define SCALE (UNDER_SANITIZER ? 2 : 1)
 
 #define MAX_FRAMES 16
 
