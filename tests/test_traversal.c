@@ -430,9 +430,83 @@ static void test_errors(void **st)
     ctx_free(c);
 }
 
+/* The memo: an orbit of orthographic views (about a tilted axis, so octants and
+** axis orders change), every policy, with and without empty blocks, gives with a
+** memo kept across the draws exactly the order and estimates of a fresh estimate;
+** perspective views never use it. */
+static void test_memo_same_answer(void **st)
+{
+    (void)st;
+    VXcontext *c = ctx_new(64, 64);
+    enum { NX = 96, NY = 64, NZ = 80, B = 16 };
+    vx_block_geom g;
+    assert_true(vx_block_geom_init(&g, NX, NY, NZ, B));
+    int *o1 = malloc(sizeof *o1 * (size_t)g.count), *o2 = malloc(sizeof *o2 * (size_t)g.count);
+    uint8_t *kind = malloc((size_t)g.count);
+    assert_non_null(o1);
+    assert_non_null(o2);
+    assert_non_null(kind);
+    for (int i = 0; i < g.count; i++)
+        kind[i] = i % 7 == 0 ? DRV_BLOCK_NEIGHBOUR : i % 11 == 0 ? DRV_BLOCK_SKIP : DRV_BLOCK_PROCESS;
+    long draws = 0, persp_draws = 0;
+    uint64_t reuses = 0;
+    for (int pol = DRV_TRAV_AUTO; pol <= DRV_TRAV_TILE; pol++)
+        for (int withkind = 0; withkind < 2; withkind++)
+            for (int persp = 0; persp < 2; persp++) {
+                drv_traversal_memo memo;
+                memset(&memo, 0, sizeof memo);
+                for (int f = 0; f < 48; f++) {
+                    vx_state s0 = state_for(NX, NY, NZ, B);
+                    set_view(&s0, 7.5 * f, 0.3, 1, 0.1, persp);
+                    vx_state s = state_for(NX, NY, NZ, B);
+                    s.ordering = f % 5 == 0 ? VX_BACK_TO_FRONT : VX_FRONT_TO_BACK;
+                    drv_traversal_cfg cfg = cfg_for((drv_trav_policy)pol, B, 40);
+                    cfg.kind = withkind ? kind : NULL;
+                    drv_traversal_info a, b;
+                    char err[128];
+                    assert_true(drv_traversal_order(&s, &g, &cfg, o1, &a, err, sizeof err));
+                    cfg.memo = &memo;
+                    assert_true(drv_traversal_order(&s, &g, &cfg, o2, &b, err, sizeof err));
+                    assert_memory_equal(o1, o2, sizeof *o1 * (size_t)g.count);
+                    assert_int_equal(a.chosen, b.chosen);
+                    assert_int_equal(a.ntiles, b.ntiles);
+                    assert_memory_equal(a.tile_w, b.tile_w, sizeof a.tile_w);
+                    assert_int_equal(a.slow, b.slow);
+                    assert_int_equal(a.mid, b.mid);
+                    assert_int_equal(a.fast, b.fast);
+                    assert_int_equal(a.fetches, b.fetches);
+                    assert_int_equal(a.fetch_bytes, b.fetch_bytes);
+                    assert_memory_equal(a.cost, b.cost, sizeof a.cost);
+                    assert_memory_equal(a.view_dir, b.view_dir, sizeof a.view_dir);
+                    int n[3] = { g.nbx, g.nby, g.nbz };
+                    for (int ax = 0; ax < 3; ax++) {
+                        assert_int_equal(a.tile_of[ax] != NULL, b.tile_of[ax] != NULL);
+                        if (a.tile_of[ax])
+                            assert_memory_equal(a.tile_of[ax], b.tile_of[ax], sizeof(int) * (size_t)n[ax]);
+                    }
+                    drv_traversal_info_free(&a);
+                    drv_traversal_info_free(&b);
+                    draws++;
+                    persp_draws += persp;
+                }
+                if (persp)
+                    assert_int_equal(memo.reuses, 0);
+                reuses += memo.reuses;
+                drv_traversal_memo_free(&memo);
+            }
+    printf("  %ld draws (%ld perspective): the memo served %llu orthographic draws, each the same order"
+           " and estimates\n", draws, persp_draws, (unsigned long long)reuses);
+    assert_true(reuses > 0);
+    free(o1);
+    free(o2);
+    free(kind);
+    ctx_free(c);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_memo_same_answer),
         cmocka_unit_test(test_valid_order_many_views),
         cmocka_unit_test(test_eye_inside_volume),
         cmocka_unit_test(test_axis_aligned_ortho),

@@ -72,6 +72,9 @@ typedef struct drv_backend {
     bool             settle_pending;
     /* the previous timing-only draw's counts, reused when its inputs recur */
     drv_memo         memo;
+    /* the last orthographic traversal, reused while the view's octant and axis
+    ** order and the rest of its inputs recur (traversal.h) */
+    drv_traversal_memo trav_memo;
     /* driver.depth_cull: fb's depth is the geometry's alone (clears and
     ** triangles since the last whole depth clear; no volume wrote depth), the
     ** same in image and timing-only runs (timing only draws them for it) */
@@ -330,6 +333,7 @@ static void drv_destroy(vx_backend *vb)
     drv_stream_destroy(b->st);
     drv_machine_destroy(b->m);
     drv_memo_free(&b->memo);
+    drv_traversal_memo_free(&b->trav_memo);
     free(b->cull);
     free(b->order);
     free(b->ext);
@@ -596,6 +600,7 @@ static VXenum drv_draw_volume(vx_backend *vb, const vx_state *s, const vx_block_
             kind[i] = b->cull[i] == CULL_APP ? DRV_BLOCK_SKIP
                     : b->cull[i] != CULL_NONE ? DRV_BLOCK_NEIGHBOUR : DRV_BLOCK_PROCESS;
     tc.kind = kind;
+    tc.memo = &b->trav_memo;
     drv_traversal_info info;
     bool ordered = drv_traversal_order(s, &g, &tc, b->order, &info, err, sizeof err);
     free(kind);

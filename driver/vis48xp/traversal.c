@@ -389,6 +389,101 @@ static bool estimate_loops(drv_traversal_info *info, const vx_block_geom *g, int
     return info->fetches != UINT64_MAX;
 }
 
+/* ---------------------------------------------------------------- the memo */
+
+void drv_traversal_memo_free(drv_traversal_memo *m)
+{
+    if (!m)
+        return;
+    free(m->kind);
+    free(m->order);
+    drv_traversal_info_free(&m->info);
+    bool off = m->off;
+    uint64_t reuses = m->reuses;
+    memset(m, 0, sizeof *m);
+    m->off = off;
+    m->reuses = reuses;
+}
+
+/* Does the memo hold the answer for this orthographic draw? */
+static bool memo_matches(const drv_traversal_memo *m, const vx_block_geom *g, const drv_traversal_cfg *cfg,
+                         const int step[3], const int rank[3], bool reversed)
+{
+    if (!m->valid || m->off || m->policy != cfg->policy || m->cache_bytes != cfg->cache_bytes ||
+        m->voxel_bytes != cfg->voxel_bytes || m->apron_lo != cfg->apron_lo || m->apron_hi != cfg->apron_hi ||
+        m->nx != g->nx || m->ny != g->ny || m->nz != g->nz || m->B != g->B || m->reversed != reversed ||
+        m->count != (size_t)g->count || m->has_kind != (cfg->kind != NULL))
+        return false;
+    for (int a = 0; a < 3; a++)
+        if (m->step[a] != step[a] || m->rank[a] != rank[a])
+            return false;
+    return !cfg->kind || memcmp(m->kind, cfg->kind, m->count) == 0;
+}
+
+/* A copy of info's tile arrays (grid_n(g, a) each); false without memory. */
+static bool copy_tiles(drv_traversal_info *dst, const drv_traversal_info *src, const vx_block_geom *g)
+{
+    for (int a = 0; a < 3; a++)
+        dst->tile_of[a] = NULL;         /* never the source's: dst is freed on failure */
+    for (int a = 0; a < 3; a++) {
+        if (!src->tile_of[a])
+            continue;
+        size_t n = (size_t)grid_n(g, a);
+        dst->tile_of[a] = malloc(sizeof(int) * n);
+        if (!dst->tile_of[a])
+            return false;
+        memcpy(dst->tile_of[a], src->tile_of[a], sizeof(int) * n);
+    }
+    return true;
+}
+
+/* Keep this draw's answer (nothing kept without memory: the next draw estimates). */
+static void memo_keep(drv_traversal_memo *m, const vx_block_geom *g, const drv_traversal_cfg *cfg,
+                      const int step[3], const int rank[3], bool reversed, const int *order,
+                      const drv_traversal_info *info)
+{
+    size_t n = (size_t)g->count;
+    m->valid = false;
+    drv_traversal_info_free(&m->info);
+    if (n > m->order_cap) {
+        int *o = realloc(m->order, sizeof *o * n);
+        if (!o)
+            return;
+        m->order = o;
+        m->order_cap = n;
+    }
+    if (cfg->kind && n > m->kind_cap) {
+        uint8_t *k = realloc(m->kind, n);
+        if (!k)
+            return;
+        m->kind = k;
+        m->kind_cap = n;
+    }
+    m->info = *info;
+    if (!copy_tiles(&m->info, info, g)) {
+        drv_traversal_info_free(&m->info);
+        return;
+    }
+    memcpy(m->order, order, sizeof *order * n);
+    if (cfg->kind)
+        memcpy(m->kind, cfg->kind, n);
+    m->policy = cfg->policy;
+    m->cache_bytes = cfg->cache_bytes;
+    m->voxel_bytes = cfg->voxel_bytes;
+    m->apron_lo = cfg->apron_lo;
+    m->apron_hi = cfg->apron_hi;
+    m->nx = g->nx;
+    m->ny = g->ny;
+    m->nz = g->nz;
+    m->B = g->B;
+    memcpy(m->step, step, sizeof m->step);
+    memcpy(m->rank, rank, sizeof m->rank);
+    m->reversed = reversed;
+    m->has_kind = cfg->kind != NULL;
+    m->count = n;
+    m->valid = true;
+}
+
 bool drv_traversal_order(const vx_state *s, const vx_block_geom *g, const drv_traversal_cfg *cfg,
                          int *order, drv_traversal_info *info, char *err, size_t errlen)
 {
@@ -468,6 +563,26 @@ bool drv_traversal_order(const vx_state *s, const vx_block_geom *g, const drv_tr
 
     int rank[3];
     rank_axes(info->view_dir, rank);
+    drv_traversal_memo *memo = persp ? NULL : cfg->memo;
+    if (memo && memo_matches(memo, g, cfg, info->step, rank, info->reversed)) {
+        /* The last draw's answer: the same order and estimates; this view's direction. */
+        double vd[3];
+        memcpy(vd, info->view_dir, sizeof vd);
+        drv_traversal_info kept = memo->info;
+        if (copy_tiles(&kept, &memo->info, g)) {
+            *info = kept;
+            memcpy(info->view_dir, vd, sizeof vd);
+            memcpy(order, memo->order, sizeof *order * (size_t)g->count);
+            memo->reuses++;
+            for (int a = 0; a < 3; a++)
+                free(seq[a]);
+            if (own)
+                drv_traversal_info_free(info);
+            return true;
+        }
+        drv_traversal_info_free(&kept);     /* no memory for the copy: estimate afresh */
+        memcpy(info->view_dir, vd, sizeof vd);
+    }
     /* The cache candidate: the axis with the most blocks; ties go to the more
     ** view-parallel one. */
     int thin = rank[0];
@@ -525,6 +640,8 @@ bool drv_traversal_order(const vx_state *s, const vx_block_geom *g, const drv_tr
             order[i] = order[j];
             order[j] = t;
         }
+    if (memo && !memo->off)
+        memo_keep(memo, g, cfg, info->step, rank, info->reversed, order, info);
     if (own)
         drv_traversal_info_free(info);
     return true;

@@ -42,20 +42,7 @@ typedef enum { DRV_TRAV_AUTO = 0, DRV_TRAV_VIEW = 1, DRV_TRAV_CACHE = 2, DRV_TRA
 #define DRV_TRAV_CHOICES "auto|view|cache|tile"
 #define DRV_TRAV_NPOLICIES 4
 
-/* What the order is chosen for. */
-typedef struct drv_traversal_cfg {
-    drv_trav_policy policy;
-    uint64_t cache_bytes;           /* effective texture cache (ram / copies) */
-    uint64_t voxel_bytes;           /* per voxel, index included (>= 1) */
-    int      apron_lo, apron_hi;    /* voxels read beyond a block's low / high face */
-    const uint8_t *kind;            /* per block, for the estimate (NULL: every block
-                                       processed): DRV_BLOCK_SKIP, _NEIGHBOUR, _PROCESS */
-} drv_traversal_cfg;
-
-/* What a block is to the estimate: VX_SKIP (never resident), not processed but
-** read by its neighbours (an empty block), or processed (a block command). */
-enum { DRV_BLOCK_SKIP = 0, DRV_BLOCK_NEIGHBOUR = 1, DRV_BLOCK_PROCESS = 2 };
-
+/* What was chosen, and why. */
 typedef struct drv_traversal_info {
     bool     perspective;
     int      slow, mid, fast;       /* axes 0=x 1=y 2=z: the loops (inside a tile) */
@@ -75,6 +62,46 @@ typedef struct drv_traversal_info {
     uint64_t fetch_bytes;           /* their bytes, aprons included */
     uint64_t cost[DRV_TRAV_NPOLICIES]; /* auto: fetch_bytes of view, cache, tile (index = policy) */
 } drv_traversal_info;
+
+/* The last orthographic order and what was chosen, kept between draws: in an
+** orthographic view the order and every estimate depend on the view only through
+** the signs of its direction and the order of its components' sizes (step, the
+** axes' rank), so a draw that agrees with the last one on those and on the rest
+** of its inputs gets the same answer without the estimates (one LRU walk of every
+** candidate order, the most of a draw's host work on a streaming volume). */
+typedef struct drv_traversal_memo {
+    bool     valid;
+    bool     off;                   /* test hook: never reuse */
+    /* the key */
+    drv_trav_policy policy;
+    uint64_t cache_bytes, voxel_bytes;
+    int      apron_lo, apron_hi, nx, ny, nz, B, step[3], rank[3];
+    bool     reversed, has_kind;
+    uint8_t *kind;                  /* count bytes */
+    size_t   count, kind_cap;
+    /* the answer */
+    int     *order;
+    size_t   order_cap;
+    drv_traversal_info info;        /* owns its tile_of copies */
+    uint64_t reuses;                /* draws served */
+} drv_traversal_memo;
+
+void drv_traversal_memo_free(drv_traversal_memo *m);
+
+/* What the order is chosen for. */
+typedef struct drv_traversal_cfg {
+    drv_trav_policy policy;
+    uint64_t cache_bytes;           /* effective texture cache (ram / copies) */
+    uint64_t voxel_bytes;           /* per voxel, index included (>= 1) */
+    int      apron_lo, apron_hi;    /* voxels read beyond a block's low / high face */
+    const uint8_t *kind;            /* per block, for the estimate (NULL: every block
+                                       processed): DRV_BLOCK_SKIP, _NEIGHBOUR, _PROCESS */
+    drv_traversal_memo *memo;       /* NULL: none (every draw estimated) */
+} drv_traversal_cfg;
+
+/* What a block is to the estimate: VX_SKIP (never resident), not processed but
+** read by its neighbours (an empty block), or processed (a block command). */
+enum { DRV_BLOCK_SKIP = 0, DRV_BLOCK_NEIGHBOUR = 1, DRV_BLOCK_PROCESS = 2 };
 
 /* Fill order[0..g->count-1] with every block index, in traversal order for the
 ** view of s. False for an unknown policy, bad cfg values, singular matrices
