@@ -250,11 +250,8 @@ static void axis_edges(const vx_state *s, int c, int nb, int B, double *e)
     }
 }
 
-/* A corner of the block grid, projected once per draw. */
-typedef struct est_corner {
-    unsigned char out;          /* bit f: beyond side f (x0, x1, y0, y1, near, far/behind) */
-} est_corner;
-
+/* A corner of the block grid, projected once per draw: bit f set when it is
+** beyond side f (x0, x1, y0, y1, near, far or behind the eye). */
 static unsigned char corner_out(const est_view *v, const double p[3])
 {
     double w[3];

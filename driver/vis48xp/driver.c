@@ -383,12 +383,12 @@ static VXenum drv_clear(vx_backend *vb, const vx_state *s, VXbitfield mask)
         info_of(f)->wall_s += wall_now() - t;
         return VX_NO_ERROR;
     }
-    if (b->an_ctl)
-        drv_an_clear(b->an_ctl, b->w, b->h);
     if (!geom_submit_2d(b->m->geom, CHIP2D_FILL, 0, 0, b->w, b->h, on_geom_done, b, f->number)) {
         snprintf(b->msg, sizeof b->msg, "vis48xp: clear: %s", geom_error(b->m->geom));
         return VX_OUT_OF_MEMORY;
     }
+    if (b->an_ctl)
+        drv_an_clear(b->an_ctl, b->w, b->h);
     f->outstanding++;
     info_of(f)->clears++;
     VXenum e = settle(b);
@@ -772,10 +772,13 @@ static VXenum drv_draw_triangles(vx_backend *vb, const vx_state *s, const vx_tri
         if (!drv_an_triangles(b->an, s, t, b->msg, sizeof b->msg))
             return VX_INVALID_VALUE;
         an_settle(b, false);
-    } else if ((b->an_ctl && !drv_an_triangles(b->an_ctl, s, t, b->msg, sizeof b->msg)) ||
-               !geom_submit(b->m->geom, s, t, on_geom_done, b, f->number)) {
+    } else if (!geom_submit(b->m->geom, s, t, on_geom_done, b, f->number)) {
         snprintf(b->msg, sizeof b->msg, "vis48xp: geometry: %s", geom_error(b->m->geom));
         return VX_INVALID_VALUE;
+    } else if (b->an_ctl) {
+        /* the control refuses only what geom_submit refuses (analytic.h) */
+        char ignored[8];
+        (void)drv_an_triangles(b->an_ctl, s, t, ignored, sizeof ignored);
     }
     if (!b->an)
         f->outstanding++;

@@ -52,6 +52,7 @@ bool drv_sampled_add(drv_sampled *s, bool detailed, bool certain, double x, doub
     if (certain) {
         s->certain++;
         s->sum_y_certain += y;
+        s->sum_x_certain += x;
         return true;
     }
     s->sum_x_rest += x;
@@ -172,7 +173,9 @@ void drv_sampled_estimate(const drv_sampled *s, double confidence, drv_sampled_e
         mean = (s->sum_y_certain + sy) / N;             /* every frame detailed */
         half = 0;
     } else if (s->n == 0) {
-        mean = s->sum_y_certain / (double)(s->certain ? s->certain : 1);  /* no ratio yet */
+        /* no sample yet: the ratio of the detailed frames there are (the first) */
+        double R = s->sum_x_certain > 0 ? s->sum_y_certain / s->sum_x_certain : 0;
+        mean = (s->sum_y_certain + R * s->sum_x_rest) / N;
     } else {
         double R = sx > 0 ? sy / sx : 0;
         mean = (s->sum_y_certain + R * s->sum_x_rest) / N;

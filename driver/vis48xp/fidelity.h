@@ -33,6 +33,7 @@ typedef struct drv_sampled {
     uint64_t frames;                /* N */
     uint64_t certain;               /* frames of the take-all stratum (the first) */
     double   sum_y_certain;         /* their detailed times */
+    double   sum_x_certain;         /* and their controls */
     double   sum_x_rest;            /* the controls of every other frame (X_B) */
     double   sum_voxels;            /* voxels processed, every frame */
     double  *x, *y;                 /* the sample's controls and detailed times */
